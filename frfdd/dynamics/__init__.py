@@ -1,0 +1,41 @@
+"""Dynamics on matrices and DOF labels: modes, MAC, damping, FRFs, antiresonances.
+
+Works on any :class:`~frfdd.System`, whether built by :mod:`frfdd.fe` or brought from
+another FE code.
+"""
+
+from frfdd.dynamics.antiresonance import Antiresonances, antiresonances
+from frfdd.dynamics.damping import (
+    HystereticDamping,
+    ModalDamping,
+    RayleighDamping,
+    ViscousDamping,
+    modal_damping_matrix,
+)
+from frfdd.dynamics.mac import ModePairing, mac, pair_modes
+from frfdd.dynamics.modes import Modes, modes
+from frfdd.dynamics.response import FRF, QUANTITIES
+from frfdd.dynamics.synthesis import direct_frf, frf, modal_frf, residual_flexibility
+from frfdd.system import System
+
+__all__ = [
+    "System",
+    "Modes",
+    "modes",
+    "mac",
+    "pair_modes",
+    "ModePairing",
+    "ModalDamping",
+    "RayleighDamping",
+    "HystereticDamping",
+    "ViscousDamping",
+    "modal_damping_matrix",
+    "FRF",
+    "QUANTITIES",
+    "frf",
+    "modal_frf",
+    "direct_frf",
+    "residual_flexibility",
+    "Antiresonances",
+    "antiresonances",
+]

@@ -1,0 +1,141 @@
+"""The FRF container: frequency-first complex arrays with DOF labels."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from frfdd.dofs import DofIndex, DofLike, format_dof
+from frfdd.errors import FrequencyGridError
+
+__all__ = ["FRF", "QUANTITIES", "check_frequencies", "quantity_factor"]
+
+#: FRF quantity → power n of (iω)ⁿ relative to receptance.
+QUANTITIES: dict[str, int] = {"receptance": 0, "mobility": 1, "accelerance": 2}
+
+_UNITS = {"receptance": "m/N", "mobility": "m/(N·s)", "accelerance": "m/(N·s²)"}
+
+
+def check_frequencies(freqs, name: str = "freqs") -> np.ndarray:
+    """Return ``freqs`` (Hz) as a 1-D float array; refuse NaN, negatives and non-increasing grids."""
+    arr = np.atleast_1d(np.asarray(freqs, dtype=float))
+    if arr.ndim != 1 or arr.size == 0:
+        raise FrequencyGridError(f"{name} must be a non-empty 1-D array of frequencies in Hz")
+    if not np.all(np.isfinite(arr)):
+        raise FrequencyGridError(f"{name} holds {np.count_nonzero(~np.isfinite(arr))} NaN or infinite values")
+    if np.any(arr < 0):
+        raise FrequencyGridError(f"{name} holds negative frequencies (min {arr.min():g} Hz)")
+    if arr.size > 1 and np.any(np.diff(arr) <= 0):
+        i = int(np.flatnonzero(np.diff(arr) <= 0)[0])
+        raise FrequencyGridError(f"{name} is not strictly increasing: {arr[i]:g} Hz then {arr[i + 1]:g} Hz at index {i}")
+    return arr
+
+
+def quantity_factor(freqs_hz: np.ndarray, source: str, target: str) -> np.ndarray:
+    """Factor ``(iω)^(n_target − n_source)`` that converts one FRF quantity into another."""
+    for q in (source, target):
+        if q not in QUANTITIES:
+            raise ValueError(f"quantity must be one of {sorted(QUANTITIES)}, got {q!r}")
+    power = QUANTITIES[target] - QUANTITIES[source]
+    iw = 1j * 2.0 * np.pi * np.asarray(freqs_hz, dtype=float)
+    if power < 0 and np.any(iw == 0):
+        raise FrequencyGridError(f"cannot convert {source} to {target} at 0 Hz (division by iω = 0)")
+    return iw**power
+
+
+@dataclass(frozen=True, eq=False)
+class FRF:
+    """Frequency response functions on a grid, frequency first.
+
+    Attributes
+    ----------
+    freqs
+        Frequencies, Hz, strictly increasing, ``(n_freq,)``.
+    data
+        Complex values, ``(n_freq, n_out, n_in)``, in the SI unit of ``quantity``
+        (receptance m/N, mobility m/(N·s), accelerance m/(N·s²); rotations in rad).
+    outputs, inputs
+        DOF labels of the response and excitation axes.
+    quantity
+        ``"receptance"``, ``"mobility"`` or ``"accelerance"``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> H = FRF(freqs=[1.0, 2.0], data=np.ones((2, 1, 1)), outputs=["1:ux"], inputs=["1:ux"])
+    >>> H.to("accelerance").data[:, 0, 0].real.round(3).tolist()   # −ω²
+    [-39.478, -157.914]
+    """
+
+    freqs: np.ndarray
+    data: np.ndarray
+    outputs: DofIndex
+    inputs: DofIndex
+    quantity: str = "receptance"
+
+    def __post_init__(self) -> None:
+        freqs = check_frequencies(self.freqs)
+        data = np.asarray(self.data)
+        outputs = self.outputs if isinstance(self.outputs, DofIndex) else DofIndex(self.outputs)
+        inputs = self.inputs if isinstance(self.inputs, DofIndex) else DofIndex(self.inputs)
+        if data.shape != (freqs.size, len(outputs), len(inputs)):
+            raise FrequencyGridError(
+                f"FRF data has shape {data.shape}, expected (n_freq, n_out, n_in) = "
+                f"({freqs.size}, {len(outputs)}, {len(inputs)})"
+            )
+        if not np.all(np.isfinite(data)):
+            raise ValueError(f"FRF data holds {np.count_nonzero(~np.isfinite(data))} NaN or infinite values")
+        if self.quantity not in QUANTITIES:
+            raise ValueError(f"quantity must be one of {sorted(QUANTITIES)}, got {self.quantity!r}")
+        object.__setattr__(self, "freqs", freqs)
+        object.__setattr__(self, "data", data.astype(complex, copy=False))
+        object.__setattr__(self, "outputs", outputs)
+        object.__setattr__(self, "inputs", inputs)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return self.data.shape  # type: ignore[return-value]
+
+    @property
+    def unit(self) -> str:
+        """SI unit of the values (for translational DOFs)."""
+        return _UNITS[self.quantity]
+
+    def to(self, quantity: str) -> "FRF":
+        """The same FRFs as another quantity (multiplying by powers of iω)."""
+        factor = quantity_factor(self.freqs, self.quantity, quantity)
+        return FRF(self.freqs, self.data * factor[:, None, None], self.outputs, self.inputs, quantity)
+
+    def get(self, output: DofLike, input: DofLike) -> np.ndarray:
+        """One FRF as a complex vector over frequency."""
+        return self.data[:, self.outputs.index(output), self.inputs.index(input)]
+
+    def select(self, outputs: Sequence[DofLike] | None = None, inputs: Sequence[DofLike] | None = None) -> "FRF":
+        """A sub-set of outputs and/or inputs, in the order given."""
+        out_idx = np.arange(len(self.outputs)) if outputs is None else self.outputs.indices(outputs)
+        in_idx = np.arange(len(self.inputs)) if inputs is None else self.inputs.indices(inputs)
+        return FRF(self.freqs, self.data[:, out_idx][:, :, in_idx], [self.outputs[i] for i in out_idx],
+                   [self.inputs[i] for i in in_idx], self.quantity)
+
+    def log_magnitude(self) -> np.ndarray:
+        """``log10 |H|``, same shape as ``data`` (−inf where H = 0)."""
+        with np.errstate(divide="ignore"):
+            return np.log10(np.abs(self.data))
+
+    def check_same_grid(self, other: "FRF", rtol: float = 1e-9) -> None:
+        """Raise :class:`~frfdd.errors.FrequencyGridError` unless ``other`` has the same lines."""
+        if other.freqs.size != self.freqs.size or not np.allclose(other.freqs, self.freqs, rtol=rtol, atol=0.0):
+            raise FrequencyGridError(
+                f"frequency grids differ: {self.freqs.size} lines {self.freqs[0]:g}–{self.freqs[-1]:g} Hz vs "
+                f"{other.freqs.size} lines {other.freqs[0]:g}–{other.freqs[-1]:g} Hz (resample one explicitly)"
+            )
+
+    def pairs(self) -> list[tuple[str, str]]:
+        """All (output, input) labels in data order (output-major)."""
+        return [(format_dof(o), format_dof(i)) for o in self.outputs for i in self.inputs]
+
+    def __repr__(self) -> str:
+        return (f"<FRF {self.quantity}: {self.freqs.size} lines {self.freqs[0]:g}–{self.freqs[-1]:g} Hz, "
+                f"{len(self.outputs)} outputs × {len(self.inputs)} inputs>")

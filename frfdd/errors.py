@@ -1,0 +1,72 @@
+"""Exceptions raised by frfdd.
+
+Every error names the input that caused it.  All of them derive from
+:class:`FrfddError` and from the built-in exception a user would expect
+(``ValueError`` for bad values, ``KeyError``-like lookups are ``ValueError`` too so
+the message prints unquoted).
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "FrfddError",
+    "ModelError",
+    "UnknownNodeError",
+    "UnknownDofError",
+    "GeometryError",
+    "PropertyError",
+    "RigidLinkError",
+    "UnconnectedNodeError",
+    "MatrixError",
+    "RigidBodyError",
+    "DampingError",
+    "FrequencyGridError",
+]
+
+
+class FrfddError(Exception):
+    """Base class of every error raised by frfdd."""
+
+
+class ModelError(FrfddError, ValueError):
+    """A finite-element model is ill-defined."""
+
+
+class UnknownNodeError(ModelError):
+    """A node id that the model does not hold."""
+
+
+class UnknownDofError(FrfddError, ValueError):
+    """A DOF label that is malformed or not in the system."""
+
+
+class GeometryError(ModelError):
+    """Zero-length elements, arms longer than their member, parallel reference vectors."""
+
+
+class PropertyError(ModelError):
+    """Non-positive or non-finite material or section values."""
+
+
+class RigidLinkError(ModelError):
+    """A rigid link onto a fixed node, a slave slaved twice, or a chain of slaves."""
+
+
+class UnconnectedNodeError(ModelError):
+    """A node that no element, mass, spring or link touches."""
+
+
+class MatrixError(FrfddError, ValueError):
+    """Mass, stiffness or damping matrices that are not usable (shape, NaN, symmetry, definiteness)."""
+
+
+class RigidBodyError(FrfddError, ValueError):
+    """A request that is undefined for a system with rigid-body modes (e.g. an FRF at 0 Hz)."""
+
+
+class DampingError(FrfddError, ValueError):
+    """A damping model that does not fit the system or the request."""
+
+
+class FrequencyGridError(FrfddError, ValueError):
+    """Frequencies that are not finite, not increasing, or that do not match another grid."""

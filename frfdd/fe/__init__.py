@@ -1,0 +1,22 @@
+"""Finite-element core: nodes, elements, rigid links, supports, sparse assembly.
+
+Knows nothing of frequencies, updating or files.
+"""
+
+from frfdd.fe.elements import Beam, PointMass, Rod, Spring, beam_local_mass, beam_local_stiffness
+from frfdd.fe.model import ElementMatrices, Model, RigidLink
+from frfdd.fe.properties import Material, Section
+
+__all__ = [
+    "Model",
+    "Material",
+    "Section",
+    "Beam",
+    "Rod",
+    "Spring",
+    "PointMass",
+    "RigidLink",
+    "ElementMatrices",
+    "beam_local_stiffness",
+    "beam_local_mass",
+]

@@ -1,0 +1,341 @@
+"""Element types and their matrices in global axes.
+
+Each element exposes ``nodes`` (the node ids whose six DOFs it couples) and
+``matrices(coords)`` returning ``(k, m)`` of size ``6·len(nodes)`` in global axes,
+already carried through any rigid arms or offsets to those nodes.  Units: SI
+(N/m, N·m/rad, kg, kg·m²).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from frfdd.errors import GeometryError, PropertyError
+from frfdd.fe.geometry import local_frame, rigid_offset
+from frfdd.fe.properties import Material, Section
+
+__all__ = [
+    "beam_local_stiffness",
+    "beam_local_mass",
+    "Beam",
+    "Rod",
+    "Spring",
+    "PointMass",
+    "Element",
+]
+
+
+def beam_local_stiffness(E: float, G: float, A: float, Iy: float, Iz: float, J: float, L: float) -> np.ndarray:
+    """12×12 Euler–Bernoulli stiffness in local axes.
+
+    DOF order ``u1 v1 w1 θx1 θy1 θz1 u2 v2 w2 θx2 θy2 θz2``; ``Iz`` acts in the x–y
+    plane (``v``, ``θz``), ``Iy`` in the x–z plane (``w``, ``θy = −dw/dx``).
+    """
+    k = np.zeros((12, 12))
+    ea, gj = E * A / L, G * J / L
+    k[np.ix_([0, 6], [0, 6])] = ea * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    k[np.ix_([3, 9], [3, 9])] = gj * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    bz = E * Iz / L**3 * np.array(
+        [[12.0, 6 * L, -12.0, 6 * L], [6 * L, 4 * L * L, -6 * L, 2 * L * L],
+         [-12.0, -6 * L, 12.0, -6 * L], [6 * L, 2 * L * L, -6 * L, 4 * L * L]]
+    )
+    k[np.ix_([1, 5, 7, 11], [1, 5, 7, 11])] = bz
+    flip = np.array([1.0, -1.0, 1.0, -1.0])
+    k[np.ix_([2, 4, 8, 10], [2, 4, 8, 10])] = (E * Iy / (E * Iz)) * bz * np.outer(flip, flip)
+    return k
+
+
+def beam_local_mass(rho: float, A: float, Ip: float, L: float, lumped: bool = False) -> np.ndarray:
+    """12×12 beam mass in local axes (same DOF order as :func:`beam_local_stiffness`).
+
+    Consistent: axial ``ρAL/6 [2 1; 1 2]``, torsional ``ρ Ip L/6 [2 1; 1 2]``, and the
+    cubic-Hermite bending mass ``ρAL/420 [156 22L 54 −13L; …]`` in both planes (no rotary
+    inertia of the section in bending).  Lumped: ``ρAL/2`` on each end's translations and
+    ``ρ Ip L/2`` on each end's twist, nothing on the bending rotations.
+    """
+    m = np.zeros((12, 12))
+    mass = rho * A * L
+    if lumped:
+        for i in (0, 1, 2, 6, 7, 8):
+            m[i, i] = mass / 2.0
+        m[3, 3] = m[9, 9] = rho * Ip * L / 2.0
+        return m
+    pair = np.array([[2.0, 1.0], [1.0, 2.0]]) / 6.0
+    m[np.ix_([0, 6], [0, 6])] = mass * pair
+    m[np.ix_([3, 9], [3, 9])] = rho * Ip * L * pair
+    bz = mass / 420.0 * np.array(
+        [[156.0, 22 * L, 54.0, -13 * L], [22 * L, 4 * L * L, 13 * L, -3 * L * L],
+         [54.0, 13 * L, 156.0, -22 * L], [-13 * L, -3 * L * L, -22 * L, 4 * L * L]]
+    )
+    m[np.ix_([1, 5, 7, 11], [1, 5, 7, 11])] = bz
+    flip = np.array([1.0, -1.0, 1.0, -1.0])
+    m[np.ix_([2, 4, 8, 10], [2, 4, 8, 10])] = bz * np.outer(flip, flip)
+    return m
+
+
+def _block_rotation(frame: np.ndarray, blocks: int) -> np.ndarray:
+    t = np.zeros((3 * blocks, 3 * blocks))
+    for b in range(blocks):
+        t[3 * b : 3 * b + 3, 3 * b : 3 * b + 3] = frame
+    return t
+
+
+@dataclass(frozen=True)
+class _Base:
+    """Fields shared by every element: a name and the groups it belongs to."""
+
+    name: str = field(default="", kw_only=True)
+    tags: frozenset[str] = field(default_factory=frozenset, kw_only=True)
+
+    def __post_init__(self) -> None:
+        tags = self.tags
+        if isinstance(tags, str):
+            tags = (tags,)
+        object.__setattr__(self, "tags", frozenset(tags))
+
+    @property
+    def label(self) -> str:
+        return f"{type(self).__name__} {self.name!r}" if self.name else type(self).__name__
+
+
+@dataclass(frozen=True)
+class Beam(_Base):
+    """3-D Euler–Bernoulli beam between nodes ``n1`` and ``n2`` on optional rigid end arms.
+
+    Parameters
+    ----------
+    n1, n2
+        Node ids at the member's ends (the arms' masters).
+    material, section
+        See :class:`~frfdd.fe.Material` and :class:`~frfdd.fe.Section`.
+    reference
+        A vector in the local x–y plane, not parallel to the member; default global Z
+        (global X for near-vertical members).
+    arms
+        Rigid arm lengths ``(d1, d2)`` in m along the member axis: the flexible element runs
+        from ``X1 + d1 e`` to ``X2 − d2 e`` (``e`` the unit vector n1→n2), so its length is
+        ``L − d1 − d2``; each arm ties its end to the node by ``u = u_node + θ_node × r``.
+    lumped
+        Lumped instead of consistent mass.
+    """
+
+    n1: int
+    n2: int
+    material: Material
+    section: Section
+    reference: Sequence[float] | None = None
+    arms: tuple[float, float] = (0.0, 0.0)
+    lumped: bool = False
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.n1 == self.n2:
+            raise GeometryError(f"{self.label} joins node {self.n1} to itself")
+        arms = tuple(float(a) for a in self.arms)
+        if len(arms) != 2 or any(not np.isfinite(a) or a < 0.0 for a in arms):
+            raise PropertyError(f"{self.label}: arms must be two non-negative lengths in m, got {self.arms!r}")
+        object.__setattr__(self, "arms", arms)
+
+    @property
+    def nodes(self) -> tuple[int, int]:
+        return (self.n1, self.n2)
+
+    def geometry(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, float, float]:
+        """Unit axis, node-to-node length and flexible length (m)."""
+        axis = coords[self.n2] - coords[self.n1]
+        length = float(np.linalg.norm(axis))
+        if length <= 1e-12:
+            raise GeometryError(f"{self.label} between nodes {self.n1} and {self.n2} has zero length")
+        flexible = length - self.arms[0] - self.arms[1]
+        if flexible <= 1e-9 * length:
+            raise GeometryError(
+                f"{self.label}: arms {self.arms} m leave no flexible length on a member of {length:.6g} m"
+            )
+        return axis / length, length, flexible
+
+    def transformation(self, coords: Mapping[int, np.ndarray]) -> np.ndarray:
+        """12×12 map from the two nodes' global DOFs to the element's local end DOFs."""
+        e, _, _ = self.geometry(coords)
+        frame = local_frame(e, None if self.reference is None else np.asarray(self.reference, float), self.label)
+        arms = np.zeros((12, 12))
+        arms[:6, :6] = rigid_offset(self.arms[0] * e)
+        arms[6:, 6:] = rigid_offset(-self.arms[1] * e)
+        return _block_rotation(frame, 4) @ arms
+
+    def matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        _, _, flexible = self.geometry(coords)
+        mat, sec = self.material, self.section
+        k_local = beam_local_stiffness(mat.E, mat.G, sec.A, sec.Iy, sec.Iz, sec.J, flexible)
+        m_local = beam_local_mass(mat.rho, sec.A, sec.Ip, flexible, self.lumped)
+        t = self.transformation(coords)
+        return t.T @ k_local @ t, t.T @ m_local @ t
+
+
+@dataclass(frozen=True)
+class Rod(_Base):
+    """Axial and torsional bar between ``n1`` and ``n2`` (no bending stiffness or bending mass).
+
+    Parameters
+    ----------
+    material
+        ``E``, ``G`` and ``rho`` are used.
+    A
+        Area, m².
+    J
+        Torsion constant, m⁴ (0 for a pure truss bar).
+    Ip
+        Polar moment for the torsional mass, m⁴ (default ``J``).
+    """
+
+    n1: int
+    n2: int
+    material: Material
+    A: float
+    J: float = 0.0
+    Ip: float | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.n1 == self.n2:
+            raise GeometryError(f"{self.label} joins node {self.n1} to itself")
+        if not (np.isfinite(self.A) and self.A > 0.0):
+            raise PropertyError(f"{self.label}: area A must be positive, got {self.A!r}")
+        if not (np.isfinite(self.J) and self.J >= 0.0):
+            raise PropertyError(f"{self.label}: torsion constant J must be non-negative, got {self.J!r}")
+
+    @property
+    def nodes(self) -> tuple[int, int]:
+        return (self.n1, self.n2)
+
+    def matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        axis = coords[self.n2] - coords[self.n1]
+        length = float(np.linalg.norm(axis))
+        if length <= 1e-12:
+            raise GeometryError(f"{self.label} between nodes {self.n1} and {self.n2} has zero length")
+        e = axis / length
+        mat = self.material
+        ip = self.J if self.Ip is None else self.Ip
+        # Project along the axis: translations and rotations about e only.
+        proj = np.zeros((4, 12))
+        proj[0, 0:3] = e
+        proj[1, 3:6] = e
+        proj[2, 6:9] = e
+        proj[3, 9:12] = e
+        ka = mat.E * self.A / length
+        kt = mat.G * self.J / length
+        k4 = np.zeros((4, 4))
+        k4[np.ix_([0, 2], [0, 2])] = ka * np.array([[1.0, -1.0], [-1.0, 1.0]])
+        k4[np.ix_([1, 3], [1, 3])] = kt * np.array([[1.0, -1.0], [-1.0, 1.0]])
+        pair = np.array([[2.0, 1.0], [1.0, 2.0]]) / 6.0
+        m12 = np.zeros((12, 12))
+        translational = mat.rho * self.A * length * pair  # the bar's mass moves with both ends in all directions
+        for d in range(3):
+            m12[np.ix_([d, 6 + d], [d, 6 + d])] = translational
+        m4 = np.zeros((4, 4))
+        m4[np.ix_([1, 3], [1, 3])] = mat.rho * ip * length * pair
+        return proj.T @ k4 @ proj, m12 + proj.T @ m4 @ proj
+
+
+@dataclass(frozen=True)
+class Spring(_Base):
+    """Linear spring from ``node`` to ground (``node2=None``) or to ``node2``, in global axes.
+
+    Parameters
+    ----------
+    stiffness
+        Six values ``(kx, ky, kz, krx, kry, krz)`` in N/m and N·m/rad, a mapping from
+        component to value (others zero), or a full symmetric 6×6 matrix.
+    """
+
+    node: int
+    stiffness: object
+    node2: int | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        from frfdd.dofs import COMPONENTS
+
+        value = self.stiffness
+        if isinstance(value, Mapping):
+            unknown = set(value) - set(COMPONENTS)
+            if unknown:
+                raise PropertyError(f"{self.label}: unknown components {sorted(unknown)}")
+            value = [float(value.get(c, 0.0)) for c in COMPONENTS]
+        arr = np.asarray(value, dtype=float)
+        if arr.shape == (6,):
+            arr = np.diag(arr)
+        if arr.shape != (6, 6) or not np.all(np.isfinite(arr)):
+            raise PropertyError(f"{self.label}: stiffness must be 6 values or a 6×6 matrix of finite numbers")
+        if not np.allclose(arr, arr.T, rtol=1e-12, atol=0.0):
+            raise PropertyError(f"{self.label}: 6×6 stiffness matrix is not symmetric")
+        if np.linalg.eigvalsh(arr).min() < -1e-12 * max(abs(arr).max(), 1e-300) or not np.any(arr):
+            raise PropertyError(f"{self.label}: stiffness must be positive semi-definite and not all zero")
+        if self.node2 is not None and self.node2 == self.node:
+            raise GeometryError(f"{self.label} joins node {self.node} to itself")
+        object.__setattr__(self, "stiffness", arr)
+
+    @property
+    def nodes(self) -> tuple[int, ...]:
+        return (self.node,) if self.node2 is None else (self.node, self.node2)
+
+    def matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        k6 = self.stiffness
+        if self.node2 is None:
+            return k6.copy(), np.zeros((6, 6))
+        k = np.block([[k6, -k6], [-k6, k6]])
+        return k, np.zeros((12, 12))
+
+
+@dataclass(frozen=True)
+class PointMass(_Base):
+    """A rigid mass attached to ``node``, its centre at ``offset`` (m) from the node.
+
+    Parameters
+    ----------
+    mass
+        kg.
+    inertia
+        Rotary inertia about the mass centre, kg·m²: three principal values in global axes,
+        or a symmetric 3×3 tensor.  The offset adds its parallel-axis part ``m (|r|² I − r rᵀ)``.
+    offset
+        Vector from the node to the mass centre, m.
+    """
+
+    node: int
+    mass: float
+    inertia: object = (0.0, 0.0, 0.0)
+    offset: Sequence[float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not (np.isfinite(self.mass) and self.mass > 0.0):
+            raise PropertyError(f"{self.label} at node {self.node}: mass must be positive, got {self.mass!r} kg")
+        inertia = np.asarray(self.inertia, dtype=float)
+        if inertia.shape == (3,):
+            inertia = np.diag(inertia)
+        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)) or not np.allclose(inertia, inertia.T):
+            raise PropertyError(f"{self.label} at node {self.node}: inertia must be 3 values or a symmetric 3×3")
+        if np.linalg.eigvalsh(inertia).min() < 0.0:
+            raise PropertyError(f"{self.label} at node {self.node}: inertia must be positive semi-definite")
+        offset = np.asarray(self.offset, dtype=float)
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise PropertyError(f"{self.label} at node {self.node}: offset must be three finite numbers (m)")
+        object.__setattr__(self, "inertia", inertia)
+        object.__setattr__(self, "offset", offset)
+
+    @property
+    def nodes(self) -> tuple[int]:
+        return (self.node,)
+
+    def matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        m6 = np.zeros((6, 6))
+        m6[:3, :3] = self.mass * np.eye(3)
+        m6[3:, 3:] = self.inertia
+        t = rigid_offset(self.offset)
+        return np.zeros((6, 6)), t.T @ m6 @ t
+
+
+Element = Beam | Rod | Spring | PointMass

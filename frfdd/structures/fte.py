@@ -1,0 +1,321 @@
+"""The 6-m, 8-bay flexible truss (FTE) of the antiresonance-updating paper.
+
+Built exactly as ``shared/specs/fte-truss.md`` defines it: levels ``L = 0..8`` at
+``z = 0.75 L`` m, corner ("master") node ``10 L + c + 1``, level 0 clamped, every
+member end on a rigid arm along its axis, lumped end masses on the diagonals and
+joint masses on the masters.  The 32 masters of levels 1–8 carry all 192 DOFs.
+
+>>> model = build()
+>>> model.assemble().n_dof
+192
+>>> len(diagonal_names()), diagonal_names()[:3]
+(32, ['D1F0', 'D1F1', 'D1F2'])
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import asdict, dataclass, field, fields, replace
+
+import numpy as np
+
+from frfdd.errors import ModelError
+from frfdd.fe import Material, Model, Section
+
+__all__ = [
+    "Parameters",
+    "INITIAL",
+    "AS_BUILT",
+    "UPDATE_PARAMETERS",
+    "PARAMETER_STD",
+    "Damage",
+    "FlexibleBase",
+    "build",
+    "node_id",
+    "diagonal_names",
+    "diagonal_ends",
+    "damage_states",
+    "INPUTS",
+    "OUTPUTS",
+    "DRIVING_POINTS",
+    "frequency_lines",
+]
+
+N_BAYS = 8
+BAY_HEIGHT = 0.75  # m
+CORNERS = ((0.25, 0.25), (-0.25, 0.25), (-0.25, -0.25), (0.25, -0.25))  # (x, y) of c0..c3, m
+
+#: Shaker DOFs: input 1 at 81 ux, input 2 at 82 uy.
+INPUTS: tuple[str, ...] = ("81:ux", "82:uy")
+#: Accelerometers at levels 4 and 8: c0 ux, c1 uy, c2 ux, c3 uy.
+OUTPUTS: tuple[str, ...] = ("41:ux", "42:uy", "43:ux", "44:uy", "81:ux", "82:uy", "83:ux", "84:uy")
+#: The two driving points (output, input).
+DRIVING_POINTS: tuple[tuple[str, str], ...] = (("81:ux", "81:ux"), ("82:uy", "82:uy"))
+
+# Sections and materials of the spec (SI).
+LONGERON_SECTION = dict(A=1.5675e-4, Iy=1.48073e-8, Iz=1.48073e-8, J=2.21042e-8)
+BATTEN_AREA, BATTEN_J = 5.725e-5, 1.87640e-9
+DIAGONAL_OD, DIAGONAL_ID = 19.05e-3, 12.69e-3
+ALUMINIUM = dict(nu=0.33, rho=2700.0)
+POLYCARBONATE = dict(E=2.38e9, nu=0.37, rho=1200.0)
+DIAGONAL_END_MASS = 0.06  # kg
+JOINT_MASS = {"vertical-plate": 0.05, "regular": 0.01, "mid-plate": 0.10, "top-plate": 0.15}  # kg
+
+
+def frequency_lines(n: int = 400, fmin: float = 2.0, fmax: float = 56.0) -> np.ndarray:
+    """The test's spectral lines, Hz: 400 uniformly spaced from 2 to 56 Hz."""
+    return np.linspace(fmin, fmax, n)
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Model parameters of the truss (SI units: Pa, m⁴, m).
+
+    The first seven are the update parameters; ``d_L`` and ``d_M`` are fixed in the study.
+    """
+
+    E_L: float = 70e9
+    I_batt: float = 0.12e-8
+    d_K: float = 0.051
+    d_B: float = 0.025
+    d_RB: float = 0.013
+    d_TP: float = 0.064
+    d_MP: float = 0.064
+    d_L: float = 0.013
+    d_M: float = 0.025
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    def with_values(self, **values: float) -> "Parameters":
+        unknown = set(values) - {f.name for f in fields(self)}
+        if unknown:
+            raise ModelError(f"unknown truss parameter(s) {sorted(unknown)}")
+        return replace(self, **values)
+
+
+INITIAL = Parameters()
+AS_BUILT = Parameters(E_L=50e9, I_batt=0.09e-8, d_K=0.048, d_B=0.022, d_RB=0.011, d_TP=0.091, d_MP=0.091)
+UPDATE_PARAMETERS: tuple[str, ...] = ("E_L", "I_batt", "d_K", "d_B", "d_RB", "d_TP", "d_MP")
+#: Relative standard deviations of the update parameters (the W_θθ column of the spec).
+PARAMETER_STD: dict[str, float] = {"E_L": 0.10, "I_batt": 0.10, "d_K": 0.50, "d_B": 0.50, "d_RB": 0.50,
+                                   "d_TP": 0.20, "d_MP": 0.20}
+
+
+@dataclass(frozen=True)
+class FlexibleBase:
+    """Springs and plates at the four level-0 corners instead of a clamp (model-form error).
+
+    Attributes
+    ----------
+    translational
+        Spring stiffness in each translation, N/m.
+    rotational
+        Spring stiffness in each rotation, N·m/rad.
+    plate_mass
+        Base-plate mass at each corner, kg.
+    plate_inertia
+        Rotary inertia of each plate about each axis, kg·m².
+    """
+
+    translational: float = 5e7
+    rotational: float = 5e4
+    plate_mass: float = 0.5
+    plate_inertia: float = 1e-4
+
+
+@dataclass(frozen=True)
+class Damage:
+    """A damage configuration: diagonals removed and diagonals at half area.
+
+    Attributes
+    ----------
+    removed
+        Diagonal names (``D{bay}F{face}``) taken out with their two end masses.
+    half_area
+        Diagonals with half the area at the same outer diameter (I and J from the tube
+        formula, mass following the area; end masses stay).
+    label
+        The configuration's name; ``"undamaged"``, ``"D3F1-50"``, ``"D3F1"``, ``"D3F1+D3F2"``.
+    category
+        ``undamaged``, ``50%``, ``100%`` or ``double``.
+    """
+
+    removed: tuple[str, ...] = ()
+    half_area: tuple[str, ...] = ()
+    label: str = "undamaged"
+    category: str = "undamaged"
+
+    def __post_init__(self) -> None:
+        known = set(diagonal_names())
+        for name in (*self.removed, *self.half_area):
+            if name not in known:
+                raise ModelError(f"damage {self.label!r}: {name!r} is not a diagonal (D1F0 … D8F3)")
+        both = set(self.removed) & set(self.half_area)
+        if both:
+            raise ModelError(f"damage {self.label!r}: {sorted(both)} both removed and at half area")
+
+    @property
+    def members(self) -> tuple[str, ...]:
+        return (*self.removed, *self.half_area)
+
+
+
+def node_id(level: int, corner: int) -> int:
+    """Master node id of corner ``c`` (0..3) at level ``L`` (0..8): ``10 L + c + 1``."""
+    return 10 * level + corner + 1
+
+
+def diagonal_names() -> list[str]:
+    """``D1F0, D1F1, …, D8F3`` in bay-then-face order (the order of the spec's scatter draw)."""
+    return [f"D{b}F{f}" for b in range(1, N_BAYS + 1) for f in range(4)]
+
+
+_DIAGONAL_CORNERS = {0: (0, 1), 1: (2, 1), 2: (2, 3), 3: (0, 3)}  # odd bays: from (level b−1) → to (level b)
+
+
+def diagonal_ends(name: str) -> tuple[int, int]:
+    """Master nodes (lower end, upper end) of a diagonal ``D{b}F{f}``."""
+    bay, face = int(name[1:name.index("F")]), int(name[name.index("F") + 1:])
+    lower, upper = _DIAGONAL_CORNERS[face]
+    if bay % 2 == 0:
+        lower, upper = upper, lower
+    return node_id(bay - 1, lower), node_id(bay, upper)
+
+
+UNDAMAGED = Damage()
+
+
+def joint_type(level: int, corner: int) -> str:
+    """``base``, ``vertical-plate``, ``regular``, ``mid-plate`` or ``top-plate``."""
+    if level == 0:
+        return "base"
+    if level == 4:
+        return "mid-plate"
+    if level == N_BAYS:
+        return "top-plate"
+    takes_diagonals = corner in ((1, 3) if level % 2 == 1 else (0, 2))
+    return "vertical-plate" if takes_diagonals else "regular"
+
+
+def _batten_arm(p: Parameters, joint: str) -> float:
+    return {"vertical-plate": p.d_B, "regular": p.d_RB, "mid-plate": p.d_MP, "top-plate": p.d_TP}[joint]
+
+
+def _diagonal_arm(p: Parameters, joint: str) -> float:
+    return {"vertical-plate": p.d_K, "base": p.d_K, "mid-plate": p.d_MP, "top-plate": p.d_TP}[joint]
+
+
+def half_area_diameter(outer: float = DIAGONAL_OD, inner: float = DIAGONAL_ID) -> float:
+    """Inner diameter of a tube with half the area at the same outer diameter, m (16.1855 mm)."""
+    return math.sqrt(outer**2 - 0.5 * (outer**2 - inner**2))
+
+
+def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage | None = None, *,
+          base: FlexibleBase | None = None, diagonal_modulus_factors: Mapping[str, float] | None = None,
+          modulus_factor: float = 1.0) -> Model:
+    """Build the truss model.
+
+    Parameters
+    ----------
+    params
+        :class:`Parameters` or a mapping of some of them (the rest stay initial).
+    damage
+        A :class:`Damage` configuration (default undamaged).
+    base
+        ``None`` for the clamped base of the spec, or a :class:`FlexibleBase` (as-built).
+    diagonal_modulus_factors
+        Diagonal name → factor on its Young's modulus (as-built member scatter).
+    modulus_factor
+        Factor on every Young's modulus (temperature variability of the virtual test).
+
+    Returns
+    -------
+    Model
+        Elements are named (``L{level}C{corner}`` longerons, ``B{level}C{corner}`` battens,
+        diagonals by their ``D{b}F{f}`` name) and tagged ``longeron``/``batten``/``diagonal``
+        and ``bay{b}``; end masses are tagged with their diagonal's name.
+    """
+    if params is None:
+        p = INITIAL
+    elif isinstance(params, Parameters):
+        p = params
+    else:
+        p = INITIAL.with_values(**dict(params))
+    damage = UNDAMAGED if damage is None else damage
+    factors = dict(diagonal_modulus_factors or {})
+    unknown = set(factors) - set(diagonal_names())
+    if unknown:
+        raise ModelError(f"diagonal_modulus_factors: {sorted(unknown)} are not diagonals")
+
+    model = Model(name=f"FTE truss ({damage.label})")
+    for level in range(N_BAYS + 1):
+        for c, (x, y) in enumerate(CORNERS):
+            model.add_node(node_id(level, c), (x, y, BAY_HEIGHT * level))
+
+    aluminium = Material(E=p.E_L * modulus_factor, name="longeron aluminium", **ALUMINIUM)
+    batten_material = Material(E=70e9 * modulus_factor, name="batten aluminium", **ALUMINIUM)
+    longeron = Section(**LONGERON_SECTION, name="longeron")
+    batten = Section(A=BATTEN_AREA, Iy=p.I_batt, Iz=p.I_batt, J=BATTEN_J, name="batten")
+    full_diagonal = Section.round_tube(DIAGONAL_OD, DIAGONAL_ID, name="diagonal")
+    half_diagonal = Section.round_tube(DIAGONAL_OD, half_area_diameter(), name="diagonal 50%")
+
+    for level in range(1, N_BAYS + 1):
+        for c in range(4):
+            model.add_beam(node_id(level - 1, c), node_id(level, c), aluminium, longeron,
+                           arms=(p.d_L, p.d_L), name=f"L{level}C{c}", tags=("longeron", f"bay{level}"))
+    for level in range(1, N_BAYS + 1):
+        for c in range(4):
+            c2 = (c + 1) % 4
+            arms = (_batten_arm(p, joint_type(level, c)), _batten_arm(p, joint_type(level, c2)))
+            model.add_beam(node_id(level, c), node_id(level, c2), batten_material, batten, arms=arms,
+                           name=f"B{level}C{c}", tags=("batten", f"level{level}"))
+    for name in diagonal_names():
+        if name in damage.removed:
+            continue
+        bay = int(name[1:name.index("F")])
+        lower, upper = diagonal_ends(name)
+        l_level, l_corner = divmod(lower - 1, 10)
+        u_level, u_corner = divmod(upper - 1, 10)
+        arms = (_diagonal_arm(p, joint_type(l_level, l_corner)), _diagonal_arm(p, joint_type(u_level, u_corner)))
+        material = Material(E=POLYCARBONATE["E"] * factors.get(name, 1.0) * modulus_factor,
+                            nu=POLYCARBONATE["nu"], rho=POLYCARBONATE["rho"], name="polycarbonate")
+        section = half_diagonal if name in damage.half_area else full_diagonal
+        model.add_beam(lower, upper, material, section, arms=arms, name=name, tags=("diagonal", f"bay{bay}"))
+        axis = model.coords(upper) - model.coords(lower)
+        e = axis / np.linalg.norm(axis)
+        if l_level > 0:
+            model.add_mass(lower, DIAGONAL_END_MASS, offset=p.d_M * e, name=f"{name}:m1", tags=(name, "end-mass"))
+        model.add_mass(upper, DIAGONAL_END_MASS, offset=-p.d_M * e, name=f"{name}:m2", tags=(name, "end-mass"))
+
+    for level in range(1, N_BAYS + 1):
+        for c in range(4):
+            joint = joint_type(level, c)
+            model.add_mass(node_id(level, c), JOINT_MASS[joint], name=f"J{level}C{c}", tags=("joint-mass", joint))
+
+    for c in range(4):
+        node = node_id(0, c)
+        if base is None:
+            model.fix(node)
+        else:
+            k = [base.translational] * 3 + [base.rotational] * 3
+            model.add_spring(node, k, name=f"base-spring C{c}", tags=("base",))
+            model.add_mass(node, base.plate_mass, inertia=[base.plate_inertia] * 3, name=f"base-plate C{c}",
+                           tags=("base",))
+    return model
+
+
+def damage_states() -> list[Damage]:
+    """The 113 configurations: undamaged, 32 × 50 %, 32 × 100 %, 48 × double (pairs within a bay)."""
+    names = diagonal_names()
+    states = [UNDAMAGED]
+    states += [Damage(half_area=(n,), label=f"{n}-50", category="50%") for n in names]
+    states += [Damage(removed=(n,), label=n, category="100%") for n in names]
+    for bay in range(1, N_BAYS + 1):
+        in_bay = [n for n in names if n.startswith(f"D{bay}F")]
+        for i in range(4):
+            for j in range(i + 1, 4):
+                states.append(Damage(removed=(in_bay[i], in_bay[j]), label=f"{in_bay[i]}+{in_bay[j]}",
+                                     category="double"))
+    return states
