@@ -23,8 +23,6 @@ def _build_parser() -> argparse.ArgumentParser:
     studies = study.add_subparsers(dest="study", metavar="STUDY")
     fte = studies.add_parser("fte", help="the 6-m truss study (what is built so far; see its report)")
     fte.add_argument("--output", "-o", default="frfdd-output/fte", help="output folder (default: %(default)s)")
-    fte.add_argument("--quick", action="store_true", help="a reduced run for CI")
-    fte.add_argument("--noise", type=float, default=None, help="sensor noise ratio ε (default 0.01)")
     commands.add_parser("info", help="print the version and the available commands")
     return parser
 
@@ -36,16 +34,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command in (None, "info"):
         print(f"frfdd {_version()}")
         print("commands:")
-        print("  frfdd study fte [--output DIR] [--quick]   the truss study (stages built so far)")
+        print("  frfdd study fte [--output DIR]   the truss study (stages built so far)")
         return 0
     if args.command == "study":
         if args.study == "fte":
             from frfdd.studies.fte import FteStudySettings, run_fte_study
 
-            settings = FteStudySettings(quick=args.quick)
-            if args.noise is not None:
-                settings = settings.with_values(noise=args.noise)
-            run_fte_study(args.output, settings, progress=lambda msg: print(msg, flush=True))
+            run_fte_study(args.output, FteStudySettings(), progress=lambda msg: print(msg, flush=True))
             return 0
         parser.parse_args(["study", "--help"])
     return 2

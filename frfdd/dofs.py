@@ -11,6 +11,8 @@ asked for.
 (82, 'uy')
 >>> format_dof((41, "rz"))
 '41:rz'
+>>> parse_dofs(("81:ux", "82:uy"))
+[(81, 'ux'), (82, 'uy')]
 """
 
 from __future__ import annotations
@@ -66,7 +68,9 @@ def parse_dof(dof: DofLike) -> Dof:
 
 def parse_dofs(dofs: DofLike | Iterable[DofLike]) -> list[Dof]:
     """Parse one DOF or an iterable of DOFs into a list of ``(node, comp)`` tuples."""
-    if isinstance(dofs, str) or (isinstance(dofs, tuple) and len(dofs) == 2 and isinstance(dofs[1], str)):
+    single_tuple = (isinstance(dofs, tuple) and len(dofs) == 2 and isinstance(dofs[0], (int, np.integer))
+                    and not isinstance(dofs[0], (bool, np.bool_)))
+    if isinstance(dofs, str) or single_tuple:
         return [parse_dof(dofs)]
     return [parse_dof(d) for d in dofs]
 

@@ -1,0 +1,1 @@
+"""End-to-end studies (they may import every other layer)."""
