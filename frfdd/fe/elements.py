@@ -243,6 +243,10 @@ class Rod(_Base):
 class Spring(_Base):
     """Linear spring from ``node`` to ground (``node2=None``) or to ``node2``, in global axes.
 
+    A node-to-node spring acts on the difference of the two nodes' DOFs with no moment arm:
+    between nodes at different positions it resists rigid rotation, so join coincident
+    nodes with it (a joint or bearing model), or use a beam or rod for a member.
+
     Parameters
     ----------
     stiffness

@@ -178,7 +178,8 @@ class Model:
         """Tie node ``slave`` rigidly to node ``master``: ``u_s = u_m + θ_m × r``, ``θ_s = θ_m``.
 
         The slave's DOFs are eliminated from the system.  A slave may not be fixed, slaved
-        twice, or a master of another link, and the master may not be a slave or fixed.
+        twice, or a master of another link, and the master may not be a slave.  Supports go
+        on the master (before or after linking).
         """
         self._require_node(slave, "rigid link slave")
         self._require_node(master, "rigid link master")
@@ -193,14 +194,11 @@ class Model:
             )
         if any(link.master == slave for link in self._links.values()):
             raise RigidLinkError(f"node {slave} is the master of another rigid link and cannot become a slave")
-        for node, role in ((slave, "slave"), (master, "master")):
-            if self._fixed.get(node):
-                raise RigidLinkError(
-                    f"rigid link onto fixed node: {role} node {node} has fixed DOFs "
-                    f"{sorted(self._fixed[node])}; fix the master only, after linking"
-                    if role == "slave" else
-                    f"rigid link onto fixed node: master node {master} has fixed DOFs {sorted(self._fixed[node])}"
-                )
+        if self._fixed.get(slave):
+            raise RigidLinkError(
+                f"rigid link onto fixed node: slave node {slave} has fixed DOFs {sorted(self._fixed[slave])}; "
+                "a slave's DOFs are eliminated through its master, so support the master instead"
+            )
         self._links[slave] = RigidLink(slave, master)
 
     def fix(self, node: int, components: str | Iterable[str] = "all") -> None:
@@ -213,9 +211,6 @@ class Model:
                 raise ModelError(f"support at node {node}: unknown component {comp!r}")
         if node in self._links:
             raise RigidLinkError(f"node {node} is a slave of node {self._links[node].master}; fix the master instead")
-        if any(link.master == node for link in self._links.values()):
-            slaves = sorted(s for s, link in self._links.items() if link.master == node)
-            raise RigidLinkError(f"node {node} is the master of rigid links to {slaves}; a rigid link onto a fixed node is refused")
         self._fixed.setdefault(node, set()).update(comps)
 
     # ---------------------------------------------------------- assembly
@@ -226,10 +221,12 @@ class Model:
         for link in self._links.values():
             if link.slave in touched:
                 touched.add(link.master)
-        loose = [n for n in self.nodes if n not in touched and n not in self._fixed]
+            touched.add(link.slave)  # a slave has no DOFs of its own: its link is enough
+        loose = [n for n in self.nodes if n not in touched and len(self._fixed.get(n, ())) < 6]
         if loose:
             raise UnconnectedNodeError(
-                f"node(s) {loose[:10]}{'…' if len(loose) > 10 else ''} carry no element, mass or spring"
+                f"node(s) {loose[:10]}{'…' if len(loose) > 10 else ''} carry no element, mass or spring "
+                "and are not fully fixed"
             )
 
     def system_dofs(self) -> DofIndex:

@@ -12,7 +12,11 @@ __all__ = ["Material", "Section"]
 
 def _positive(owner: str, **values: float) -> None:
     for key, value in values.items():
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            number = math.nan
+        if isinstance(value, bool) or not (math.isfinite(number) and number > 0.0):
             raise PropertyError(f"{owner}: {key} must be positive and finite, got {value!r}")
 
 
