@@ -4,7 +4,7 @@ Works on any :class:`~frfdd.System`, whether built by :mod:`frfdd.fe` or brought
 another FE code.
 """
 
-from frfdd.dynamics.antiresonance import Antiresonances, antiresonances
+from frfdd.dynamics.antiresonance import AntiresonanceModes, Antiresonances, antiresonance_modes, antiresonances
 from frfdd.dynamics.damping import (
     HystereticDamping,
     ModalDamping,
@@ -38,4 +38,6 @@ __all__ = [
     "residual_flexibility",
     "Antiresonances",
     "antiresonances",
+    "AntiresonanceModes",
+    "antiresonance_modes",
 ]

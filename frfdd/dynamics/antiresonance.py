@@ -19,7 +19,8 @@ from frfdd.dofs import DofLike, format_dof, parse_dof
 from frfdd.dynamics.modes import RIGID_BODY_RTOL, modes as compute_modes
 from frfdd.system import System
 
-__all__ = ["Antiresonances", "antiresonances", "COINCIDENCE_RTOL", "REAL_RTOL"]
+__all__ = ["Antiresonances", "AntiresonanceModes", "antiresonances", "antiresonance_modes", "COINCIDENCE_RTOL",
+           "REAL_RTOL"]
 
 TWO_PI = 2.0 * np.pi
 
@@ -83,6 +84,31 @@ class Antiresonances:
         return f"H({self.output}, {self.input}): " + ", ".join(parts)
 
 
+@dataclass(frozen=True)
+class AntiresonanceModes:
+    """Antiresonances with the eigenvectors of the reduced pencil (for sensitivities).
+
+    Attributes
+    ----------
+    zeros
+        The :class:`Antiresonances` summary.
+    omega2
+        Kept antiresonances as ω², rad²/s² (same order as ``zeros.freqs``).
+    right, left
+        Right and left eigenvectors, ``(n_dof − 1, n_zeros)``: ``(K_pq − λ M_pq) x = 0``,
+        ``yᵀ (K_pq − λ M_pq) = 0``; for a driving point ``left = right`` and ``xᵀ M_pp x = 1``.
+    rows, cols
+        System rows and columns kept in the reduced pencil (row p and column q removed).
+    """
+
+    zeros: Antiresonances
+    omega2: np.ndarray
+    right: np.ndarray
+    left: np.ndarray
+    rows: np.ndarray
+    cols: np.ndarray
+
+
 def antiresonances(system: System, output: DofLike, input: DofLike, fmin: float = 0.0,
                    fmax: float = np.inf) -> Antiresonances:
     """Antiresonant frequencies of the undamped FRF ``H(output, input)``.
@@ -111,6 +137,17 @@ def antiresonances(system: System, output: DofLike, input: DofLike, fmin: float 
     >>> bool(np.isclose(z.freqs[0], np.sqrt(100.0 / 0.5) / (2 * np.pi)))
     True
     """
+    return _solve(system, output, input, fmin, fmax, vectors=False).zeros
+
+
+def antiresonance_modes(system: System, output: DofLike, input: DofLike, fmin: float = 0.0,
+                        fmax: float = np.inf) -> AntiresonanceModes:
+    """Like :func:`antiresonances`, with the reduced pencil's right and left eigenvectors."""
+    return _solve(system, output, input, fmin, fmax, vectors=True)
+
+
+def _solve(system: System, output: DofLike, input: DofLike, fmin: float, fmax: float,
+           vectors: bool) -> AntiresonanceModes:
     p, q = parse_dof(output), parse_dof(input)
     ip, iq = system.index(p), system.index(q)
     if not (fmin >= 0 and fmax > fmin):
@@ -118,42 +155,57 @@ def antiresonances(system: System, output: DofLike, input: DofLike, fmin: float 
     system.check_mass()
     K, M = system.K.toarray(), system.M.toarray()
     n = system.n_dof
-    keep_rows = np.delete(np.arange(n), ip)
-    keep_cols = np.delete(np.arange(n), iq)
-    kr, mr = K[np.ix_(keep_rows, keep_cols)], M[np.ix_(keep_rows, keep_cols)]
+    rows = np.delete(np.arange(n), ip)
+    cols = np.delete(np.arange(n), iq)
+    kr, mr = K[np.ix_(rows, cols)], M[np.ix_(rows, cols)]
     scale = np.abs(np.diag(K)).max() / np.abs(np.diag(M)).max()
     zero_tol = RIGID_BODY_RTOL * scale
-    n_complex = n_negative = n_infinite = 0
+    n_complex = n_infinite = 0
     if ip == iq:
         kind = "driving point"
-        lam = scipy.linalg.eigh(kr, mr, eigvals_only=True, driver="gvd", check_finite=False)
+        if vectors:
+            lam, right = scipy.linalg.eigh(kr, mr, driver="gvd", check_finite=False)
+        else:
+            lam = scipy.linalg.eigh(kr, mr, eigvals_only=True, driver="gvd", check_finite=False)
+            right = np.zeros((n - 1, lam.size))
+        left = right
     else:
         kind = "transfer"
-        alpha, beta = scipy.linalg.eig(kr, mr, right=False, homogeneous_eigvals=True, check_finite=False)
+        if vectors:
+            (alpha, beta), left, right = scipy.linalg.eig(kr, mr, left=True, right=True, homogeneous_eigvals=True,
+                                                          check_finite=False)
+        else:
+            alpha, beta = scipy.linalg.eig(kr, mr, right=False, homogeneous_eigvals=True, check_finite=False)
+            left = right = np.zeros((n - 1, alpha.size))
         finite = np.abs(beta) > 1e-12 * np.abs(alpha).max(initial=1.0) / scale
         n_infinite = int(np.count_nonzero(~finite))
-        lam_c = alpha[finite] / beta[finite]
-        real = np.abs(lam_c.imag) <= REAL_RTOL * np.maximum(np.abs(lam_c), zero_tol)
-        n_complex = int(np.count_nonzero(~real))
-        lam = np.sort(lam_c[real].real)
+        lam_c = np.where(finite, alpha / np.where(finite, beta, 1.0), np.inf)
+        real = finite & (np.abs(lam_c.imag) <= REAL_RTOL * np.maximum(np.abs(lam_c), zero_tol))
+        n_complex = int(np.count_nonzero(finite & ~real))
+        order = np.argsort(lam_c[real].real)
+        lam = lam_c[real].real[order]
+        right = right[:, real][:, order].real
+        left = left[:, real][:, order].real
     rigid = np.abs(lam) <= zero_tol
     negative = lam < -zero_tol
-    n_negative += int(np.count_nonzero(negative))
-    positive = lam[~rigid & ~negative]
+    positive = ~rigid & ~negative
     poles = compute_modes(system, method="dense").omega2
-    near = np.array([np.min(np.abs(poles - z)) <= COINCIDENCE_RTOL * z for z in positive], dtype=bool)
-    zeros_hz = np.sqrt(positive[~near]) / TWO_PI
-    in_band = (zeros_hz >= fmin) & (zeros_hz <= fmax)
-    return Antiresonances(
-        freqs=zeros_hz[in_band],
+    near = np.zeros(lam.size, dtype=bool)
+    near[positive] = [np.min(np.abs(poles - z)) <= COINCIDENCE_RTOL * z for z in lam[positive]]
+    zeros_hz = np.sqrt(np.where(positive, lam, 0.0)) / TWO_PI
+    kept = positive & ~near & (zeros_hz >= fmin) & (zeros_hz <= fmax)
+    summary = Antiresonances(
+        freqs=zeros_hz[kept],
         output=format_dof(p),
         input=format_dof(q),
         kind=kind,
         band=(float(fmin), float(fmax)),
         n_rigid=int(np.count_nonzero(rigid)),
         n_complex=n_complex,
-        n_negative=n_negative,
+        n_negative=int(np.count_nonzero(negative)),
         n_infinite=n_infinite,
-        cancelled=np.sqrt(positive[near]) / TWO_PI,
-        n_outside=int(np.count_nonzero(~in_band)),
+        cancelled=zeros_hz[positive & near],
+        n_outside=int(np.count_nonzero(positive & ~near & ~kept)),
     )
+    return AntiresonanceModes(zeros=summary, omega2=lam[kept], right=right[:, kept], left=left[:, kept],
+                              rows=rows, cols=cols)

@@ -1,0 +1,110 @@
+"""Eigenvalue (eq 4 of the truss paper) and mode-shape (Nelson) sensitivities."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+
+from frfdd.dynamics.modes import Modes
+from frfdd.system import System
+
+__all__ = ["MatrixDerivative", "eigenvalue_sensitivities", "mode_shape_sensitivity", "close_eigenvalue_groups"]
+
+
+@dataclass(frozen=True, eq=False)
+class MatrixDerivative:
+    """``∂K/∂θ`` and ``∂M/∂θ`` of one parameter (units of K and M per unit of θ)."""
+
+    dK: sp.csr_matrix
+    dM: sp.csr_matrix
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "dK", sp.csr_matrix(self.dK))
+        object.__setattr__(self, "dM", sp.csr_matrix(self.dM))
+
+
+def eigenvalue_sensitivities(modes: Modes, derivatives: Sequence[MatrixDerivative]) -> np.ndarray:
+    """``∂λ_r/∂θ_j = φ_rᵀ (∂K/∂θ_j − λ_r ∂M/∂θ_j) φ_r`` for mass-normalised φ_r.
+
+    Parameters
+    ----------
+    modes
+        Mass-normalised modes (``λ = ω²`` in rad²/s²).
+    derivatives
+        One :class:`MatrixDerivative` per parameter.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_modes, n_params)``, rad²/s² per unit of each parameter.  Undefined for repeated
+        eigenvalues (see :func:`close_eigenvalue_groups`).
+
+    Examples
+    --------
+    One spring–mass: λ = k/m, so ∂λ/∂k = 1/m.
+
+    >>> import numpy as np
+    >>> from frfdd.dynamics import modes
+    >>> s = System(M=[[2.0]], K=[[50.0]], dofs=["1:ux"])
+    >>> eigenvalue_sensitivities(modes(s), [MatrixDerivative(dK=[[1.0]], dM=[[0.0]])]).tolist()
+    [[0.5]]
+    """
+    phi = modes.shapes
+    out = np.empty((modes.n_modes, len(derivatives)))
+    for j, d in enumerate(derivatives):
+        out[:, j] = np.einsum("ir,ir->r", phi, d.dK @ phi) - modes.omega2 * np.einsum("ir,ir->r", phi, d.dM @ phi)
+    return out
+
+
+def mode_shape_sensitivity(system: System, modes: Modes, mode: int, derivative: MatrixDerivative) -> np.ndarray:
+    """Derivative of one mass-normalised mode shape by Nelson's method (exact, all DOFs).
+
+    ``∂φ = v + c φ``: ``v`` solves ``(K − λM) v = −(∂K − λ∂M) φ + ∂λ M φ`` with its entry at
+    the largest component of ``φ`` held at zero, and ``c = −φᵀ M v − ½ φᵀ ∂M φ`` keeps
+    ``φᵀ M φ = 1``.  The eigenvalue must be distinct.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_dof,)``, per unit of the parameter.
+    """
+    phi = modes.shapes[:, mode]
+    lam = modes.omega2[mode]
+    dK, dM = derivative.dK, derivative.dM
+    dlam = phi @ (dK @ phi) - lam * (phi @ (dM @ phi))
+    rhs = -(dK @ phi - lam * (dM @ phi)) + dlam * (system.M @ phi)
+    k = int(np.argmax(np.abs(phi)))
+    keep = np.delete(np.arange(system.n_dof), k)
+    a = (system.K - lam * system.M).toarray()[np.ix_(keep, keep)]
+    v = np.zeros(system.n_dof)
+    v[keep] = scipy.linalg.solve(a, rhs[keep], assume_a="sym")
+    c = -(phi @ (system.M @ v)) - 0.5 * (phi @ (dM @ phi))
+    return v + c * phi
+
+
+def close_eigenvalue_groups(omega2: np.ndarray, rtol: float = 1e-3) -> list[list[int]]:
+    """Groups of indices (ascending ``omega2``) whose neighbours differ by less than ``rtol`` relative.
+
+    Their individual derivatives are not defined; callers warn about them.
+
+    >>> close_eigenvalue_groups([1.0, 1.00001, 2.0, 3.0, 3.0])
+    [[0, 1], [3, 4]]
+    """
+    values = np.asarray(omega2, dtype=float)
+    groups: list[list[int]] = []
+    current = [0] if values.size else []
+    for i in range(1, values.size):
+        if abs(values[i] - values[i - 1]) <= rtol * max(abs(values[i]), abs(values[i - 1])):
+            current.append(i)
+        else:
+            if len(current) > 1:
+                groups.append(current)
+            current = [i]
+    if len(current) > 1:
+        groups.append(current)
+    return groups

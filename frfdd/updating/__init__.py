@@ -1,0 +1,27 @@
+"""Model updating: parameters, targets, pairing, the penalty method.
+
+Knows nothing of element types: a model is any callable ``{name: value} → System``.
+"""
+
+from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets
+from frfdd.updating.parameters import LinearMatrixModel, Parameter, ParametricModel, UpdateError, matrix_derivatives
+from frfdd.updating.penalty import CloseEigenvalueWarning, UpdateResult, penalty_update
+from frfdd.updating.targets import AntiresonanceTarget, FrequencyTarget, antiresonance_targets, frequency_targets
+
+__all__ = [
+    "Parameter",
+    "ParametricModel",
+    "LinearMatrixModel",
+    "matrix_derivatives",
+    "UpdateError",
+    "FrequencyTarget",
+    "AntiresonanceTarget",
+    "frequency_targets",
+    "antiresonance_targets",
+    "Pair",
+    "pair_frequency_targets",
+    "pair_antiresonance_targets",
+    "penalty_update",
+    "UpdateResult",
+    "CloseEigenvalueWarning",
+]

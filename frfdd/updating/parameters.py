@@ -1,0 +1,171 @@
+"""Update parameters and parametric models (θ → System)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import scipy.sparse as sp
+
+from frfdd.errors import FrfddError
+from frfdd.sensitivity import MatrixDerivative
+from frfdd.system import System
+
+__all__ = ["Parameter", "ParametricModel", "LinearMatrixModel", "matrix_derivatives", "UpdateError"]
+
+
+class UpdateError(FrfddError, ValueError):
+    """Ill-posed update input: parameters, targets, or a model that cannot be evaluated."""
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One update parameter.
+
+    Attributes
+    ----------
+    name
+        Key passed to the parametric model.
+    initial
+        Starting (and prior) value θ₀ in ``unit``; must be non-zero (steps are relative to it).
+    std
+        Prior standard deviation relative to ``|initial|`` (0.10 = 10 %), for ``W_θθ``.
+    lower, upper
+        Bounds in ``unit`` (defaults: unbounded).
+    unit
+        Free text, e.g. ``"Pa"`` or ``"m"``.
+    """
+
+    name: str
+    initial: float
+    std: float = 0.1
+    lower: float = -math.inf
+    upper: float = math.inf
+    unit: str = ""
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.initial) and self.initial != 0.0):
+            raise UpdateError(f"parameter {self.name!r}: initial value must be finite and non-zero, got {self.initial!r}")
+        if not (math.isfinite(self.std) and self.std > 0):
+            raise UpdateError(f"parameter {self.name!r}: relative std must be positive, got {self.std!r}")
+        if not self.lower < self.upper:
+            raise UpdateError(f"parameter {self.name!r}: lower bound {self.lower!r} is not below upper {self.upper!r}")
+        if not self.lower <= self.initial <= self.upper:
+            raise UpdateError(f"parameter {self.name!r}: initial {self.initial!r} lies outside [{self.lower}, {self.upper}]")
+
+
+@runtime_checkable
+class ParametricModel(Protocol):
+    """Anything called with ``{name: value}`` that returns a :class:`~frfdd.System`.
+
+    A model may also offer ``derivatives(values, names) -> list[MatrixDerivative]`` with
+    exact derivatives; otherwise finite differences of the assembled matrices are used.
+    """
+
+    def __call__(self, values: Mapping[str, float]) -> System: ...
+
+
+class LinearMatrixModel:
+    """``K(θ) = K₀ + Σ θ_j K_j`` and ``M(θ) = M₀ + Σ θ_j M_j``: group scaling with exact derivatives.
+
+    Parameters
+    ----------
+    base
+        The system at θ = 0 contributions (``K₀``, ``M₀`` and DOFs); may hold only the parts not
+        scaled by any parameter.
+    stiffness_parts, mass_parts
+        Parameter name → the matrix it multiplies (missing: zero).
+
+    Examples
+    --------
+    Two springs as parameters of a two-mass chain:
+
+    >>> import numpy as np
+    >>> from frfdd.system import System
+    >>> base = System(M=np.eye(2), K=np.zeros((2, 2)), dofs=["1:ux", "2:ux"])
+    >>> model = LinearMatrixModel(base, {"k1": [[1.0, 0.0], [0.0, 0.0]], "k2": [[1.0, -1.0], [-1.0, 1.0]]})
+    >>> model({"k1": 200.0, "k2": 100.0}).K.toarray().tolist()
+    [[300.0, -100.0], [-100.0, 100.0]]
+    """
+
+    def __init__(self, base: System, stiffness_parts: Mapping[str, object] | None = None,
+                 mass_parts: Mapping[str, object] | None = None):
+        self.base = base
+        self.stiffness_parts = {k: sp.csr_matrix(np.asarray(v) if not sp.issparse(v) else v, dtype=float)
+                                for k, v in (stiffness_parts or {}).items()}
+        self.mass_parts = {k: sp.csr_matrix(np.asarray(v) if not sp.issparse(v) else v, dtype=float)
+                           for k, v in (mass_parts or {}).items()}
+        for name, part in {**self.stiffness_parts, **self.mass_parts}.items():
+            if part.shape != base.M.shape:
+                raise UpdateError(f"LinearMatrixModel: part {name!r} has shape {part.shape}, system is {base.M.shape}")
+
+    @property
+    def names(self) -> list[str]:
+        return sorted(set(self.stiffness_parts) | set(self.mass_parts))
+
+    def __call__(self, values: Mapping[str, float]) -> System:
+        unknown = set(values) - set(self.names)
+        if unknown:
+            raise UpdateError(f"LinearMatrixModel: unknown parameter(s) {sorted(unknown)}")
+        K, M = self.base.K.copy(), self.base.M.copy()
+        for name, value in values.items():
+            if name in self.stiffness_parts:
+                K = K + value * self.stiffness_parts[name]
+            if name in self.mass_parts:
+                M = M + value * self.mass_parts[name]
+        return System(M=M, K=K, dofs=self.base.dofs, name=self.base.name)
+
+    def derivatives(self, values: Mapping[str, float], names: Sequence[str]) -> list[MatrixDerivative]:
+        zero = sp.csr_matrix(self.base.M.shape)
+        return [MatrixDerivative(self.stiffness_parts.get(n, zero), self.mass_parts.get(n, zero), n) for n in names]
+
+
+def _evaluate(model: Callable[[Mapping[str, float]], System], values: Mapping[str, float]) -> System:
+    system = model(dict(values))
+    if not isinstance(system, System):
+        raise UpdateError(f"the parametric model returned {type(system).__name__}, not a frfdd.System")
+    return system
+
+
+def matrix_derivatives(model: Callable[[Mapping[str, float]], System], values: Mapping[str, float],
+                       names: Sequence[str] | None = None, *, scheme: str = "central",
+                       rel_step: float = 1e-4) -> list[MatrixDerivative]:
+    """``∂K/∂θ`` and ``∂M/∂θ`` at ``values``: analytic if the model offers them, else finite differences.
+
+    Parameters
+    ----------
+    model
+        A parametric model.
+    values
+        All parameter values (name → value) at which to differentiate.
+    names
+        The parameters to differentiate for (default: all of ``values``).
+    scheme
+        ``"central"`` (error O(h²), two assemblies per parameter) or ``"forward"`` (one, as in
+        the paper's eqs 5–6).
+    rel_step
+        Step ``h = rel_step · |θ|`` (``rel_step`` itself when θ = 0).
+    """
+    names = list(values) if names is None else list(names)
+    derivatives = getattr(model, "derivatives", None)
+    if callable(derivatives):
+        return list(derivatives(values, names))
+    if scheme not in ("central", "forward"):
+        raise UpdateError(f"scheme must be 'central' or 'forward', got {scheme!r}")
+    base = dict(values)
+    centre = _evaluate(model, base) if scheme == "forward" else None
+    out = []
+    for name in names:
+        if name not in base:
+            raise UpdateError(f"cannot differentiate for {name!r}: not among the parameter values {sorted(base)}")
+        h = rel_step * abs(base[name]) if base[name] != 0 else rel_step
+        plus = _evaluate(model, {**base, name: base[name] + h})
+        if scheme == "central":
+            minus = _evaluate(model, {**base, name: base[name] - h})
+            out.append(MatrixDerivative((plus.K - minus.K) / (2 * h), (plus.M - minus.M) / (2 * h), name))
+        else:
+            out.append(MatrixDerivative((plus.K - centre.K) / h, (plus.M - centre.M) / h, name))
+    return out
