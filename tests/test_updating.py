@@ -198,3 +198,22 @@ def test_bad_input_is_refused_with_named_errors():
         penalty_update(lambda values: None, [Parameter("k1", 1.0)], nat)
     with pytest.raises(UpdateError, match="no target could be paired"):
         penalty_update(model, [Parameter(k, v) for k, v in CHAIN_TRUTH.items()], [FrequencyTarget(1e4)])
+
+
+def test_group_scaling_model_matches_assembly_with_factors():
+    """Analytic group parameters: K(θ) equals the assembly with the same element factors, exactly."""
+    from frfdd.structures import fte
+    from frfdd.updating import matrix_derivatives
+
+    truss = fte.build()
+    model = LinearMatrixModel.from_groups(truss, {"diagonals": "diagonal", "battens": "batten"})
+    values = {"diagonals": 0.8, "battens": 1.1}
+    factors = {eid: 0.8 for eid in truss.group("diagonal")} | {eid: 1.1 for eid in truss.group("batten")}
+    reference = truss.assemble(stiffness_factors=factors)
+    got = model(values)
+    assert abs(got.K - reference.K).max() <= 1e-9 * abs(reference.K).max()
+    assert abs(got.M - reference.M).max() == 0.0
+    exact = matrix_derivatives(model, values)
+    numeric = matrix_derivatives(lambda v: model(v), values, scheme="central")
+    for a, b in zip(exact, numeric):
+        assert abs(a.dK - b.dK).max() <= 1e-6 * abs(a.dK).max()

@@ -102,6 +102,33 @@ class LinearMatrixModel:
             if part.shape != base.M.shape:
                 raise UpdateError(f"LinearMatrixModel: part {name!r} has shape {part.shape}, system is {base.M.shape}")
 
+    @classmethod
+    def from_groups(cls, model, stiffness_groups: Mapping[str, str]) -> "LinearMatrixModel":
+        """Stiffness factors on tagged element groups of an :class:`frfdd.fe.Model`.
+
+        Parameter ``name`` multiplies the stiffness of the elements tagged ``stiffness_groups[name]``
+        (a factor, 1 = as modelled); masses stay as modelled.  Groups must not overlap.
+
+        Parameters
+        ----------
+        model
+            The finite-element model (anything with ``assemble(removed=...)`` and ``group(tag)``).
+        stiffness_groups
+            Parameter name → element tag.
+        """
+        full = model.assemble()
+        parts = {}
+        seen: set[int] = set()
+        for name, tag in stiffness_groups.items():
+            ids = model.group(tag)
+            if seen & set(ids):
+                raise UpdateError(f"LinearMatrixModel.from_groups: group {tag!r} of {name!r} overlaps another group")
+            seen.update(ids)
+            without = model.assemble(stiffness_factors={eid: 0.0 for eid in ids})
+            parts[name] = (full.K - without.K).tocsr()
+        rest = full.K - sum(parts.values())
+        return cls(System(M=full.M, K=rest, dofs=full.dofs, name=full.name), parts)
+
     @property
     def names(self) -> list[str]:
         return sorted(set(self.stiffness_parts) | set(self.mass_parts))
