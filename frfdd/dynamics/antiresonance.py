@@ -16,7 +16,10 @@ import numpy as np
 import scipy.linalg
 
 from frfdd.dofs import DofLike, format_dof, parse_dof
-from frfdd.dynamics.modes import RIGID_BODY_RTOL, modes as compute_modes
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from frfdd.dynamics.modes import modes as compute_modes
 from frfdd.system import System
 
 __all__ = ["Antiresonances", "AntiresonanceModes", "antiresonances", "antiresonance_modes", "COINCIDENCE_RTOL",
@@ -28,6 +31,26 @@ TWO_PI = 2.0 * np.pi
 COINCIDENCE_RTOL = 1e-7
 #: A transfer zero counts as real when |Im λ| ≤ REAL_RTOL · |λ|.
 REAL_RTOL = 1e-7
+#: A zero counts as 0 Hz when λ ≤ ZERO_RTOL · max(diag K)/max(diag M).
+ZERO_RTOL = 1e-12
+#: Couplings below this fraction of sqrt(|a_ii a_jj|) count as absent when finding decoupled sub-systems.
+COUPLING_RTOL = 1e-13
+
+
+def coupled_dofs(system: System, row: int) -> np.ndarray:
+    """Rows of the sub-system that ``row`` belongs to: DOFs coupled to it through K or M (ascending).
+
+    Structurally decoupled parts (the two bending planes of a straight beam, say) have exactly
+    zero FRFs between them, and their modes cancel against their zeros in every FRF.
+    """
+    pattern = abs(system.K) / max(abs(system.K).max(), 1e-300) + abs(system.M) / max(abs(system.M).max(), 1e-300)
+    pattern = sp.coo_matrix(pattern)
+    diag = np.maximum(pattern.diagonal(), 1e-300)
+    strong = pattern.data > COUPLING_RTOL * np.sqrt(diag[pattern.row] * diag[pattern.col])
+    graph = sp.csr_matrix((np.ones(np.count_nonzero(strong)), (pattern.row[strong], pattern.col[strong])),
+                          shape=pattern.shape)
+    _, labels = connected_components(graph, directed=False)
+    return np.flatnonzero(labels == labels[row])
 
 
 @dataclass(frozen=True)
@@ -51,7 +74,14 @@ class Antiresonances:
         for a driving point): they are not antiresonances.
     cancelled
         Zeros that coincide with natural frequencies (pole–zero cancellations), Hz; the FRF
-        shows neither a peak nor a dip there.
+        shows neither a peak nor a dip there.  Modes of sub-systems decoupled from the FRF's
+        DOFs are left out of the problem altogether.
+    n_reduced
+        Size of the reduced pencil solved: the DOFs coupled to the FRF's, less one.  Every one of
+        its eigenvalues is counted in exactly one of the fields above.
+    identically_zero
+        The output is decoupled from the input: the FRF is zero at every frequency and has
+        no antiresonances.
     n_outside
         Real positive zeros outside the band.
     """
@@ -67,6 +97,8 @@ class Antiresonances:
     n_infinite: int = 0
     cancelled: np.ndarray = field(default_factory=lambda: np.zeros(0))
     n_outside: int = 0
+    identically_zero: bool = False
+    n_reduced: int = 0
 
     @property
     def omega2(self) -> np.ndarray:
@@ -75,6 +107,8 @@ class Antiresonances:
 
     def summary(self) -> str:
         """One line: how many zeros of each kind."""
+        if self.identically_zero:
+            return f"H({self.output}, {self.input}): identically zero (output decoupled from input), no antiresonances"
         parts = [f"{self.freqs.size} antiresonances in {self.band[0]:g}–{self.band[1]:g} Hz"]
         for count, what in ((self.n_rigid, "at 0 Hz (rigid-body)"), (self.cancelled.size, "cancelled by poles"),
                             (self.n_complex, "complex"), (self.n_negative, "negative"),
@@ -95,7 +129,7 @@ class AntiresonanceModes:
     omega2
         Kept antiresonances as ω², rad²/s² (same order as ``zeros.freqs``).
     right, left
-        Right and left eigenvectors, ``(n_dof − 1, n_zeros)``: ``(K_pq − λ M_pq) x = 0``,
+        Right and left eigenvectors, ``(len(rows), n_zeros)``: ``(K_pq − λ M_pq) x = 0``,
         ``yᵀ (K_pq − λ M_pq) = 0``; for a driving point ``left = right`` and ``xᵀ M_pp x = 1``.
     rows, cols
         System rows and columns kept in the reduced pencil (row p and column q removed).
@@ -153,13 +187,24 @@ def _solve(system: System, output: DofLike, input: DofLike, fmin: float, fmax: f
     if not (fmin >= 0 and fmax > fmin):
         raise ValueError(f"antiresonances: band must satisfy 0 ≤ fmin < fmax, got ({fmin!r}, {fmax!r})")
     system.check_mass()
-    K, M = system.K.toarray(), system.M.toarray()
-    n = system.n_dof
-    rows = np.delete(np.arange(n), ip)
-    cols = np.delete(np.arange(n), iq)
-    kr, mr = K[np.ix_(rows, cols)], M[np.ix_(rows, cols)]
+    part = coupled_dofs(system, ip)
+    if iq not in part:
+        empty = np.zeros((system.n_dof - 1, 0))
+        summary = Antiresonances(freqs=np.zeros(0), output=format_dof(p), input=format_dof(q),
+                                 kind="driving point" if ip == iq else "transfer", band=(float(fmin), float(fmax)),
+                                 identically_zero=True)
+        return AntiresonanceModes(zeros=summary, omega2=np.zeros(0), right=empty, left=empty,
+                                  rows=np.delete(np.arange(system.n_dof), ip), cols=np.delete(np.arange(system.n_dof), iq))
+    K = system.K[part][:, part].toarray()
+    M = system.M[part][:, part].toarray()
+    n = part.size
+    local_p, local_q = int(np.searchsorted(part, ip)), int(np.searchsorted(part, iq))
+    local_rows = np.delete(np.arange(n), local_p)
+    local_cols = np.delete(np.arange(n), local_q)
+    rows, cols = part[local_rows], part[local_cols]
+    kr, mr = K[np.ix_(local_rows, local_cols)], M[np.ix_(local_rows, local_cols)]
     scale = np.abs(np.diag(K)).max() / np.abs(np.diag(M)).max()
-    zero_tol = RIGID_BODY_RTOL * scale
+    zero_tol = ZERO_RTOL * scale
     n_complex = n_infinite = 0
     if ip == iq:
         kind = "driving point"
@@ -189,7 +234,7 @@ def _solve(system: System, output: DofLike, input: DofLike, fmin: float, fmax: f
     rigid = np.abs(lam) <= zero_tol
     negative = lam < -zero_tol
     positive = ~rigid & ~negative
-    poles = compute_modes(system, method="dense").omega2
+    poles = compute_modes(System(M=M, K=K, dofs=[system.dofs[i] for i in part]), method="dense").omega2
     near = np.zeros(lam.size, dtype=bool)
     near[positive] = [np.min(np.abs(poles - z)) <= COINCIDENCE_RTOL * z for z in lam[positive]]
     zeros_hz = np.sqrt(np.where(positive, lam, 0.0)) / TWO_PI
@@ -206,6 +251,7 @@ def _solve(system: System, output: DofLike, input: DofLike, fmin: float, fmax: f
         n_infinite=n_infinite,
         cancelled=zeros_hz[positive & near],
         n_outside=int(np.count_nonzero(positive & ~near & ~kept)),
+        n_reduced=n - 1,
     )
     return AntiresonanceModes(zeros=summary, omega2=lam[kept], right=right[:, kept], left=left[:, kept],
                               rows=rows, cols=cols)

@@ -17,8 +17,9 @@ __all__ = ["Modes", "modes", "DENSE_LIMIT", "RIGID_BODY_RTOL"]
 #: Systems up to this many DOFs use the dense solver when ``method="auto"``.
 DENSE_LIMIT = 1500
 
-#: A mode is rigid-body when ω² ≤ RIGID_BODY_RTOL · max(diag K)/max(diag M) (rad²/s²).
-RIGID_BODY_RTOL = 1e-10
+#: A mode is rigid-body when ω² ≤ RIGID_BODY_RTOL · max(diag K)/max(diag M) (rad²/s²), ω² being
+#: the Rayleigh quotient of the computed shape (round-off leaves rigid modes near 1e-16 of that scale).
+RIGID_BODY_RTOL = 1e-14
 
 TWO_PI = 2.0 * np.pi
 
@@ -102,6 +103,9 @@ def _normalise(omega2: np.ndarray, shapes: np.ndarray, system: System, method: s
     omega2, shapes = omega2[order], shapes[:, order]
     generalized = np.einsum("ij,ij->j", shapes, system.M @ shapes)
     shapes = shapes / np.sqrt(generalized)
+    # The Rayleigh quotient of each computed shape is accurate mode by mode (the solver's
+    # eigenvalues carry an error of order eps·λ_max, large for the low modes of fine meshes).
+    omega2 = np.einsum("ij,ij->j", shapes, system.K @ shapes)
     peak = np.argmax(np.abs(shapes), axis=0)
     signs = np.sign(shapes[peak, np.arange(shapes.shape[1])])
     shapes = shapes * np.where(signs == 0, 1.0, signs)
@@ -196,6 +200,6 @@ def modes(system: System, n: int | None = None, fmax: float | None = None, *, me
     if method == "auto":
         few = n is not None and n < system.n_dof / 3
         method = "sparse" if system.n_dof > DENSE_LIMIT and (few or fmax is not None) else "dense"
-    if method == "sparse" and system.n_dof < 3:
-        method = "dense"
+    if method == "sparse" and (system.n_dof < 3 or (n is not None and n >= system.n_dof - 1)):
+        method = "dense"  # ARPACK finds at most n_dof − 1 eigenpairs
     return _dense(system, n, fmax) if method == "dense" else _sparse(system, n, fmax, sigma)

@@ -30,10 +30,11 @@ def _resolve_damping(system: System, damping: Damping | None) -> Damping | None:
 def _refuse_zero_hz(system: System, freqs: np.ndarray, modes: Modes | None) -> None:
     if not np.any(freqs == 0.0):
         return
-    lowest = modes if modes is not None else compute_modes(system, n=1)
+    lowest = modes if modes is not None else compute_modes(system, n=min(system.n_dof, 12))
     if lowest.n_rigid:
+        count = f"at least {lowest.n_rigid}" if lowest.n_rigid == lowest.n_modes < system.n_dof else lowest.n_rigid
         raise RigidBodyError(
-            f"an FRF at 0 Hz is undefined: the system has {lowest.n_rigid} rigid-body mode(s) "
+            f"an FRF at 0 Hz is undefined: the system has {count} rigid-body mode(s) "
             "(start the grid above 0 Hz or add supports)"
         )
 
@@ -61,7 +62,9 @@ def residual_flexibility(system: System, modes: Modes, inputs: Sequence[DofLike]
     shift = 0.0 if modes.n_rigid == 0 else 1e-8 * max(modes.omega2.max(), 1.0)
     k_shift = (system.K + shift * system.M).tocsc()
     if n <= DENSE_LIMIT:
-        x = scipy.linalg.solve(k_shift.toarray(), load, assume_a="sym")
+        # LU without a condition warning: K_σ is near-singular when rigid-body modes are shifted
+        # only slightly, but the load has no component along them.
+        x = scipy.linalg.lu_solve(scipy.linalg.lu_factor(k_shift.toarray(), check_finite=False), load)
     else:
         x = spla.splu(k_shift).solve(load)
     x -= phi @ (phi.T @ (system.M @ x))
