@@ -217,3 +217,19 @@ def test_group_scaling_model_matches_assembly_with_factors():
     numeric = matrix_derivatives(lambda v: model(v), values, scheme="central")
     for a, b in zip(exact, numeric):
         assert abs(a.dK - b.dK).max() <= 1e-6 * abs(a.dK).max()
+
+
+def test_targets_with_shapes_are_paired_by_mac_whatever_their_order():
+    """Measured shapes at three of five DOFs pair by MAC even when listed out of frequency order."""
+    from frfdd.updating import pair_frequency_targets
+
+    system = chain_model()(CHAIN_TRUTH)
+    modes = fd.modes(system)
+    measured_dofs = ["1:ux", "3:ux", "5:ux"]
+    order = [3, 0, 4, 1]
+    targets = [FrequencyTarget(modes.freqs[m] * 1.02, shape=modes.at(measured_dofs)[:, m], dofs=measured_dofs)
+               for m in order]
+    pairs, unpaired = pair_frequency_targets(targets, modes, mac_threshold=0.99)
+    assert unpaired == []
+    assert [(p.target, p.model, p.rule) for p in pairs] == [(t, m, "mac") for t, m in enumerate(order)]
+    assert all(p.mac == pytest.approx(1.0, abs=1e-12) for p in pairs)
