@@ -17,7 +17,6 @@ from scipy.optimize import brentq
 
 import frfdd as fd
 from frfdd.errors import UnknownDofError
-from frfdd.structures import beams
 
 TWO_PI = 2.0 * np.pi
 E, RHO = 210e9, 7850.0
@@ -87,16 +86,6 @@ def minimum_of_abs_h(system, output, input, f_zero, half_width=1e-4, n=401, eta=
     k = int(np.argmin(np.abs(h.data[:, 0, 0])))
     assert 0 < k < n - 1  # a true interior minimum
     return grid[k], grid[1] - grid[0]
-
-
-@pytest.fixture(scope="module")
-def cantilever():
-    return beams.cantilever().assemble()
-
-
-@pytest.fixture(scope="module")
-def free_free():
-    return beams.free_free().assemble()
 
 
 # --------------------------------------------------------------------------- beams, closed form

@@ -17,7 +17,6 @@ from frfdd.errors import (
     RigidBodyError,
     UnknownDofError,
 )
-from frfdd.structures import beams
 
 TWO_PI = 2.0 * np.pi
 E, RHO = 210e9, 7850.0
@@ -29,18 +28,8 @@ DOF_SET = ["20:uy", "20:uz", "10:uy", "15:rz", "20:ux", "20:rx", "7:uz"]
 
 
 @pytest.fixture(scope="module")
-def cantilever():
-    return beams.cantilever().assemble()
-
-
-@pytest.fixture(scope="module")
 def cantilever_modes(cantilever):
     return fd.modes(cantilever)
-
-
-@pytest.fixture(scope="module")
-def free_free():
-    return beams.free_free().assemble()
 
 
 @pytest.fixture(scope="module")
@@ -144,7 +133,6 @@ class TestResidualCompensation:
         assert e_without.min() > 1e-6  # truncation is visible without the residual …
         assert e_with.max() < 1e-5  # … and nearly gone with it
 
-    @pytest.mark.filterwarnings("ignore::scipy.linalg.LinAlgWarning")  # K + 1e-8 ω²_max M is near-singular
     def test_free_free_rigid_modes_kept(self, free_free):
         m = fd.modes(free_free, n=12)  # 6 rigid + 6 elastic
         assert m.n_rigid == 6

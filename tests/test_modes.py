@@ -97,16 +97,6 @@ def spaced_frame(fixed=True, nx=6, ny=5, nz=12, dx=0.5, dy=0.4, dz=0.3):
 
 
 @pytest.fixture(scope="module")
-def cantilever():
-    return beams.cantilever().assemble()
-
-
-@pytest.fixture(scope="module")
-def free_free():
-    return beams.free_free().assemble()
-
-
-@pytest.fixture(scope="module")
 def big_frame():
     system = spaced_frame()
     assert 1500 < system.n_dof <= 2100

@@ -28,6 +28,21 @@ __all__ = [
 ]
 
 
+_XY_BENDING = [1, 5, 7, 11]  # v1 θz1 v2 θz2
+_XZ_BENDING = [2, 4, 8, 10]  # w1 θy1 w2 θy2
+_XZ_SIGNS = np.outer([1.0, -1.0, 1.0, -1.0], [1.0, -1.0, 1.0, -1.0])  # θy = −dw/dx
+
+
+def _hermite_stiffness(L: float) -> np.ndarray:
+    return np.array([[12.0, 6 * L, -12.0, 6 * L], [6 * L, 4 * L * L, -6 * L, 2 * L * L],
+                     [-12.0, -6 * L, 12.0, -6 * L], [6 * L, 2 * L * L, -6 * L, 4 * L * L]]) / L**3
+
+
+def _hermite_mass(L: float) -> np.ndarray:
+    return np.array([[156.0, 22 * L, 54.0, -13 * L], [22 * L, 4 * L * L, 13 * L, -3 * L * L],
+                     [54.0, 13 * L, 156.0, -22 * L], [-13 * L, -3 * L * L, -22 * L, 4 * L * L]]) / 420.0
+
+
 def beam_local_stiffness(E: float, G: float, A: float, Iy: float, Iz: float, J: float, L: float) -> np.ndarray:
     """12×12 Euler–Bernoulli stiffness in local axes.
 
@@ -38,13 +53,9 @@ def beam_local_stiffness(E: float, G: float, A: float, Iy: float, Iz: float, J: 
     ea, gj = E * A / L, G * J / L
     k[np.ix_([0, 6], [0, 6])] = ea * np.array([[1.0, -1.0], [-1.0, 1.0]])
     k[np.ix_([3, 9], [3, 9])] = gj * np.array([[1.0, -1.0], [-1.0, 1.0]])
-    bz = E * Iz / L**3 * np.array(
-        [[12.0, 6 * L, -12.0, 6 * L], [6 * L, 4 * L * L, -6 * L, 2 * L * L],
-         [-12.0, -6 * L, 12.0, -6 * L], [6 * L, 2 * L * L, -6 * L, 4 * L * L]]
-    )
-    k[np.ix_([1, 5, 7, 11], [1, 5, 7, 11])] = bz
-    flip = np.array([1.0, -1.0, 1.0, -1.0])
-    k[np.ix_([2, 4, 8, 10], [2, 4, 8, 10])] = (E * Iy / (E * Iz)) * bz * np.outer(flip, flip)
+    bending = _hermite_stiffness(L)
+    k[np.ix_(_XY_BENDING, _XY_BENDING)] = E * Iz * bending
+    k[np.ix_(_XZ_BENDING, _XZ_BENDING)] = E * Iy * bending * _XZ_SIGNS
     return k
 
 
@@ -66,13 +77,9 @@ def beam_local_mass(rho: float, A: float, Ip: float, L: float, lumped: bool = Fa
     pair = np.array([[2.0, 1.0], [1.0, 2.0]]) / 6.0
     m[np.ix_([0, 6], [0, 6])] = mass * pair
     m[np.ix_([3, 9], [3, 9])] = rho * Ip * L * pair
-    bz = mass / 420.0 * np.array(
-        [[156.0, 22 * L, 54.0, -13 * L], [22 * L, 4 * L * L, 13 * L, -3 * L * L],
-         [54.0, 13 * L, 156.0, -22 * L], [-13 * L, -3 * L * L, -22 * L, 4 * L * L]]
-    )
-    m[np.ix_([1, 5, 7, 11], [1, 5, 7, 11])] = bz
-    flip = np.array([1.0, -1.0, 1.0, -1.0])
-    m[np.ix_([2, 4, 8, 10], [2, 4, 8, 10])] = bz * np.outer(flip, flip)
+    bending = mass * _hermite_mass(L)
+    m[np.ix_(_XY_BENDING, _XY_BENDING)] = bending
+    m[np.ix_(_XZ_BENDING, _XZ_BENDING)] = bending * _XZ_SIGNS
     return m
 
 

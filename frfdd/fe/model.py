@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from frfdd.dofs import COMPONENTS, Dof, DofIndex, component_index
+from frfdd.dofs import COMPONENTS, Dof, DofIndex
 from frfdd.errors import GeometryError, ModelError, RigidLinkError, UnconnectedNodeError, UnknownNodeError
 from frfdd.fe.elements import Beam, Element, PointMass, Rod, Spring
 from frfdd.fe.geometry import rigid_offset
@@ -85,6 +85,7 @@ class Model:
         self._links: dict[int, RigidLink] = {}
         self._fixed: dict[int, set[str]] = {}
         self._next_id = 0
+        self._constraint_cache: tuple | None = None  # reset by every change of nodes, links or supports
 
     # ------------------------------------------------------------------ nodes
     def add_node(self, node: int, xyz: Sequence[float]) -> int:
@@ -98,6 +99,7 @@ class Model:
         if xyz_arr.shape != (3,) or not np.all(np.isfinite(xyz_arr)):
             raise GeometryError(f"node {node}: coordinates must be three finite numbers (m), got {xyz!r}")
         self._coords[node] = xyz_arr
+        self._constraint_cache = None
         return node
 
     def coords(self, node: int) -> np.ndarray:
@@ -200,6 +202,7 @@ class Model:
                 "a slave's DOFs are eliminated through its master, so support the master instead"
             )
         self._links[slave] = RigidLink(slave, master)
+        self._constraint_cache = None
 
     def fix(self, node: int, components: str | Iterable[str] = "all") -> None:
         """Fix (support) DOFs of a node: ``"all"``, one component or several (``"ux uy"``)."""
@@ -212,6 +215,7 @@ class Model:
         if node in self._links:
             raise RigidLinkError(f"node {node} is a slave of node {self._links[node].master}; fix the master instead")
         self._fixed.setdefault(node, set()).update(comps)
+        self._constraint_cache = None
 
     # ---------------------------------------------------------- assembly
     def _check_connected(self) -> None:
@@ -241,6 +245,11 @@ class Model:
 
     def constraint_map(self) -> tuple[sp.csr_matrix, DofIndex, dict[int, int]]:
         """Sparse map ``T`` (node DOFs → system DOFs), the system DOFs, and node → first node-DOF row."""
+        if self._constraint_cache is None:
+            self._constraint_cache = self._build_constraint_map()
+        return self._constraint_cache
+
+    def _build_constraint_map(self) -> tuple[sp.csr_matrix, DofIndex, dict[int, int]]:
         dofs = self.system_dofs()
         node_row = {node: 6 * i for i, node in enumerate(self.nodes)}
         rows, cols, vals = [], [], []

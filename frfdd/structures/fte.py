@@ -15,8 +15,8 @@ joint masses on the masters.  The 32 masters of levels 1–8 carry all 192 DOFs.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
-from dataclasses import asdict, dataclass, field, fields, replace
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 

@@ -107,8 +107,7 @@ def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = No
     as_built = fte.build(settings.as_built, base=settings.base, diagonal_modulus_factors=scatter).assemble()
     built_modes = modes(as_built)
     common = [d for d in initial.dofs if d in as_built.dofs]
-    band = lambda m: m.select((m.freqs >= settings.fmin) & (m.freqs <= settings.fmax))  # noqa: E731
-    a, b = band(initial_modes), band(built_modes)
+    a, b = (m.select((m.freqs >= settings.fmin) & (m.freqs <= settings.fmax)) for m in (initial_modes, built_modes))
     pairing = pair_modes(a.at(common), b.at(common), threshold=0.7)
     mode_rows = [{"initial_mode": i + 1, "initial_hz": float(a.freqs[i]), "as_built_mode": j + 1,
                   "as_built_hz": float(b.freqs[j]), "mac": float(v)} for (i, j), v in zip(pairing.pairs, pairing.mac)]
@@ -139,8 +138,7 @@ def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = No
     from frfdd.plot import plot_frf_overlay
 
     for output, input in fte.DRIVING_POINTS:
-        z_init, z_built = zeros.get(output, (None, None)) if input == fte.INPUTS[0] else (None, None)
-        markers = {} if z_built is None else {"as-built antiresonances": z_built.freqs}
+        markers = {"as-built antiresonances": zeros[output][1].freqs} if input == fte.INPUTS[0] else {}
         plot_frf_overlay({"as-built (noise-free)": H_built, "initial model": H_initial}, output, input,
                          out / f"frf_{output.replace(':', '')}_{input.replace(':', '')}.png", markers=markers,
                          title=f"Truss accelerance H({output}, {input})")

@@ -11,7 +11,7 @@ import numpy as np
 from frfdd.dofs import DofIndex, DofLike, format_dof
 from frfdd.updating.parameters import UpdateError
 
-__all__ = ["FrequencyTarget", "AntiresonanceTarget"]
+__all__ = ["FrequencyTarget", "AntiresonanceTarget", "frequency_targets", "antiresonance_targets"]
 
 
 def _check_freq(kind: str, freq: float, std: float) -> None:
@@ -104,5 +104,3 @@ def antiresonance_targets(freqs: Sequence[float], output: DofLike, input: DofLik
     """Targets from a list of antiresonances (Hz) of one FRF."""
     return [AntiresonanceTarget(float(f), format_dof(output), format_dof(input), std) for f in freqs]
 
-
-__all__ += ["frequency_targets", "antiresonance_targets"]
