@@ -231,3 +231,17 @@ def test_targets_with_shapes_are_paired_by_mac_whatever_their_order():
     assert unpaired == []
     assert [(p.target, p.model, p.rule) for p in pairs] == [(t, m, "mac") for t, m in enumerate(order)]
     assert all(p.mac == pytest.approx(1.0, abs=1e-12) for p in pairs)
+
+
+def test_track_pairs_follows_vectors_not_frequency_order():
+    """Two modes that swap order between iterations stay with their targets."""
+    from frfdd.updating import track_pairs
+
+    old = {0: np.array([1.0, 0.1, 0.0]), 1: np.array([0.0, 1.0, 0.2])}
+    # in the new model the second shape has become the lower frequency
+    new_vectors = np.column_stack([[0.05, 1.0, 0.25], [1.0, 0.12, 0.0], [0.0, 0.0, 1.0]])
+    new_freqs = np.array([10.1, 10.3, 30.0])
+    tracked = track_pairs(old, new_vectors, new_freqs, {0: 10.0, 1: 10.4})
+    assert {t: m for t, (m, _) in tracked.items()} == {0: 1, 1: 0}
+    # a partner that drifted out of the frequency tolerance is not followed
+    assert track_pairs(old, new_vectors, np.array([10.1, 20.0, 30.0]), {0: 10.0, 1: 10.4}, rel_tol=0.1) == {1: (0, pytest.approx(tracked[1][1]))}

@@ -107,6 +107,9 @@ class _Base:
     def label(self) -> str:
         return f"{type(self).__name__} {self.name!r}" if self.name else type(self).__name__
 
+    def check(self, coords: Mapping[int, np.ndarray]) -> None:
+        """Raise on geometry that makes the element undefined (called when it is added)."""
+
 
 @dataclass(frozen=True)
 class Beam(_Base):
@@ -163,6 +166,9 @@ class Beam(_Base):
             )
         return axis / length, length, flexible
 
+    def check(self, coords: Mapping[int, np.ndarray]) -> None:
+        self.transformation(coords)
+
     def transformation(self, coords: Mapping[int, np.ndarray]) -> np.ndarray:
         """12×12 map from the two nodes' global DOFs to the element's local end DOFs."""
         e, _, _ = self.geometry(coords)
@@ -216,6 +222,10 @@ class Rod(_Base):
     @property
     def nodes(self) -> tuple[int, int]:
         return (self.n1, self.n2)
+
+    def check(self, coords: Mapping[int, np.ndarray]) -> None:
+        if np.linalg.norm(coords[self.n2] - coords[self.n1]) <= 1e-12:
+            raise GeometryError(f"{self.label} between nodes {self.n1} and {self.n2} has zero length")
 
     def matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         axis = coords[self.n2] - coords[self.n1]

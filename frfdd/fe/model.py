@@ -124,8 +124,8 @@ class Model:
         if element.name:
             if element.name in self._names:
                 raise ModelError(f"element name {element.name!r} is already used by element {self._names[element.name]}")
-        # Geometry checks (zero length, arms) happen now, not at assembly time.
-        element.matrices(self._coords)
+        # Geometry checks (zero length, arms, reference vector) happen now, not at assembly time.
+        element.check(self._coords)
         eid = self._next_id
         self._next_id += 1
         self._elements[eid] = element

@@ -3,7 +3,7 @@
 Knows nothing of element types: a model is any callable ``{name: value} → System``.
 """
 
-from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets
+from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets, track_pairs
 from frfdd.updating.parameters import LinearMatrixModel, Parameter, ParametricModel, UpdateError, matrix_derivatives
 from frfdd.updating.penalty import CloseEigenvalueWarning, UpdateResult, penalty_update
 from frfdd.updating.targets import AntiresonanceTarget, FrequencyTarget, antiresonance_targets, frequency_targets
@@ -21,6 +21,7 @@ __all__ = [
     "Pair",
     "pair_frequency_targets",
     "pair_antiresonance_targets",
+    "track_pairs",
     "penalty_update",
     "UpdateResult",
     "CloseEigenvalueWarning",

@@ -12,7 +12,7 @@ from frfdd.dynamics.mac import mac
 from frfdd.dynamics.modes import Modes
 from frfdd.updating.targets import AntiresonanceTarget, FrequencyTarget
 
-__all__ = ["Pair", "pair_frequency_targets", "pair_antiresonance_targets"]
+__all__ = ["Pair", "pair_frequency_targets", "pair_antiresonance_targets", "track_pairs"]
 
 
 @dataclass(frozen=True)
@@ -148,3 +148,40 @@ def pair_antiresonance_targets(targets: Sequence[AntiresonanceTarget], model_zer
         unpaired += [indices[a] for a in range(len(indices)) if a not in done]
     pairs.sort(key=lambda p: p.target)
     return pairs, sorted(unpaired)
+
+
+def track_pairs(previous: Mapping[int, np.ndarray], vectors: np.ndarray, freqs: np.ndarray,
+                target_freqs: Mapping[int, float], *, rel_tol: float = 0.15,
+                threshold: float = 0.5) -> dict[int, tuple[int, float]]:
+    """Follow paired model quantities from one model to the next by their vectors.
+
+    Parameters
+    ----------
+    previous
+        Target index → the vector (mode shape or antiresonance eigenvector) of its partner in
+        the previous model.
+    vectors, freqs
+        Candidates in the new model: vectors as columns, frequencies in Hz.
+    target_freqs
+        Target index → measured frequency, Hz (a tracked pair must stay within ``rel_tol``).
+    threshold
+        Least MAC between old and new vector.
+
+    Returns
+    -------
+    dict
+        Target index → (candidate index, MAC) for the targets that could be followed; the
+        assignment is one-to-one and maximises the total MAC.
+    """
+    targets = list(previous)
+    if not targets or vectors.shape[1] == 0:
+        return {}
+    old = np.column_stack([previous[t] for t in targets])
+    matrix = mac(old, vectors)
+    rows, cols = linear_sum_assignment(-matrix)
+    out = {}
+    for a, b in zip(rows, cols):
+        t = targets[a]
+        if matrix[a, b] >= threshold and abs(freqs[b] / target_freqs[t] - 1.0) <= rel_tol:
+            out[t] = (int(b), float(matrix[a, b]))
+    return out

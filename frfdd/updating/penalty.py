@@ -24,7 +24,7 @@ from frfdd.dynamics.antiresonance import antiresonance_modes
 from frfdd.dynamics.modes import DENSE_LIMIT, modes as compute_modes
 from frfdd.sensitivity import antiresonance_sensitivities, close_eigenvalue_groups, eigenvalue_sensitivities
 from frfdd.system import System
-from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets
+from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets, track_pairs
 from frfdd.updating.parameters import Parameter, UpdateError, matrix_derivatives
 from frfdd.updating.targets import AntiresonanceTarget, FrequencyTarget
 
@@ -113,9 +113,23 @@ class _State:
     sigma: np.ndarray
     S: np.ndarray
     notes: list[str]
+    vectors: dict
 
 
-def _evaluate(model, values, parameters, freq_targets, zero_targets, options) -> _State:
+def _merge(tracked: dict[int, tuple[int, float]], rule_pairs: list[Pair], kind: str, freqs: np.ndarray,
+           target_freqs: dict[int, float], frf=None) -> tuple[list[Pair], set[int]]:
+    """Tracked pairs first; rule pairs for the targets that could not be tracked, if their partner is free."""
+    pairs = [Pair(kind, t, m, target_freqs[t], float(freqs[m]), "track", value, frf) for t, (m, value) in tracked.items()]
+    taken = {m for m, _ in tracked.values()}
+    for pair in rule_pairs:
+        if pair.target not in tracked and pair.model not in taken:
+            pairs.append(pair)
+            taken.add(pair.model)
+    paired = {p.target for p in pairs}
+    return sorted(pairs, key=lambda p: p.target), paired
+
+
+def _evaluate(model, values, parameters, freq_targets, zero_targets, options, previous) -> _State:
     system = model(dict(values))
     if not isinstance(system, System):
         raise UpdateError(f"the parametric model returned {type(system).__name__}, not a frfdd.System")
@@ -125,14 +139,32 @@ def _evaluate(model, values, parameters, freq_targets, zero_targets, options) ->
     else:
         modes = compute_modes(system, n=min(system.n_dof - 1, len(freq_targets) + 12))
     elastic = modes.elastic()
-    nat_pairs, nat_unpaired = pair_frequency_targets(freq_targets, modes, rel_tol=options["pair_tol"],
-                                                     mac_threshold=options["mac_threshold"])
+    tracking = previous is not None and options["track"]
+    nat_pairs, _ = pair_frequency_targets(freq_targets, modes, rel_tol=options["pair_tol"],
+                                          mac_threshold=options["mac_threshold"])
+    if tracking:
+        nat_freqs = {t: target.freq for t, target in enumerate(freq_targets)}
+        tracked = track_pairs(previous["natural"], elastic.shapes, elastic.freqs, nat_freqs,
+                              rel_tol=options["pair_tol"], threshold=options["track_threshold"])
+        nat_pairs, _ = _merge(tracked, nat_pairs, "natural", elastic.freqs, nat_freqs)
+    nat_unpaired = sorted(set(range(len(freq_targets))) - {p.target for p in nat_pairs})
     zero_modes = {}
     for key in sorted({t.frf for t in zero_targets}):
         zero_modes[key] = antiresonance_modes(system, key[0], key[1], 0.0, top * (1.0 + options["pair_tol"]) * 1.5)
-    zero_pairs, zero_unpaired = pair_antiresonance_targets(
+    zero_pairs, _ = pair_antiresonance_targets(
         zero_targets, {k: v.zeros.freqs for k, v in zero_modes.items()}, rel_tol=options["pair_tol"],
         rule=options["antiresonance_pairing"])
+    if tracking:
+        merged = []
+        zero_freqs = {t: target.freq for t, target in enumerate(zero_targets)}
+        for key, zm in zero_modes.items():
+            prev = {t: v for t, v in previous["zero"].items() if zero_targets[t].frf == key}
+            tracked = track_pairs(prev, zm.right, zm.zeros.freqs, zero_freqs, rel_tol=options["pair_tol"],
+                                  threshold=options["track_threshold"])
+            rule = [p for p in zero_pairs if p.frf == key]
+            merged += _merge(tracked, rule, "antiresonance", zm.zeros.freqs, zero_freqs, key)[0]
+        zero_pairs = sorted(merged, key=lambda p: p.target)
+    zero_unpaired = sorted(set(range(len(zero_targets))) - {p.target for p in zero_pairs})
     names = [p.name for p in parameters]
     derivatives = matrix_derivatives(model, values, names, scheme=options["scheme"], rel_step=options["rel_step"])
     theta0 = np.array([p.initial for p in parameters])
@@ -170,7 +202,10 @@ def _evaluate(model, values, parameters, freq_targets, zero_targets, options) ->
     unpaired = [f"natural {freq_targets[t].freq:.4f} Hz" for t in nat_unpaired]
     unpaired += [f"antiresonance {zero_targets[t].freq:.4f} Hz of H({zero_targets[t].output}, {zero_targets[t].input})"
                  for t in zero_unpaired]
-    return _State(system, nat_pairs + zero_pairs_ordered, unpaired, np.array(residual), np.array(sigma), np.vstack(rows), notes)
+    vectors = {"natural": {p.target: elastic.shapes[:, p.model] for p in nat_pairs},
+               "zero": {p.target: zero_modes[p.frf].right[:, p.model] for p in zero_pairs}}
+    return _State(system, nat_pairs + zero_pairs_ordered, unpaired, np.array(residual), np.array(sigma),
+                  np.vstack(rows), notes, vectors)
 
 
 def penalty_update(model: Callable[[Mapping[str, float]], System], parameters: Sequence[Parameter],
@@ -178,7 +213,8 @@ def penalty_update(model: Callable[[Mapping[str, float]], System], parameters: S
                    antiresonance_targets: Sequence[AntiresonanceTarget] = (), *,
                    parameter_weight_scale: float = 1.0, tol: float = 1e-3, max_iter: int = 30,
                    scheme: str = "central", rel_step: float = 1e-4, pair_tol: float = 0.15,
-                   mac_threshold: float = 0.8, antiresonance_pairing: str = "nearest", close_rtol: float = 1e-3,
+                   mac_threshold: float = 0.8, antiresonance_pairing: str = "nearest", track: bool = True,
+                   track_threshold: float = 0.5, close_rtol: float = 1e-3,
                    max_step: float | None = None, fixed: Mapping[str, float] | None = None,
                    progress: Callable[[str], None] | None = None) -> UpdateResult:
     """Update parameters to measured natural and antiresonant frequencies by the penalty method.
@@ -204,7 +240,13 @@ def penalty_update(model: Callable[[Mapping[str, float]], System], parameters: S
     mac_threshold
         For targets with shapes.
     antiresonance_pairing
-        ``"nearest"`` (default) or ``"order"`` within each FRF.
+        ``"nearest"`` (default) or ``"order"`` within each FRF, at the first iteration and for
+        targets that cannot be tracked.
+    track, track_threshold
+        After the first iteration, follow each paired mode and antiresonance to the new model by
+        the MAC of its (mode or reduced-pencil) eigenvector with the previous one (at least
+        ``track_threshold``), so pairs do not swap as the parameters move; targets that cannot be
+        followed are paired afresh by the rules.
     close_rtol
         Relative gap under which paired eigenvalues are reported as close (a warning).
     max_step
@@ -229,7 +271,8 @@ def penalty_update(model: Callable[[Mapping[str, float]], System], parameters: S
     if not (parameter_weight_scale > 0):
         raise UpdateError(f"parameter_weight_scale must be positive, got {parameter_weight_scale!r}")
     options = dict(scheme=scheme, rel_step=rel_step, pair_tol=pair_tol, mac_threshold=mac_threshold,
-                   antiresonance_pairing=antiresonance_pairing, close_rtol=close_rtol)
+                   antiresonance_pairing=antiresonance_pairing, close_rtol=close_rtol, track=track,
+                   track_threshold=track_threshold)
     started = time.perf_counter()
     theta0 = np.array([p.initial for p in parameters])
     lower = np.array([p.lower for p in parameters])
@@ -241,9 +284,12 @@ def penalty_update(model: Callable[[Mapping[str, float]], System], parameters: S
     notes: list[str] = []
     converged = False
     iterations = 0
+    previous = None
     while True:
         values = {**fixed, **dict(zip(names, theta.tolist()))}
-        state = _evaluate(model, values, parameters, list(frequency_targets), list(antiresonance_targets), options)
+        state = _evaluate(model, values, parameters, list(frequency_targets), list(antiresonance_targets), options,
+                          previous)
+        previous = state.vectors
         for note in state.notes:
             if note not in notes:
                 notes.append(note)
