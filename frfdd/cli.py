@@ -23,8 +23,53 @@ def _build_parser() -> argparse.ArgumentParser:
     studies = study.add_subparsers(dest="study", metavar="STUDY")
     fte = studies.add_parser("fte", help="the 6-m truss study (what is built so far; see its report)")
     fte.add_argument("--output", "-o", default="frfdd-output/fte", help="output folder (default: %(default)s)")
+    _add_rig_options(fte)
+    update = studies.add_parser("fte-update", help="the truss updating study (Tables 1–2 of the paper)")
+    update.add_argument("--output", "-o", default="frfdd-output/fte-update", help="output folder (default: %(default)s)")
+    _add_rig_options(update)
     commands.add_parser("info", help="print the version and the available commands")
     return parser
+
+
+def _add_rig_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seed", type=int, default=None, help="seed of the measured set (default 1)")
+    parser.add_argument("--noise", type=float, default=None, help="sensor noise ratio ε (default 0.01)")
+    parser.add_argument("--n-avg", type=int, default=None, help="blocks per H1 estimate (default 20)")
+    parser.add_argument("--as-built", action="append", default=[], metavar="NAME=VALUE",
+                        help="an as-built (truth) parameter in SI units, e.g. E_L=55e9 (repeatable)")
+    parser.add_argument("--clamped-base", action="store_true", help="no flexible base in the as-built structure")
+
+
+def _update_settings(args: argparse.Namespace):
+    from frfdd.studies.fte_update import UpdateStudySettings
+    from frfdd.structures import fte
+
+    rig = UpdateStudySettings().rig
+    changes: dict = {}
+    if args.noise is not None:
+        changes["noise"] = args.noise
+    if args.n_avg is not None:
+        changes["n_avg"] = args.n_avg
+    if args.clamped_base:
+        changes["base"] = None
+    values = {}
+    for item in args.as_built:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"frfdd: --as-built takes NAME=VALUE, got {item!r}")
+        try:
+            values[name.strip()] = float(value)
+        except ValueError:
+            raise SystemExit(f"frfdd: --as-built {name}: {value!r} is not a number") from None
+    if values:
+        try:
+            changes["as_built"] = fte.AS_BUILT.with_values(**values)
+        except ValueError as error:
+            raise SystemExit(f"frfdd: --as-built: {error}") from None
+    settings = UpdateStudySettings(rig=rig.with_values(**changes))
+    if args.seed is not None:
+        settings = settings.with_values(seed=args.seed)
+    return settings
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -34,13 +79,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command in (None, "info"):
         print(f"frfdd {_version()}")
         print("commands:")
-        print("  frfdd study fte [--output DIR]   the truss study (stages built so far)")
+        print("  frfdd study fte [--output DIR] [--seed N] [--noise EPS] [--as-built NAME=VALUE ...]")
+        print("        the truss study (stages built so far)")
+        print("  frfdd study fte-update [same options]   the truss updating study (Tables 1-2)")
         return 0
     if args.command == "study":
+        say = lambda msg: print(msg, flush=True)  # noqa: E731
         if args.study == "fte":
             from frfdd.studies.fte import FteStudySettings, run_fte_study
 
-            run_fte_study(args.output, FteStudySettings(), progress=lambda msg: print(msg, flush=True))
+            run_fte_study(args.output, FteStudySettings(update=_update_settings(args)), progress=say)
+            return 0
+        if args.study == "fte-update":
+            from frfdd.studies.fte_update import run_update_study
+
+            run_update_study(args.output, _update_settings(args), progress=say)
+            print(f"report in {args.output}/update_report.md")
             return 0
         parser.parse_args(["study", "--help"])
     return 2

@@ -9,7 +9,9 @@ import pytest
 
 from frfdd.cli import main
 from frfdd.dynamics import FRF
-from frfdd.studies.fte import frf_cost, member_scatter
+from frfdd.studies.fte_update import frf_cost
+from frfdd.structures.fte_rig import member_scatter
+from frfdd.structures import fte
 from frfdd.errors import FrequencyGridError
 
 
@@ -42,15 +44,59 @@ def test_member_scatter_follows_the_spec_draw():
     assert factors["D8F3"] == pytest.approx(1 + 0.03 * z[31], rel=1e-15)
 
 
-def test_study_fte_writes_report_tables_and_plots(tmp_path, capsys):
-    assert main(["study", "fte", "--output", str(tmp_path)]) == 0
+@pytest.fixture(scope="module")
+def fte_study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fte")
+    assert main(["study", "fte", "--output", str(out)]) == 0
+    return out
+
+
+def test_study_fte_writes_report_tables_and_plots(fte_study):
     for name in ("report.md", "spec_check.csv", "spec_check.md", "modes.csv", "antiresonances.csv",
-                 "frf_81ux_81ux.png", "frf_82uy_82uy.png", "summary.json"):
-        assert (tmp_path / name).is_file(), name
-    summary = json.loads((tmp_path / "summary.json").read_text())
+                 "frf_81ux_81ux.png", "frf_82uy_82uy.png", "summary.json", "table1_parameters.csv",
+                 "table1_parameters.md", "table2_frf_cost.csv", "table2_frf_cost.md", "update_report.md",
+                 "identified_modes.csv", "identified_antiresonances.csv", "pairs_ar.csv", "update_frf_41ux.png"):
+        assert (fte_study / name).is_file(), name
+    summary = json.loads((fte_study / "summary.json").read_text())
     assert summary["spec_max_abs_diff_pct"] < 0.01
     assert summary["n_modes_in_band"] == {"initial": 11, "as_built": 11, "paired": 11}
-    assert summary["frf_cost_initial_vs_as_built"]["input1"] > 0
-    report = (tmp_path / "report.md").read_text()
+    report = (fte_study / "report.md").read_text()
     assert "not built yet" in report and "detection" in report
-    assert "[4/4]" in capsys.readouterr().out
+
+
+def test_both_updates_beat_the_initial_model_on_used_and_held_out_data(fte_study):
+    update = json.loads((fte_study / "summary.json").read_text())["update"]
+    assert update["ar"]["converged"] and update["non_ar"]["converged"]
+    assert update["n_identified_modes"] == 11 and update["n_antiresonance_targets"] >= 15
+    costs = update["costs"]
+    columns = [c for c in costs["initial"] if c != "paper_input1"]
+    assert "input2_held_out" in columns and sum(c.endswith("_held_out") for c in columns) == 4
+    for model in ("non-AR", "AR"):
+        for column in columns:
+            assert costs[model][column] < costs["initial"][column], (model, column)
+    # the antiresonant update fits the data it used better than the frequency-only one
+    assert costs["AR"]["input1_used"] < costs["non-AR"]["input1_used"]
+    assert "Lowest cost per column" in (fte_study / "update_report.md").read_text()
+
+
+def test_update_study_runs_with_other_as_built_values_and_noise(tmp_path, capsys):
+    args = ["study", "fte-update", "--output", str(tmp_path), "--as-built", "E_L=58e9", "--as-built", "d_TP=0.08",
+            "--noise", "0.02", "--seed", "5"]
+    assert main(args) == 0
+    summary = json.loads((tmp_path / "update_summary.json").read_text())
+    assert summary["settings"]["rig"]["noise"] == 0.02
+    assert summary["settings"]["rig"]["as_built"]["E_L"] == 58e9
+    assert summary["settings"]["rig"]["as_built"]["d_TP"] == 0.08
+    assert summary["measured_seed"][0] == 5
+    costs = summary["costs"]
+    assert costs["AR"]["input1_used"] < costs["initial"]["input1_used"]
+    # E_L is well identified by the natural frequencies: it moves from 70 GPa toward the truth
+    assert abs(summary["ar"]["values"]["E_L"] - 58e9) < abs(fte.INITIAL.E_L - 58e9)
+    assert "[update 5/5]" in capsys.readouterr().out
+
+
+def test_bad_as_built_option_is_refused():
+    with pytest.raises(SystemExit, match="E_X"):
+        main(["study", "fte-update", "--as-built", "E_X=1"])
+    with pytest.raises(SystemExit, match="NAME=VALUE"):
+        main(["study", "fte-update", "--as-built", "E_L"])

@@ -11,7 +11,9 @@ __all__ = ["write_table", "markdown_table"]
 
 def _text(value, digits: int) -> str:
     if isinstance(value, float):
-        return f"{value:.{digits}f}" if abs(value) < 1e6 else f"{value:.{digits}e}"
+        if value != 0.0 and not 1e-3 <= abs(value) < 1e6:
+            return f"{value:.{digits}e}"
+        return f"{value:.{digits}f}"
     return str(value)
 
 

@@ -57,8 +57,9 @@ def pair_frequency_targets(targets: Sequence[FrequencyTarget], modes: Modes, *, 
     """Pair natural-frequency targets with elastic modes.
 
     Targets with ``mode`` set take that mode; targets with a shape are paired by MAC
-    (optimal one-to-one, MAC ≥ ``mac_threshold``); the rest by order among the modes
-    still free, provided the frequencies agree within ``rel_tol``.
+    (optimal one-to-one, MAC ≥ ``mac_threshold``, among modes within ``rel_tol`` in frequency);
+    the rest — and shaped targets that found no MAC partner — by order among the modes still
+    free, provided the frequencies agree within ``rel_tol``.
 
     Returns
     -------
@@ -85,6 +86,8 @@ def pair_frequency_targets(targets: Sequence[FrequencyTarget], modes: Modes, *, 
         for a, t in enumerate(shaped):
             target = targets[t]
             matrix[a] = mac(target.shape, elastic.at(list(target.dofs))[:, free]).ravel()
+            far = np.abs(freqs[free] / target.freq - 1.0) > rel_tol
+            matrix[a, far] = 0.0  # a shape match far away in frequency is no pair
         rows, cols = linear_sum_assignment(-matrix)
         done = set()
         for a, b in zip(rows, cols):
@@ -93,9 +96,13 @@ def pair_frequency_targets(targets: Sequence[FrequencyTarget], modes: Modes, *, 
                 pairs.append(Pair("natural", t, m, targets[t].freq, float(freqs[m]), "mac", float(matrix[a, b])))
                 taken.add(m)
                 done.add(a)
-        unpaired += [shaped[a] for a in range(len(shaped)) if a not in done]
-    ordered = sorted((t for t, target in enumerate(targets) if target.mode is None and target.shape is None),
-                     key=lambda t: targets[t].freq)
+        mac_failed = [shaped[a] for a in range(len(shaped)) if a not in done]
+    else:
+        mac_failed = []
+    # Targets without shapes, and shaped ones whose MAC found no partner (e.g. a near-degenerate
+    # pair whose model shapes are arbitrary mixes), are paired by order among the free modes.
+    ordered = sorted([t for t, target in enumerate(targets) if target.mode is None and target.shape is None]
+                     + mac_failed, key=lambda t: targets[t].freq)
     free = [m for m in range(freqs.size) if m not in taken]
     for k, t in enumerate(ordered):
         if k < len(free) and abs(freqs[free[k]] / targets[t].freq - 1.0) <= rel_tol:

@@ -1,0 +1,26 @@
+"""Measured data: containers, the simulated test (H1 with noise), and extraction of modes and antiresonances.
+
+Knows nothing of updating or catalogues.
+"""
+
+from frfdd.measure.data import MeasuredFRF
+from frfdd.measure.estimation import complex_normal, h1_estimate, noise_levels
+from frfdd.measure.extraction import (
+    IdentifiedAntiresonance,
+    IdentifiedMode,
+    cmif_peaks,
+    identify_antiresonances,
+    identify_modes,
+)
+
+__all__ = [
+    "MeasuredFRF",
+    "h1_estimate",
+    "noise_levels",
+    "complex_normal",
+    "IdentifiedMode",
+    "IdentifiedAntiresonance",
+    "identify_modes",
+    "identify_antiresonances",
+    "cmif_peaks",
+]

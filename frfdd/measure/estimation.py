@@ -1,0 +1,72 @@
+"""Simulated measurement: random multi-input excitation, sensor noise, H1 estimation."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["h1_estimate", "noise_levels", "complex_normal"]
+
+
+def complex_normal(rng: np.random.Generator, shape, std=1.0) -> np.ndarray:
+    """Circular complex Gaussian samples with ``E|z|² = std²`` (std broadcast over the last axes)."""
+    scale = np.asarray(std, dtype=float) / np.sqrt(2.0)
+    return (rng.standard_normal(shape) + 1j * rng.standard_normal(shape)) * scale
+
+
+def noise_levels(H: np.ndarray, ratio: float) -> np.ndarray:
+    """Noise std per output channel: ``ratio · RMS over lines of |H_c F|`` for unit-variance inputs.
+
+    With independent unit-variance force spectra, ``E|H_c F|² = Σ_i |H_ci|²``, so the level is
+    ``ratio · sqrt(mean_lines Σ_i |H_ci|²)``.
+
+    Parameters
+    ----------
+    H
+        Reference FRFs ``(n_freq, n_out, n_in)`` (the undamaged structure).
+    ratio
+        Noise-to-signal ratio ε.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_out,)``, in the unit of the response.
+    """
+    return ratio * np.sqrt(np.mean(np.sum(np.abs(H) ** 2, axis=2), axis=0))
+
+
+def h1_estimate(H: np.ndarray, n_avg: int, noise_std: np.ndarray, rng: np.random.Generator
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The multi-input H1 estimate ``S_YF S_FF⁻¹`` from ``n_avg`` blocks of random excitation.
+
+    Per block and line the inputs are independent unit-variance complex Gaussians ``F`` and the
+    responses ``Y = H F + N`` with complex Gaussian noise of ``noise_std`` per output.
+
+    Parameters
+    ----------
+    H
+        True FRFs ``(n_freq, n_out, n_in)``.
+    n_avg
+        Blocks averaged (must be at least ``n_in``).
+    noise_std
+        ``(n_out,)`` noise std per output channel.
+    rng
+        The random generator (its seed is the caller's record).
+
+    Returns
+    -------
+    H1, coherence
+        Estimate ``(n_freq, n_out, n_in)`` and multiple coherence ``(n_freq, n_out)``.
+    """
+    n_freq, n_out, n_in = H.shape
+    if n_avg < n_in:
+        raise ValueError(f"n_avg = {n_avg} blocks cannot resolve {n_in} inputs (need at least {n_in})")
+    F = complex_normal(rng, (n_freq, n_avg, n_in))
+    N = complex_normal(rng, (n_freq, n_avg, n_out), noise_std)
+    Y = np.einsum("foi,fbi->fbo", H, F) + N
+    s_ff = np.einsum("fbi,fbj->fij", F, F.conj())  # Σ f fᴴ
+    s_yf = np.einsum("fbo,fbj->foj", Y, F.conj())  # Σ y fᴴ
+    s_yy = np.sum(np.abs(Y) ** 2, axis=1)
+    H1 = np.linalg.solve(s_ff.transpose(0, 2, 1), s_yf.transpose(0, 2, 1)).transpose(0, 2, 1)  # S_yf S_ff⁻¹
+    explained = np.einsum("foi,fij,foj->fo", H1, s_ff, H1.conj()).real
+    coherence = np.where(s_yy > 0, explained / s_yy, 0.0)
+    return H1, coherence

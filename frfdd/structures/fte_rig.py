@@ -1,0 +1,208 @@
+"""The virtual FTE test rig: the as-built truss with model-form error, variability and noise.
+
+Implements ``shared/specs/fte-study.md`` §1.  The as-built structure is the truss of
+:mod:`frfdd.structures.fte` with the truth parameters, plus what the analyst's model
+cannot represent: a flexible base with base plates, a fixed scatter of the diagonals'
+Young's moduli, and a re-assembly scatter drawn once per damage configuration.  Each
+measured set adds temperature variability of all moduli and damping variability, and is
+estimated by multi-input H1 from random excitation with sensor noise.  Every draw comes
+from a recorded seed.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+
+from frfdd.dynamics import FRF, ModalDamping, frf, modes
+from frfdd.fe.elements import Spring
+from frfdd.measure import MeasuredFRF, h1_estimate, noise_levels
+from frfdd.structures import fte
+from frfdd.system import System
+
+__all__ = ["RigSettings", "VirtualRig", "AS_BUILT_DAMPING", "member_scatter"]
+
+#: Modal damping of the as-built structure by mode order (ratios); 1 % beyond.
+AS_BUILT_DAMPING = (0.012, 0.010, 0.008, 0.009, 0.011, 0.007, 0.010, 0.008, 0.012, 0.009, 0.010)
+
+
+def member_scatter(seed: int = 2002, std: float = 0.03) -> dict[str, float]:
+    """Diagonal name → Young's modulus factor ``1 + std·z``, z drawn in the order D1F0 … D8F3."""
+    z = np.random.default_rng(seed).standard_normal(32)
+    return {name: 1.0 + std * zi for name, zi in zip(fte.diagonal_names(), z)}
+
+
+@dataclass(frozen=True)
+class RigSettings:
+    """Settings of the virtual test (defaults from the spec; SI units, ratios as fractions).
+
+    Attributes
+    ----------
+    as_built
+        Truth parameters.
+    base
+        Flexible base (``None``: clamped, no base model-form error).
+    scatter_seed, scatter_std
+        Fixed per-diagonal modulus scatter ``1 + std·z``.
+    reassembly_seed, reassembly_std
+        Per-configuration re-assembly scatter of each diagonal's modulus.
+    damping, damping_beyond
+        Modal damping ratios by mode order, and beyond the list.
+    temperature_std
+        Per-set std of the common modulus factor δ (all moduli × (1 + δ)).
+    damping_std
+        Per-set relative std of each damping ratio.
+    noise
+        Sensor noise ratio ε (noise std = ε · RMS over lines of the undamaged response).
+    n_avg
+        Blocks per H1 estimate.
+    n_lines, fmin, fmax
+        Spectral lines, Hz.
+    """
+
+    as_built: fte.Parameters = fte.AS_BUILT
+    base: fte.FlexibleBase | None = field(default_factory=fte.FlexibleBase)
+    scatter_seed: int = 2002
+    scatter_std: float = 0.03
+    reassembly_seed: int = 2003
+    reassembly_std: float = 0.10
+    damping: tuple[float, ...] = AS_BUILT_DAMPING
+    damping_beyond: float = 0.01
+    temperature_std: float = 0.002
+    damping_std: float = 0.10
+    noise: float = 0.01
+    n_avg: int = 20
+    n_lines: int = 400
+    fmin: float = 2.0
+    fmax: float = 56.0
+
+    def with_values(self, **values) -> "RigSettings":
+        return replace(self, **values)
+
+    def as_dict(self) -> dict:
+        out = asdict(self)
+        out["as_built"] = self.as_built.as_dict()
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class _Configuration:
+    label: str
+    stiffness_elastic: object
+    stiffness_springs: object
+    mass: object
+    dofs: object
+    reassembly: dict[str, float]
+
+
+def _label_key(label: str) -> int:
+    return zlib.crc32(label.encode())
+
+
+class VirtualRig:
+    """The as-built truss on the test rig.
+
+    Parameters
+    ----------
+    settings
+        :class:`RigSettings`.
+
+    Examples
+    --------
+    >>> rig = VirtualRig(RigSettings(n_lines=50))
+    >>> sets = rig.measure(fte.UNDAMAGED, n_sets=1, seed=7)
+    >>> sets[0].frf.shape
+    (50, 8, 2)
+    """
+
+    def __init__(self, settings: RigSettings | None = None):
+        self.settings = settings or RigSettings()
+        self.lines = fte.frequency_lines(self.settings.n_lines, self.settings.fmin, self.settings.fmax)
+        self.scatter = member_scatter(self.settings.scatter_seed, self.settings.scatter_std)
+        self._configurations: dict[str, _Configuration] = {}
+        nominal = self.true_system(fte.UNDAMAGED, reassembly=False)
+        reference = self._frf(nominal, modes(nominal), self.damping_model())
+        self.noise_std = noise_levels(reference.data, self.settings.noise)
+
+    def damping_model(self, factors: np.ndarray | None = None) -> ModalDamping:
+        """Modal damping of the as-built structure, optionally with per-mode factors."""
+        zeta = np.array(self.settings.damping, dtype=float)
+        beyond = self.settings.damping_beyond
+        if factors is None:
+            return ModalDamping(zeta, default=beyond)
+        n = factors.size
+        full = np.concatenate([zeta, np.full(max(n - zeta.size, 0), beyond)])[:n]
+        return ModalDamping(full * factors, default=beyond)
+
+    def reassembly_factors(self, damage: fte.Damage) -> dict[str, float]:
+        """Diagonal → re-assembly modulus factor of a configuration (seeded by its label)."""
+        rng = np.random.default_rng([self.settings.reassembly_seed, _label_key(damage.label)])
+        z = rng.standard_normal(32)
+        return {name: 1.0 + self.settings.reassembly_std * zi for name, zi in zip(fte.diagonal_names(), z)}
+
+    def _configuration(self, damage: fte.Damage, reassembly: bool = True) -> _Configuration:
+        key = f"{damage.label}|{reassembly}"
+        if key not in self._configurations:
+            factors = dict(self.scatter)
+            extra = self.reassembly_factors(damage) if reassembly else {n: 1.0 for n in factors}
+            factors = {name: factors[name] * extra[name] for name in factors}
+            model = fte.build(self.settings.as_built, damage, base=self.settings.base, diagonal_modulus_factors=factors)
+            springs = [eid for eid, el in model.elements.items() if isinstance(el, Spring)]
+            full = model.assemble()
+            elastic = model.assemble(stiffness_factors={eid: 0.0 for eid in springs}) if springs else full
+            self._configurations[key] = _Configuration(damage.label, elastic.K, full.K - elastic.K, full.M,
+                                                       full.dofs, extra)
+        return self._configurations[key]
+
+    def true_system(self, damage: fte.Damage, modulus_factor: float = 1.0, reassembly: bool = True) -> System:
+        """The as-built system of a configuration with all moduli × ``modulus_factor``."""
+        c = self._configuration(damage, reassembly)
+        return System(M=c.mass, K=modulus_factor * c.stiffness_elastic + c.stiffness_springs, dofs=c.dofs,
+                      name=f"as-built truss ({damage.label})")
+
+    def _frf(self, system: System, system_modes, damping: ModalDamping) -> FRF:
+        return frf(system, self.lines, fte.INPUTS, fte.OUTPUTS, damping=damping, quantity="accelerance",
+                   modes=system_modes)
+
+    def measure(self, damage: fte.Damage, n_sets: int = 1, seed: int = 0, *,
+                return_truth: bool = False) -> list[MeasuredFRF]:
+        """Measured sets of one configuration.
+
+        Parameters
+        ----------
+        damage
+            The configuration.
+        n_sets
+            How many independent sets.
+        seed
+            Base seed; set ``s`` draws from ``default_rng([seed, crc32(label), s])`` (recorded).
+        return_truth
+            Also keep each set's true system, modes and damping in ``meta`` (for tests).
+
+        Returns
+        -------
+        list of MeasuredFRF
+            Accelerances ``(n_lines, 8, 2)`` with coherence; ``meta`` records seeds and draws.
+        """
+        s = self.settings
+        out = []
+        for index in range(n_sets):
+            seed_vector = [int(seed), _label_key(damage.label), index]
+            rng = np.random.default_rng(seed_vector)
+            delta = s.temperature_std * rng.standard_normal()
+            system = self.true_system(damage, 1.0 + delta)
+            set_modes = modes(system)
+            damping_factors = 1.0 + s.damping_std * rng.standard_normal(set_modes.n_modes)
+            damping = self.damping_model(damping_factors)
+            truth = self._frf(system, set_modes, damping)
+            H1, coherence = h1_estimate(truth.data, s.n_avg, self.noise_std, rng)
+            meta = {"configuration": damage.label, "category": damage.category, "seed": seed_vector,
+                    "temperature_delta": float(delta), "noise": s.noise, "n_avg": s.n_avg,
+                    "reassembly_seed": s.reassembly_seed, "scatter_seed": s.scatter_seed}
+            if return_truth:
+                meta.update(system=system, modes=set_modes, damping=damping, truth=truth)
+            out.append(MeasuredFRF(FRF(self.lines, H1, fte.OUTPUTS, fte.INPUTS, "accelerance"), coherence,
+                                   s.n_avg, meta))
+        return out

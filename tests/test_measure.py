@@ -1,0 +1,134 @@
+"""The virtual test (H1 with noise), and extraction of modes and antiresonances from measured FRFs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import frfdd as fd
+from frfdd.measure import h1_estimate, identify_antiresonances, identify_modes, noise_levels
+from frfdd.structures import fte
+from frfdd.structures.fte_rig import RigSettings, VirtualRig, member_scatter
+from frfdd.updating import antiresonance_targets, pair_antiresonance_targets
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return VirtualRig()
+
+
+@pytest.fixture(scope="module")
+def measured(rig):
+    return rig.measure(fte.UNDAMAGED, 1, seed=11, return_truth=True)[0]
+
+
+def two_dof(zeta=0.02):
+    """m1 = 1, m2 = 0.5 kg; k1 = 300 (ground), k2 = 100 N/m: closed-form modes and zero."""
+    system = fd.System(M=np.diag([1.0, 0.5]), K=[[400.0, -100.0], [-100.0, 100.0]], dofs=["1:ux", "2:ux"])
+    return system, fd.ModalDamping(zeta)
+
+
+def test_h1_is_exact_without_noise_and_unbiased_with_it():
+    rng = np.random.default_rng(5)
+    H = rng.standard_normal((40, 3, 2)) + 1j * rng.standard_normal((40, 3, 2))
+    estimate, coherence = h1_estimate(H, 20, np.zeros(3), np.random.default_rng(1))
+    np.testing.assert_allclose(estimate, H, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(coherence, 1.0, atol=1e-12)
+    noisy, coherence = h1_estimate(H, 400, np.full(3, 0.3), np.random.default_rng(2))
+    # error of H1 ≈ noise / sqrt(n_avg · input power): 0.3/√400 = 0.015 per entry
+    assert np.sqrt(np.mean(np.abs(noisy - H) ** 2)) == pytest.approx(0.3 / np.sqrt(400) * np.sqrt(1.0), rel=0.15)
+    assert np.all(coherence < 1.0) and coherence.mean() > 0.9
+    with pytest.raises(ValueError, match="n_avg = 1"):
+        h1_estimate(H, 1, np.zeros(3), rng)
+
+
+def test_noise_levels_are_ratio_times_rms_response():
+    H = np.ones((10, 2, 2)) * np.array([1.0, 3.0])[None, :, None]
+    np.testing.assert_allclose(noise_levels(H, 0.01), 0.01 * np.sqrt([2.0, 18.0]))
+
+
+def test_two_dof_modes_damping_and_zero_from_noise_free_frf():
+    system, damping = two_dof(0.02)
+    lines = np.linspace(0.5, 6.0, 300)
+    H = fd.frf(system, lines, ["1:ux", "2:ux"], ["1:ux", "2:ux"], damping=damping, quantity="accelerance")
+    found = identify_modes(H)
+    exact = fd.modes(system).freqs
+    assert len(found) == 2
+    # the other mode enters a window only through its residual terms: ~1e-6 of bias
+    np.testing.assert_allclose([m.freq for m in found], exact, rtol=1e-5)
+    np.testing.assert_allclose([m.zeta for m in found], 0.02, rtol=1e-3)
+    zeros = [z for z in identify_antiresonances(H, "1:ux", "1:ux") if z.quality == "good"]
+    assert len(zeros) == 1
+    # damped minimum of |H11| vs the undamped zero sqrt(k2/m2): within the 2 % damping shift
+    assert zeros[0].freq == pytest.approx(np.sqrt(100.0 / 0.5) / (2 * np.pi), rel=2e-3)
+
+
+@pytest.mark.parametrize("seed", [11, 12, 13])
+def test_truss_extraction_finds_the_eleven_modes_within_0p3_percent_and_damping_within_30_percent(rig, seed):
+    measured = rig.measure(fte.UNDAMAGED, 1, seed=seed, return_truth=True)[0]
+    truth = measured.meta["modes"]
+    true_zeta = measured.meta["damping"].per_mode(truth)
+    band = (truth.freqs >= 2.0) & (truth.freqs <= 56.0)
+    assert np.count_nonzero(band) == 11
+    found = identify_modes(measured.frf)
+    assert len(found) == 11 and all(m.quality == "good" for m in found)
+    np.testing.assert_allclose([m.freq for m in found], truth.freqs[band], rtol=3e-3)
+    np.testing.assert_allclose([m.zeta for m in found], true_zeta[band], rtol=0.3)
+    # the stated uncertainties are consistent with the errors (within 5 σ, or 1e-4 relative)
+    for m, f in zip(found, truth.freqs[band]):
+        assert abs(m.freq - f) <= max(5 * m.freq_std, 1e-4 * f)
+
+
+def test_truss_antiresonances_at_least_15_good_and_paired(measured, rig):
+    system = measured.meta["system"]
+    good, within = 0, 0
+    initial = fte.build().assemble()
+    targets, model_zeros = [], {}
+    for c, output in enumerate(fte.OUTPUTS):
+        true_zeros = fd.antiresonances(system, output, fte.INPUTS[0], 2.0, 56.0).freqs
+        found = [z for z in identify_antiresonances(measured.frf, output, fte.INPUTS[0],
+                                                    coherence=measured.coherence[:, c]) if z.quality == "good"]
+        good += len(found)
+        within += sum(true_zeros.size > 0 and np.min(np.abs(true_zeros / z.freq - 1)) < 0.01 for z in found)
+        targets += antiresonance_targets([z.freq for z in found], output, fte.INPUTS[0])
+        model_zeros[(output, fte.INPUTS[0])] = fd.antiresonances(initial, output, fte.INPUTS[0], 0, 80).freqs
+    assert within >= 15, (good, within)
+    pairs, unpaired = pair_antiresonance_targets(targets, model_zeros, rel_tol=0.15)
+    assert len(pairs) >= 15 and len(pairs) + len(unpaired) == len(targets)
+
+
+def test_rig_carries_model_form_error_the_analyst_model_lacks(rig):
+    truth = rig.true_system(fte.UNDAMAGED)
+    analyst = fte.build(rig.settings.as_built).assemble()
+    assert truth.n_dof == analyst.n_dof + 24  # the four base plates on springs
+    assert {n for n, _ in truth.dofs} - {n for n, _ in analyst.dofs} == {1, 2, 3, 4}
+    scatter = member_scatter(2002, 0.03)
+    z = np.random.default_rng(2002).standard_normal(32)
+    assert scatter["D3F2"] == pytest.approx(1 + 0.03 * z[fte.diagonal_names().index("D3F2")])
+    # re-assembly scatter: one draw per configuration, shared by its sets, different between configurations
+    a = rig.reassembly_factors(fte.UNDAMAGED)
+    assert a == rig.reassembly_factors(fte.UNDAMAGED)
+    b = rig.reassembly_factors(fte.damage_states()[5])
+    assert a != b and np.std(list(a.values())) == pytest.approx(0.10, rel=0.35)
+    # and the truth differs from the clamped, scatter-free model of the same parameters
+    f_truth = fd.modes(truth, n=3).freqs
+    f_analyst = fd.modes(analyst, n=3).freqs
+    assert np.all(np.abs(f_truth / f_analyst - 1) > 1e-3)
+
+
+def test_sets_are_seeded_and_recorded(rig):
+    one = rig.measure(fte.UNDAMAGED, 2, seed=3)
+    again = rig.measure(fte.UNDAMAGED, 2, seed=3)
+    np.testing.assert_array_equal(one[0].frf.data, again[0].frf.data)
+    assert not np.allclose(one[0].frf.data, one[1].frf.data)
+    assert one[1].meta["seed"][0] == 3 and one[1].meta["seed"][2] == 1
+    assert one[0].meta["noise"] == 0.01 and one[0].meta["configuration"] == "undamaged"
+
+
+def test_noise_setting_changes_the_scatter_of_the_estimate():
+    quiet = VirtualRig(RigSettings(noise=0.001, n_lines=100))
+    loud = VirtualRig(RigSettings(noise=0.05, n_lines=100))
+    def error(rig):
+        m = rig.measure(fte.UNDAMAGED, 1, seed=4, return_truth=True)[0]
+        return np.median(np.abs(m.frf.data / m.meta["truth"].data - 1))
+    assert error(loud) > 10 * error(quiet)
