@@ -27,6 +27,19 @@ def _build_parser() -> argparse.ArgumentParser:
     update = studies.add_parser("fte-update", help="the truss updating study (Tables 1–2 of the paper)")
     update.add_argument("--output", "-o", default="frfdd-output/fte-update", help="output folder (default: %(default)s)")
     _add_rig_options(update)
+    catalogue = commands.add_parser("catalogue", help="build, inspect and verify damage catalogues (HDF5)")
+    catalogue_commands = catalogue.add_subparsers(dest="catalogue_command", metavar="ACTION")
+    build = catalogue_commands.add_parser("build", help="build or resume a catalogue from a TOML specification")
+    build.add_argument("spec", help="catalogue specification (TOML), e.g. catalogues/fte.toml")
+    build.add_argument("--output", "-o", default=None, help="catalogue file (default: the spec's [catalogue] output)")
+    build.add_argument("--n-jobs", type=int, default=None, help="worker processes (default: the spec's n_jobs)")
+    build.add_argument("--batch-size", type=int, default=None, help="cases per task")
+    build.add_argument("--method", choices=("woodbury", "resolve"), default=None, help="synthesis path")
+    build.add_argument("--backend", choices=("loky", "dask"), default=None, help="parallel backend")
+    build.add_argument("--scheduler", default=None, help="dask scheduler address (with --backend dask)")
+    for action in ("info", "verify"):
+        sub = catalogue_commands.add_parser(action, help=f"{action} a catalogue file")
+        sub.add_argument("file")
     commands.add_parser("info", help="print the version and the available commands")
     return parser
 
@@ -72,6 +85,40 @@ def _update_settings(args: argparse.Namespace):
     return settings
 
 
+def _catalogue(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from dataclasses import replace
+
+    from frfdd.catalogue import Catalogue, CatalogueError, build_catalogue, load_spec
+
+    try:
+        if args.catalogue_command == "build":
+            spec, output, options = load_spec(args.spec)
+            if args.method:
+                spec = replace(spec, method=args.method, _hash=None)
+            for key in ("n_jobs", "batch_size", "backend", "scheduler"):
+                value = getattr(args, key)
+                if value is not None:
+                    options[key] = value
+            report = build_catalogue(spec, args.output or output, **options)
+            size = report.path.stat().st_size / 1e6
+            print(f"{report.path}: {report.n_cases} cases ({report.n_resumed} resumed, {report.n_computed} computed, "
+                  f"{report.n_failed} failed) in {report.elapsed_s:.1f} s, {report.cases_per_second:.1f} cases/s, "
+                  f"{size:.2f} MB")
+            return 0
+        if args.catalogue_command in ("info", "verify"):
+            catalogue = Catalogue.open(args.file)
+            print(catalogue.info())
+            if args.catalogue_command == "verify":
+                result = catalogue.verify()
+                print(f"verified: {result['cases']} cases, {result['failed']} failed, sha256 {result['frf_sha256'][:16]}…")
+            return 0
+    except CatalogueError as error:
+        print(f"frfdd: {error}", file=sys.stderr)
+        return 1
+    parser.parse_args(["catalogue", "--help"])
+    return 2
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``frfdd`` console command; returns the exit status."""
     parser = _build_parser()
@@ -82,7 +129,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("  frfdd study fte [--output DIR] [--seed N] [--noise EPS] [--as-built NAME=VALUE ...]")
         print("        the truss study (stages built so far)")
         print("  frfdd study fte-update [same options]   the truss updating study (Tables 1-2)")
+        print("  frfdd catalogue build SPEC.toml [--n-jobs N] [--backend loky|dask] [--scheduler ADDR]")
+        print("  frfdd catalogue info FILE | frfdd catalogue verify FILE")
         return 0
+    if args.command == "catalogue":
+        return _catalogue(args, parser)
     if args.command == "study":
         say = lambda msg: print(msg, flush=True)  # noqa: E731
         if args.study == "fte":

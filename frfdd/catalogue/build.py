@@ -1,0 +1,225 @@
+"""Building a catalogue: batches of cases in parallel, streamed to one HDF5 writer, resumable."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from frfdd.catalogue.scenarios import CatalogueError
+from frfdd.catalogue.store import CatalogueWriter
+from frfdd.catalogue.synthesis import Baseline
+from frfdd.dofs import format_dof
+from frfdd.dynamics import ModalDamping
+
+__all__ = ["CatalogueSpec", "build_catalogue", "BuildReport"]
+
+
+@dataclass(eq=False)
+class CatalogueSpec:
+    """What a catalogue holds and how it is computed.
+
+    Attributes
+    ----------
+    model
+        A catalogue model (``cases``, ``baseline()``, ``delta(case)``, ``case_system(case)``,
+        ``fingerprint()``), e.g. :class:`~frfdd.catalogue.FteCatalogue`.
+    freqs
+        Spectral lines, Hz.
+    inputs, outputs
+        DOF labels.
+    damping
+        Modal damping of the baseline, kept as a fixed viscous matrix for every case.
+    quantity
+        FRF quantity stored.
+    method
+        ``"woodbury"`` (fast exact) or ``"resolve"`` (direct solve of every case).
+    """
+
+    model: object
+    freqs: np.ndarray
+    inputs: Sequence[str]
+    outputs: Sequence[str]
+    damping: ModalDamping
+    quantity: str = "accelerance"
+    method: str = "woodbury"
+    name: str = ""
+    _hash: str | None = field(default=None, repr=False)
+
+    @property
+    def cases(self):
+        return self.model.cases
+
+    def spec_hash(self) -> str:
+        """SHA-256 over everything that determines the file's content."""
+        if self._hash is None:
+            payload = {
+                "model": self.model.fingerprint(),
+                "freqs": np.asarray(self.freqs, dtype=float).tolist(),
+                "inputs": [format_dof(d) for d in self.inputs],
+                "outputs": [format_dof(d) for d in self.outputs],
+                "damping": self.damping_json(),
+                "quantity": self.quantity,
+                "method": self.method,
+                "cases": [c.to_json() for c in self.cases],
+            }
+            self._hash = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+        return self._hash
+
+    def damping_json(self) -> str:
+        return json.dumps({"type": "modal, fixed C of the baseline", "zeta": self.damping.zeta,
+                           "default": self.damping.default})
+
+
+@dataclass
+class BuildReport:
+    """What a build did."""
+
+    path: Path
+    n_cases: int
+    n_computed: int
+    n_resumed: int
+    n_failed: int
+    elapsed_s: float
+
+    @property
+    def cases_per_second(self) -> float:
+        return self.n_computed / self.elapsed_s if self.elapsed_s > 0 else float("inf")
+
+
+_WORKER_CACHE: dict[str, Baseline] = {}
+
+
+def _baseline(spec: CatalogueSpec) -> Baseline:
+    key = spec.spec_hash()
+    if key not in _WORKER_CACHE:
+        _WORKER_CACHE.clear()
+        _WORKER_CACHE[key] = Baseline(spec.model.baseline(), spec.freqs, spec.inputs, spec.outputs, spec.damping,
+                                      quantity=spec.quantity)
+    return _WORKER_CACHE[key]
+
+
+def run_batch(spec: CatalogueSpec, indices: Sequence[int]) -> list[tuple[int, object]]:
+    """Compute one batch of cases (in a worker: BLAS pinned to one thread)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        baseline = _baseline(spec)
+        return [(i, baseline.run(spec.model, spec.cases[i], spec.method)) for i in indices]
+
+
+def _text_progress(done: int, total: int, rate: float) -> None:
+    width = 30
+    filled = int(width * done / max(total, 1))
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} cases, {rate:.1f} cases/s")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int = 1, batch_size: int = 8,
+                    backend: str = "loky", scheduler: str | None = None,
+                    progress: Callable[[int, int, float], None] | None = _text_progress,
+                    on_batch: Callable[[int], None] | None = None) -> BuildReport:
+    """Build (or resume) a catalogue file.
+
+    Parameters
+    ----------
+    spec
+        The :class:`CatalogueSpec`.
+    path
+        Final file; work goes to ``path.partial`` and is renamed when complete.  An existing
+        partial file of the same specification is resumed (its done cases are kept).
+    n_jobs
+        Worker processes (1: in this process).
+    batch_size
+        Cases per task, and per HDF5 chunk.
+    backend
+        ``"loky"`` (joblib's process pool) or ``"dask"`` (a ``dask.distributed`` cluster:
+        ``scheduler`` is its address, or ``None`` for a local cluster of ``n_jobs`` workers).
+    progress
+        Called with ``(done, total, cases per second)`` after each batch (default: a text bar on stderr).
+    on_batch
+        Called with the number of cases done after each batch is safely written.
+    """
+    path = Path(path)
+    cases = spec.cases
+    if not cases:
+        raise CatalogueError("the catalogue has no cases")
+    if spec.method not in ("woodbury", "resolve"):
+        raise CatalogueError(f"method must be 'woodbury' or 'resolve', got {spec.method!r}")
+    if backend not in ("loky", "dask"):
+        raise CatalogueError(f"backend must be 'loky' or 'dask', got {backend!r}")
+    from frfdd import __version__
+
+    header = {"spec_hash": spec.spec_hash(), "model_hash": spec.model.fingerprint()["model"],
+              "quantity": spec.quantity, "method": spec.method, "damping": spec.damping_json(),
+              "created_by": f"frfdd {__version__}", "name": spec.name}
+    writer = CatalogueWriter(path, header, spec.freqs, [format_dof(d) for d in spec.outputs],
+                             [format_dof(d) for d in spec.inputs], cases, chunk_cases=batch_size)
+    started = time.perf_counter()
+    try:
+        done = writer.done
+        resumed = int(np.count_nonzero(done))
+        todo = np.flatnonzero(~done)
+        batches = [todo[i:i + batch_size].tolist() for i in range(0, todo.size, batch_size)]
+        n_done, computed, failed = resumed, 0, 0
+        for results in _results(spec, batches, n_jobs, backend, scheduler):
+            writer.write(results)
+            n_done += len(results)
+            computed += len(results)
+            failed += sum(r.data is None for _, r in results)
+            if on_batch:
+                on_batch(n_done)
+            if progress:
+                elapsed = time.perf_counter() - started
+                progress(n_done, len(cases), computed / elapsed if elapsed > 0 else 0.0)
+        writer.finish()
+    finally:
+        writer.close()
+    failed_total = int(np.count_nonzero(_failed_mask(path)))
+    return BuildReport(path, len(cases), computed, resumed, failed_total, time.perf_counter() - started)
+
+
+def _failed_mask(path: Path) -> np.ndarray:
+    from frfdd.catalogue.store import Catalogue
+
+    return Catalogue.open(path).failed
+
+
+def _results(spec: CatalogueSpec, batches: list[list[int]], n_jobs: int, backend: str, scheduler: str | None):
+    if not batches:
+        return
+    if n_jobs == 1 and backend == "loky":
+        for batch in batches:
+            yield run_batch(spec, batch)
+        return
+    from joblib import Parallel, delayed, parallel_config
+
+    tasks = (delayed(run_batch)(spec, batch) for batch in batches)
+    if backend == "loky":
+        yield from Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")(tasks)
+        return
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise CatalogueError("the dask backend needs the optional extra: pip install 'frfdd[dask]'") from None
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=max(n_jobs, 1), threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        with parallel_config(backend="dask"):
+            yield from Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,158 @@
+"""Exact FRFs of damaged variants: a Woodbury update of the baseline, and a full re-solve.
+
+With a damping matrix ``C`` that stays fixed under damage, the dynamic stiffness of a
+variant is ``Z_d(ω) = Z(ω) + P D(ω) Pᵀ`` with ``D = ΔK − ω² ΔM`` on the few DOFs the
+damage touches (rank ≤ 12 per beam).  So the receptance follows exactly from the
+baseline's, ``H = Z⁻¹``, at the outputs, the inputs and those DOFs:
+
+    H_d[O, I] = H[O, I] − H[O, U] D (I + H[U, U] D)⁻¹ H[U, I].
+
+No inverse of ``D`` is needed, so removals (singular ``ΔK``) are fine.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from frfdd.catalogue.scenarios import Case, CaseDelta
+from frfdd.dofs import parse_dofs
+from frfdd.dynamics import ModalDamping, ViscousDamping, direct_frf, modal_damping_matrix, modes
+from frfdd.dynamics.response import check_frequencies, quantity_factor
+from frfdd.system import System
+
+__all__ = ["Baseline", "CaseResult", "MECHANISM_RTOL"]
+
+TWO_PI = 2.0 * np.pi
+#: A variant is a mechanism when the static map I + F_UU ΔK loses rank to this relative level.
+MECHANISM_RTOL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class CaseResult:
+    """FRFs of one case, or why there are none."""
+
+    label: str
+    data: np.ndarray | None
+    failure: str = ""
+
+
+class Baseline:
+    """The undamaged system prepared for fast exact variants.
+
+    Parameters
+    ----------
+    system
+        Undamaged system (all modes are computed, dense).
+    freqs_hz
+        Spectral lines, Hz (above 0).
+    inputs, outputs
+        DOF labels.
+    damping
+        Modal ratios of the *baseline*; they become the fixed matrix
+        ``C = M Φ diag(2ζω) Φᵀ M`` that every variant keeps.
+    quantity
+        ``receptance``, ``mobility`` or ``accelerance``.
+    dofs
+        System rows any case may change (default: all).
+    """
+
+    def __init__(self, system: System, freqs_hz, inputs, outputs, damping: ModalDamping, *,
+                 quantity: str = "accelerance", dofs: Sequence[int] | None = None):
+        self.system = system
+        self.freqs = check_frequencies(freqs_hz)
+        if np.any(self.freqs <= 0):
+            raise ValueError("catalogue lines must lie above 0 Hz")
+        self.inputs, self.outputs = parse_dofs(inputs), parse_dofs(outputs)
+        self.quantity = quantity
+        self.factor = quantity_factor(self.freqs, "receptance", quantity)
+        self.modes = modes(system, method="dense")
+        self.damping = damping
+        self.C = modal_damping_matrix(system, damping, self.modes).C
+        out_idx, in_idx = system.indices(self.outputs), system.indices(self.inputs)
+        changeable = np.arange(system.n_dof) if dofs is None else np.asarray(dofs, dtype=int)
+        self.rows = np.unique(np.concatenate([out_idx, in_idx, changeable]))
+        where = {r: i for i, r in enumerate(self.rows)}
+        self._out = np.array([where[r] for r in out_idx])
+        self._in = np.array([where[r] for r in in_idx])
+        self._where = where
+        omega = TWO_PI * self.freqs
+        zeta = damping.per_mode(self.modes)
+        denom = self.modes.omega2[None, :] - omega[:, None] ** 2 + 2j * zeta * self.modes.omega * omega[:, None]
+        phi = self.modes.shapes[self.rows]
+        # Receptance among all rows that matter: (n_freq, n_rows, n_rows).
+        self.H = np.einsum("am,fm,bm->fab", phi, 1.0 / denom, phi, optimize=True)
+        self._flex = None
+        self.n_rigid = self.modes.n_rigid
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.H.nbytes)
+
+    def baseline_frf(self) -> np.ndarray:
+        """Baseline FRFs ``(n_freq, n_out, n_in)`` in the catalogue's quantity."""
+        return self.H[:, self._out][:, :, self._in] * self.factor[:, None, None]
+
+    def _local(self, dofs: np.ndarray) -> np.ndarray:
+        try:
+            return np.array([self._where[d] for d in dofs], dtype=int)
+        except KeyError as missing:
+            raise ValueError(f"case changes system row {missing} outside the baseline's changeable DOFs") from None
+
+    def mechanism(self, delta: CaseDelta) -> str:
+        """Why the variant is a mechanism (singular K), or ``""``."""
+        if delta.dofs.size == 0 or self.n_rigid:
+            return ""
+        if self._flex is None:
+            lu = scipy.linalg.lu_factor(self.system.K.toarray())
+            rhs = np.zeros((self.system.n_dof, self.rows.size))
+            rhs[self.rows, np.arange(self.rows.size)] = 1.0
+            self._flex = scipy.linalg.lu_solve(lu, rhs)[self.rows]  # static flexibility among the rows
+        u = self._local(delta.dofs)
+        static = np.eye(u.size) + self._flex[np.ix_(u, u)] @ delta.dK
+        sv = np.linalg.svd(static, compute_uv=False)
+        if sv[-1] <= MECHANISM_RTOL * max(sv[0], 1.0):
+            return f"mechanism: the stiffness matrix becomes singular (static rank loss, σ_min/σ_max = {sv[-1] / sv[0]:.1e})"
+        return ""
+
+    def woodbury(self, delta: CaseDelta) -> np.ndarray:
+        """FRFs of a variant, ``(n_freq, n_out, n_in)``, by the Woodbury identity."""
+        base = self.H[:, self._out][:, :, self._in]
+        if delta.dofs.size == 0:
+            return base * self.factor[:, None, None]
+        u = self._local(delta.dofs)
+        omega2 = (TWO_PI * self.freqs) ** 2
+        D = delta.dK[None, :, :] - omega2[:, None, None] * delta.dM[None, :, :]
+        h_uu = self.H[:, u][:, :, u]
+        h_ui = self.H[:, u][:, :, self._in]
+        h_ou = self.H[:, self._out][:, :, u]
+        capacitance = np.eye(u.size)[None] + h_uu @ D
+        correction = h_ou @ (D @ np.linalg.solve(capacitance, h_ui))
+        return (base - correction) * self.factor[:, None, None]
+
+    def resolve(self, system: System) -> np.ndarray:
+        """FRFs of a variant by a direct solve with the same fixed damping (the reference path)."""
+        H = direct_frf(system, self.freqs, self.inputs, self.outputs, damping=ViscousDamping(self.C))
+        return H.data * self.factor[:, None, None]
+
+    def run(self, model, case: Case, method: str = "woodbury") -> CaseResult:
+        """One case through ``model`` (a catalogue model), failures recorded rather than raised."""
+        try:
+            delta = model.delta(case)
+            why = self.mechanism(delta)
+            if why:
+                return CaseResult(case.label, None, why)
+            if method == "woodbury":
+                data = self.woodbury(delta)
+            elif method == "resolve":
+                data = self.resolve(model.case_system(case))
+            else:
+                raise ValueError(f"method must be 'woodbury' or 'resolve', got {method!r}")
+        except (ValueError, np.linalg.LinAlgError) as error:
+            return CaseResult(case.label, None, f"{type(error).__name__}: {error}")
+        if not np.all(np.isfinite(data)):
+            return CaseResult(case.label, None, "non-finite FRF values")
+        return CaseResult(case.label, data)
