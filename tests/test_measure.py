@@ -132,3 +132,11 @@ def test_noise_setting_changes_the_scatter_of_the_estimate():
         m = rig.measure(fte.UNDAMAGED, 1, seed=4, return_truth=True)[0]
         return np.median(np.abs(m.frf.data / m.meta["truth"].data - 1))
     assert error(loud) > 10 * error(quiet)
+
+
+def test_fast_per_set_model_matches_the_exact_solve(rig):
+    """Sets use a reduced eigenproblem per temperature draw; its noise-free FRFs match the exact solve."""
+    for state in (fte.UNDAMAGED, fte.damage_states()[40]):
+        for m in rig.measure(state, 2, seed=21, return_truth=True):
+            fast, exact = m.meta["fast_truth"], m.meta["truth"].data
+            assert np.abs(fast - exact).max() <= 1e-4 * np.abs(exact).max()  # measured 4e-5

@@ -108,6 +108,9 @@ class VirtualRig:
     ----------
     settings
         :class:`RigSettings`.
+    n_basis
+        Modes kept per configuration for the fast per-set eigenproblem (the rest as a static
+        residual); see :meth:`_reduced`.
 
     Examples
     --------
@@ -117,8 +120,9 @@ class VirtualRig:
     (50, 8, 2)
     """
 
-    def __init__(self, settings: RigSettings | None = None):
+    def __init__(self, settings: RigSettings | None = None, n_basis: int = 60):
         self.settings = settings or RigSettings()
+        self.n_basis = n_basis
         self.lines = fte.frequency_lines(self.settings.n_lines, self.settings.fmin, self.settings.fmax)
         self.scatter = member_scatter(self.settings.scatter_seed, self.settings.scatter_std)
         self._configurations: dict[str, _Configuration] = {}
@@ -166,6 +170,34 @@ class VirtualRig:
         return frf(system, self.lines, fte.INPUTS, fte.OUTPUTS, damping=damping, quantity="accelerance",
                    modes=system_modes)
 
+    def _reduced(self, damage: fte.Damage) -> dict:
+        """Per-configuration data for fast sets: the lowest modes and what temperature does to them.
+
+        With ``K(δ) = (1 + δ) K_E + K_s`` (elastic members scale, base springs do not), the
+        stiffness in the basis of the configuration's lowest ``n_basis`` modes is
+        ``(1 + δ) Λ − δ Φᵀ K_s Φ`` (mass stays the identity): a small dense eigenproblem per set.
+        Its neglected coupling to higher modes changes the band's eigenvalues by O(δ²)
+        (≈ 1e-6 relative at δ = 0.2 %).  The higher modes enter by the first two terms of
+        ``1/(ω_t² − ω²)`` in ω² (measured: FRFs within 1e-4 of the exact solve).
+        """
+        key = f"reduced|{damage.label}"
+        if key not in self._configurations:
+            system = self.true_system(damage)
+            c = self._configuration(damage)
+            all_modes = modes(system)
+            n_basis = min(self.n_basis, all_modes.n_modes)
+            phi = all_modes.shapes[:, :n_basis]
+            springs = phi.T @ (c.stiffness_springs @ phi)
+            out_idx, in_idx = system.indices(list(fte.OUTPUTS)), system.indices(list(fte.INPUTS))
+            rest = all_modes.shapes[:, n_basis:]
+            high = all_modes.omega2[n_basis:]
+            residual = (rest[out_idx] / high) @ rest[in_idx].T
+            residual2 = (rest[out_idx] / high**2) @ rest[in_idx].T
+            self._configurations[key] = {"omega2": all_modes.omega2[:n_basis], "springs": springs,
+                                         "phi_out": phi[out_idx], "phi_in": phi[in_idx], "residual": residual,
+                                         "residual2": residual2}
+        return self._configurations[key]
+
     def measure(self, damage: fte.Damage, n_sets: int = 1, seed: int = 0, *,
                 return_truth: bool = False) -> list[MeasuredFRF]:
         """Measured sets of one configuration.
@@ -179,7 +211,8 @@ class VirtualRig:
         seed
             Base seed; set ``s`` draws from ``default_rng([seed, crc32(label), s])`` (recorded).
         return_truth
-            Also keep each set's true system, modes and damping in ``meta`` (for tests).
+            Also keep each set's exact true system, modes, damping and noise-free FRFs in ``meta``
+            (for tests; the exact path is slower).
 
         Returns
         -------
@@ -187,22 +220,35 @@ class VirtualRig:
             Accelerances ``(n_lines, 8, 2)`` with coherence; ``meta`` records seeds and draws.
         """
         s = self.settings
+        reduced = self._reduced(damage)
+        omega = 2.0 * np.pi * self.lines
         out = []
         for index in range(n_sets):
             seed_vector = [int(seed), _label_key(damage.label), index]
             rng = np.random.default_rng(seed_vector)
             delta = s.temperature_std * rng.standard_normal()
-            system = self.true_system(damage, 1.0 + delta)
-            set_modes = modes(system)
-            damping_factors = 1.0 + s.damping_std * rng.standard_normal(set_modes.n_modes)
-            damping = self.damping_model(damping_factors)
-            truth = self._frf(system, set_modes, damping)
-            H1, coherence = h1_estimate(truth.data, s.n_avg, self.noise_std, rng)
+            stiffness = (1.0 + delta) * np.diag(reduced["omega2"]) - delta * reduced["springs"]
+            omega2, rotation = np.linalg.eigh(0.5 * (stiffness + stiffness.T))
+            damping_factors = 1.0 + s.damping_std * rng.standard_normal(omega2.size)
+            zeta = self.damping_model(damping_factors).ratios(omega2.size)
+            wr = np.sqrt(np.maximum(omega2, 0.0))
+            phi_out, phi_in = reduced["phi_out"] @ rotation, reduced["phi_in"] @ rotation
+            denom = omega2[None, :] - omega[:, None] ** 2 + 2j * zeta * wr * omega[:, None]
+            receptance = np.einsum("om,fm,im->foi", phi_out, 1.0 / denom, phi_in, optimize=True)
+            # the higher modes: 1/(ω_t² − ω²) ≈ 1/ω_t² + ω²/ω_t⁴, their stiffness scaled by 1 + δ
+            receptance += (reduced["residual"][None] / (1.0 + delta)
+                           + (omega**2)[:, None, None] * reduced["residual2"][None] / (1.0 + delta) ** 2)
+            accelerance = -(omega**2)[:, None, None] * receptance
+            H1, coherence = h1_estimate(accelerance, s.n_avg, self.noise_std, rng)
             meta = {"configuration": damage.label, "category": damage.category, "seed": seed_vector,
                     "temperature_delta": float(delta), "noise": s.noise, "n_avg": s.n_avg,
                     "reassembly_seed": s.reassembly_seed, "scatter_seed": s.scatter_seed}
             if return_truth:
-                meta.update(system=system, modes=set_modes, damping=damping, truth=truth)
+                system = self.true_system(damage, 1.0 + delta)
+                set_modes = modes(system)
+                damping = self.damping_model(damping_factors)
+                meta.update(system=system, modes=set_modes, damping=damping,
+                            truth=self._frf(system, set_modes, damping), fast_truth=accelerance)
             out.append(MeasuredFRF(FRF(self.lines, H1, fte.OUTPUTS, fte.INPUTS, "accelerance"), coherence,
                                    s.n_avg, meta))
         return out
