@@ -21,8 +21,12 @@ def _build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
     study = commands.add_parser("study", help="run an end-to-end study")
     studies = study.add_subparsers(dest="study", metavar="STUDY")
-    fte = studies.add_parser("fte", help="the 6-m truss study (what is built so far; see its report)")
+    fte = studies.add_parser("fte", help="the 6-m truss study: update, catalogue, detection (Tables 1-3)")
     fte.add_argument("--output", "-o", default="frfdd-output/fte", help="output folder (default: %(default)s)")
+    fte.add_argument("--quick", action="store_true", help="a reduced run for CI (3 test sets per configuration)")
+    fte.add_argument("--sets", type=int, default=None, help="test sets per configuration (default 100)")
+    fte.add_argument("--n-jobs", type=int, default=None, help="worker processes for the test sets (default 2)")
+    fte.add_argument("--test-seed", type=int, default=None, help="seed of the test sets (default 1000)")
     _add_rig_options(fte)
     update = studies.add_parser("fte-update", help="the truss updating study (Tables 1–2 of the paper)")
     update.add_argument("--output", "-o", default="frfdd-output/fte-update", help="output folder (default: %(default)s)")
@@ -126,8 +130,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command in (None, "info"):
         print(f"frfdd {_version()}")
         print("commands:")
-        print("  frfdd study fte [--output DIR] [--seed N] [--noise EPS] [--as-built NAME=VALUE ...]")
-        print("        the truss study (stages built so far)")
+        print("  frfdd study fte [--quick] [--output DIR] [--sets N] [--n-jobs N] [--seed N] [--noise EPS]")
+        print("        [--as-built NAME=VALUE ...]   the truss study: update, catalogue, detection (Tables 1-3)")
         print("  frfdd study fte-update [same options]   the truss updating study (Tables 1-2)")
         print("  frfdd catalogue build SPEC.toml [--n-jobs N] [--backend loky|dask] [--scheduler ADDR]")
         print("  frfdd catalogue info FILE | frfdd catalogue verify FILE")
@@ -139,7 +143,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.study == "fte":
             from frfdd.studies.fte import FteStudySettings, run_fte_study
 
-            run_fte_study(args.output, FteStudySettings(update=_update_settings(args)), progress=say)
+            settings = FteStudySettings.quick() if args.quick else FteStudySettings()
+            detection = settings.detection
+            for option, field_name in (("sets", "sets_per_configuration"), ("n_jobs", "n_jobs"),
+                                       ("test_seed", "test_seed")):
+                if getattr(args, option) is not None:
+                    detection = detection.with_values(**{field_name: getattr(args, option)})
+            settings = settings.with_values(update=_update_settings(args), detection=detection)
+            run_fte_study(args.output, settings, progress=say)
             return 0
         if args.study == "fte-update":
             from frfdd.studies.fte_update import run_update_study

@@ -47,7 +47,7 @@ def test_member_scatter_follows_the_spec_draw():
 @pytest.fixture(scope="module")
 def fte_study(tmp_path_factory):
     out = tmp_path_factory.mktemp("fte")
-    assert main(["study", "fte", "--output", str(out)]) == 0
+    assert main(["study", "fte", "--quick", "--output", str(out)]) == 0
     return out
 
 
@@ -55,13 +55,30 @@ def test_study_fte_writes_report_tables_and_plots(fte_study):
     for name in ("report.md", "spec_check.csv", "spec_check.md", "modes.csv", "antiresonances.csv",
                  "frf_81ux_81ux.png", "frf_82uy_82uy.png", "summary.json", "table1_parameters.csv",
                  "table1_parameters.md", "table2_frf_cost.csv", "table2_frf_cost.md", "update_report.md",
-                 "identified_modes.csv", "identified_antiresonances.csv", "pairs_ar.csv", "update_frf_41ux.png"):
+                 "identified_modes.csv", "identified_antiresonances.csv", "pairs_ar.csv", "update_frf_41ux.png",
+                 "fte_catalogue.h5", "table3.csv", "table3.md", "confusions.csv", "accuracy_by_category.png",
+                 "confusion_curve_fit_2dp.png", "truss_D3F1-50.png", "detection_report.md", "detection_summary.json"):
         assert (fte_study / name).is_file(), name
     summary = json.loads((fte_study / "summary.json").read_text())
     assert summary["spec_max_abs_diff_pct"] < 0.01
     assert summary["n_modes_in_band"] == {"initial": 11, "as_built": 11, "paired": 11}
     report = (fte_study / "report.md").read_text()
-    assert "not built yet" in report and "detection" in report
+    assert "Damage detection" in report and "curve fit 92.6 %" in report
+
+
+def test_quick_study_scores_every_detector_on_every_test_set(fte_study):
+    detection = json.loads((fte_study / "summary.json").read_text())["detection"]
+    assert detection["n_test_sets"] == 113 * 3
+    names = set(detection["accuracy"])
+    for sensors in ("2 driving points", "16 FRFs"):
+        assert {f"curve-fit, {sensors}", f"shift, {sensors}", f"classifier, {sensors}"} <= names
+    for accuracy in detection["accuracy"].values():
+        assert set(accuracy) == {"undamaged", "50%", "100%", "double", "overall"}
+        assert 0.0 <= accuracy["overall"] <= 100.0
+    # removals are easy for every detector of this study (a loose, honest floor on 3 sets per case)
+    assert detection["accuracy"]["curve-fit, 2 driving points, calibration catalogue"]["100%"] >= 90.0
+    table = (fte_study / "table3.md").read_text()
+    assert "92.6" in table and "76.1" in table  # the paper's numbers beside ours
 
 
 def test_both_updates_beat_the_initial_model_on_used_and_held_out_data(fte_study):

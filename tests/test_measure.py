@@ -140,3 +140,23 @@ def test_fast_per_set_model_matches_the_exact_solve(rig):
         for m in rig.measure(state, 2, seed=21, return_truth=True):
             fast, exact = m.meta["fast_truth"], m.meta["truth"].data
             assert np.abs(fast - exact).max() <= 1e-4 * np.abs(exact).max()  # measured 4e-5
+
+
+def test_sampled_h1_has_the_distribution_of_the_block_simulation():
+    """The spectral-matrix draw and the block simulation agree in error variance, bias and coherence."""
+    from frfdd.measure import h1_estimate_sampled
+
+    rng = np.random.default_rng(9)
+    H = np.repeat(rng.standard_normal((1, 3, 2)) + 1j * rng.standard_normal((1, 3, 2)), 20000, axis=0)
+    sigma = np.array([0.3, 1.0, 0.05])
+    blocks, coh_blocks = h1_estimate(H, 20, sigma, np.random.default_rng(1))
+    sampled, coh_sampled = h1_estimate_sampled(H, 20, sigma, np.random.default_rng(2))
+    var_blocks = np.mean(np.abs(blocks - H) ** 2, axis=0)
+    var_sampled = np.mean(np.abs(sampled - H) ** 2, axis=0)
+    # theory: E|ΔH|² = σ² E[(S_FF⁻¹)_jj] = σ² / (n_avg − n_in) for identity-covariance forces
+    theory = np.broadcast_to((sigma**2 / 18)[:, None], var_blocks.shape)
+    np.testing.assert_allclose(var_blocks, theory, rtol=0.05)
+    np.testing.assert_allclose(var_sampled, theory, rtol=0.05)
+    assert np.abs(np.mean(sampled - H, axis=0)).max() < 5 * np.sqrt(var_sampled.max() / 20000)
+    np.testing.assert_allclose(np.percentile(coh_sampled, [5, 50, 95], axis=0),
+                               np.percentile(coh_blocks, [5, 50, 95], axis=0), rtol=0.01)

@@ -4,7 +4,7 @@ Knows nothing of updating or catalogues.
 """
 
 from frfdd.measure.data import MeasuredFRF
-from frfdd.measure.estimation import complex_normal, h1_estimate, noise_levels
+from frfdd.measure.estimation import complex_normal, h1_estimate, h1_estimate_sampled, noise_levels
 from frfdd.measure.extraction import (
     IdentifiedAntiresonance,
     IdentifiedMode,
@@ -16,6 +16,7 @@ from frfdd.measure.extraction import (
 __all__ = [
     "MeasuredFRF",
     "h1_estimate",
+    "h1_estimate_sampled",
     "noise_levels",
     "complex_normal",
     "IdentifiedMode",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["h1_estimate", "noise_levels", "complex_normal"]
+__all__ = ["h1_estimate", "h1_estimate_sampled", "noise_levels", "complex_normal"]
 
 
 def complex_normal(rng: np.random.Generator, shape, std=1.0) -> np.ndarray:
@@ -68,5 +68,44 @@ def h1_estimate(H: np.ndarray, n_avg: int, noise_std: np.ndarray, rng: np.random
     s_yy = np.sum(np.abs(Y) ** 2, axis=1)
     H1 = np.linalg.solve(s_ff.transpose(0, 2, 1), s_yf.transpose(0, 2, 1)).transpose(0, 2, 1)  # S_yf S_ff⁻¹
     explained = np.einsum("foi,fij,foj->fo", H1, s_ff, H1.conj()).real
+    coherence = np.where(s_yy > 0, explained / s_yy, 0.0)
+    return H1, coherence
+
+
+def h1_estimate_sampled(H: np.ndarray, n_avg: int, noise_std: np.ndarray, rng: np.random.Generator
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Same distribution as :func:`h1_estimate`, drawn from the spectral matrices directly.
+
+    The block simulation needs only three sums per line.  With ``F`` the ``n_avg × n_in`` forces
+    and ``n_c`` the noise of output ``c``:
+
+    * ``S_FF = Σ f fᴴ`` is complex Wishart (``n_avg`` degrees, identity): drawn by the Bartlett
+      decomposition ``S_FF = L Lᴴ``, ``L`` lower triangular with ``|L_jj|² ~ Gamma(n_avg − j)``
+      and off-diagonal ``CN(0, 1)``;
+    * the noise's component in the span of the forces, ``a_c ~ CN(0, σ_c² I)``, gives
+      ``S_nF = A Lᴴ``; the rest of ``|n_c|²`` is ``σ_c² Gamma(n_avg − n_in)``.
+
+    Then ``H1 = H + S_nF S_FF⁻¹`` and the coherence follows from ``S_yy``.  About ten times
+    fewer random draws than simulating the blocks.
+    """
+    n_freq, n_out, n_in = H.shape
+    if n_avg < n_in:
+        raise ValueError(f"n_avg = {n_avg} blocks cannot resolve {n_in} inputs (need at least {n_in})")
+    sigma = np.asarray(noise_std, dtype=float)
+    L = np.zeros((n_freq, n_in, n_in), dtype=complex)
+    for j in range(n_in):
+        L[:, j, j] = np.sqrt(rng.gamma(n_avg - j, 1.0, n_freq))
+        for k in range(j):
+            L[:, j, k] = complex_normal(rng, n_freq)
+    s_ff = L @ L.conj().transpose(0, 2, 1)
+    A = complex_normal(rng, (n_freq, n_out, n_in)) * sigma[None, :, None]
+    s_nf = A @ L.conj().transpose(0, 2, 1)
+    rest = sigma[None, :] ** 2 * rng.gamma(n_avg - n_in, 1.0, (n_freq, n_out))
+    s_nn = np.sum(np.abs(A) ** 2, axis=2) + rest
+    H1 = H + np.linalg.solve(s_ff.transpose(0, 2, 1), s_nf.transpose(0, 2, 1)).transpose(0, 2, 1)
+    hs = H @ s_ff
+    s_yy = (np.einsum("foi,foi->fo", hs, H.conj()).real + 2.0 * np.einsum("foi,foi->fo", H, s_nf.conj()).real
+            + s_nn)
+    explained = np.einsum("foi,foi->fo", H1 @ s_ff, H1.conj()).real
     coherence = np.where(s_yy > 0, explained / s_yy, 0.0)
     return H1, coherence

@@ -5,8 +5,9 @@ Implements ``shared/specs/fte-study.md`` §1.  The as-built structure is the tru
 cannot represent: a flexible base with base plates, a fixed scatter of the diagonals'
 Young's moduli, and a re-assembly scatter drawn once per damage configuration.  Each
 measured set adds temperature variability of all moduli and damping variability, and is
-estimated by multi-input H1 from random excitation with sensor noise.  Every draw comes
-from a recorded seed.
+estimated by multi-input H1 from random excitation with sensor noise (drawn from the
+spectral matrices' exact distribution, :func:`~frfdd.measure.estimation.h1_estimate_sampled`).
+Every draw comes from a recorded seed.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ import numpy as np
 
 from frfdd.dynamics import FRF, ModalDamping, frf, modes
 from frfdd.fe.elements import Spring
-from frfdd.measure import MeasuredFRF, h1_estimate, noise_levels
+from frfdd.measure import MeasuredFRF, noise_levels
+from frfdd.measure.estimation import h1_estimate_sampled
 from frfdd.structures import fte
 from frfdd.system import System
 
@@ -234,12 +236,12 @@ class VirtualRig:
             wr = np.sqrt(np.maximum(omega2, 0.0))
             phi_out, phi_in = reduced["phi_out"] @ rotation, reduced["phi_in"] @ rotation
             denom = omega2[None, :] - omega[:, None] ** 2 + 2j * zeta * wr * omega[:, None]
-            receptance = np.einsum("om,fm,im->foi", phi_out, 1.0 / denom, phi_in, optimize=True)
+            receptance = (phi_out[None, :, :] * (1.0 / denom)[:, None, :]) @ phi_in.T
             # the higher modes: 1/(ω_t² − ω²) ≈ 1/ω_t² + ω²/ω_t⁴, their stiffness scaled by 1 + δ
             receptance += (reduced["residual"][None] / (1.0 + delta)
                            + (omega**2)[:, None, None] * reduced["residual2"][None] / (1.0 + delta) ** 2)
             accelerance = -(omega**2)[:, None, None] * receptance
-            H1, coherence = h1_estimate(accelerance, s.n_avg, self.noise_std, rng)
+            H1, coherence = h1_estimate_sampled(accelerance, s.n_avg, self.noise_std, rng)
             meta = {"configuration": damage.label, "category": damage.category, "seed": seed_vector,
                     "temperature_delta": float(delta), "noise": s.noise, "n_avg": s.n_avg,
                     "reassembly_seed": s.reassembly_seed, "scatter_seed": s.scatter_seed}

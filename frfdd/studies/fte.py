@@ -1,11 +1,12 @@
-"""The truss study, ``frfdd study fte``.
+"""The truss study, ``frfdd study fte``: sections 1–3 of ``shared/specs/fte-study.md``.
 
-Stages built so far: the analyst's (initial) model against the spec check, the
+Stages: the analyst's (initial) model against the spec check, the
 as-built structure with its model-form error (flexible base, diagonal scatter), their
 modes paired by MAC, accelerances and antiresonances of the input-1 column, and then
 the updating study (:mod:`frfdd.studies.fte_update`: virtual test, identification,
-antiresonant and frequency-only updates, Tables 1–2).  The catalogue and the detectors
-are added by later stages; the report says which ran.
+antiresonant and frequency-only updates, Tables 1–2), and the detection study
+(:mod:`frfdd.studies.fte_detect`: catalogue of the updated model, test sets, detectors,
+Table 3).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from frfdd.dynamics import ModalDamping, antiresonances, frf, modes, pair_modes
+from frfdd.studies.fte_detect import DetectionSettings, fit_longeron_modulus, run_detection_study
 from frfdd.studies.fte_update import UpdateStudySettings, frf_cost, run_update_study
 from frfdd.studies.tables import markdown_table, write_table
 from frfdd.structures import fte
@@ -35,9 +37,17 @@ class FteStudySettings:
     ----------
     update
         The updating study, which holds the virtual rig's settings.
+    detection
+        The detection study (catalogue of the AR-updated model, test sets, detectors).
     """
 
     update: UpdateStudySettings = field(default_factory=UpdateStudySettings)
+    detection: DetectionSettings = field(default_factory=DetectionSettings)
+
+    @classmethod
+    def quick(cls) -> "FteStudySettings":
+        """A reduced run for CI: 3 test sets per configuration, 8 training samples per case."""
+        return cls(detection=DetectionSettings(sets_per_configuration=3, training_per_case=8))
 
     @property
     def rig(self) -> RigSettings:
@@ -73,14 +83,14 @@ def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = No
     rig = settings.rig
     lines = fte.frequency_lines(rig.n_lines, rig.fmin, rig.fmax)
 
-    say("[1/5] analyst's model: spec check")
+    say("[1/6] analyst's model: spec check")
     initial = fte.build(fte.INITIAL).assemble()
     initial_modes = modes(initial)
     spec_rows = [{"mode": i + 1, "spec_hz": s, "model_hz": float(f), "diff_pct": 100 * (f / s - 1)}
                  for i, (s, f) in enumerate(zip(SPEC_FREQUENCIES_HZ, initial_modes.freqs))]
     write_table(spec_rows, out / "spec_check", "Initial model vs fte-truss.md spec check")
 
-    say("[2/5] as-built structure (flexible base, diagonal scatter): modes paired by MAC")
+    say("[2/6] as-built structure (flexible base, diagonal scatter): modes paired by MAC")
     scatter = member_scatter(rig.scatter_seed, rig.scatter_std)
     as_built = fte.build(rig.as_built, base=rig.base, diagonal_modulus_factors=scatter).assemble()
     built_modes = modes(as_built)
@@ -91,7 +101,7 @@ def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = No
                   "as_built_hz": float(b.freqs[j]), "mac": float(v)} for (i, j), v in zip(pairing.pairs, pairing.mac)]
     write_table(mode_rows, out / "modes", "Modes in the band: initial model vs as-built structure (MAC pairing)")
 
-    say("[3/5] accelerances on the test lines and antiresonances of the input-1 column")
+    say("[3/6] accelerances on the test lines and antiresonances of the input-1 column")
     damping_initial = ModalDamping(AS_BUILT_DAMPING, default=rig.damping_beyond)
     H_initial = frf(initial, lines, fte.INPUTS, fte.OUTPUTS, damping=damping_initial, quantity="accelerance",
                     modes=initial_modes)
@@ -109,7 +119,7 @@ def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = No
                           "as_built_hz": " ".join(f"{f:.3f}" for f in z_built.freqs)})
     write_table(zero_rows, out / "antiresonances", f"Antiresonances in {rig.fmin:g}–{rig.fmax:g} Hz, input {fte.INPUTS[0]}")
 
-    say("[4/5] FRF cost (eq 10) and plots")
+    say("[4/6] FRF cost (eq 10) and plots")
     column1 = [fte.INPUTS[0]]
     cost_input1 = frf_cost(H_built.select(inputs=column1), H_initial.select(inputs=column1))
     cost_input2 = frf_cost(H_built.select(inputs=[fte.INPUTS[1]]), H_initial.select(inputs=[fte.INPUTS[1]]))
@@ -121,21 +131,29 @@ def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = No
                          out / f"frf_{output.replace(':', '')}_{input.replace(':', '')}.png", markers=markers,
                          title=f"Truss accelerance H({output}, {input})")
 
-    say("[5/5] virtual test, identification, antiresonant and frequency-only updates")
-    update = run_update_study(out, settings.update, progress=lambda message: say("  " + message))
+    say("[5/6] virtual test, identification, antiresonant and frequency-only updates")
+    outcome = run_update_study(out, settings.update, progress=lambda message: say("  " + message))
+    update = outcome.summary
     costs = update["costs"]
+    say("[6/6] damage detection: catalogue of the AR model, test sets, detectors, Table 3")
+    identified_f1 = update["first_identified_hz"]
+    calibration = fit_longeron_modulus(identified_f1)
+    detection = run_detection_study(out, rig, outcome.ar_params, outcome.ar_damping, outcome.measured,
+                                    settings.detection, progress=lambda message: say("  " + message),
+                                    calibration_params=calibration)
 
     elapsed = time.perf_counter() - started
     summary = {
         "stages_run": ["spec check", "as-built modes and MAC", "accelerances", "antiresonances", "FRF cost",
-                       "virtual test", "identification", "antiresonant and frequency-only updates"],
-        "stages_pending": ["catalogue", "detection"],
+                       "virtual test", "identification", "antiresonant and frequency-only updates", "catalogue",
+                       "test sets", "detection"],
         "spec_max_abs_diff_pct": max(abs(r["diff_pct"]) for r in spec_rows),
         "n_modes_in_band": {"initial": a.n_modes, "as_built": b.n_modes, "paired": len(pairing.pairs)},
         "n_antiresonances_input1": {"initial": int(sum(r["n_initial"] for r in zero_rows)),
                                     "as_built": int(sum(r["n_as_built"] for r in zero_rows))},
         "frf_cost_initial_vs_noise_free_as_built": {"input1": cost_input1, "input2": cost_input2},
         "update": update,
+        "detection": detection,
         "elapsed_s": elapsed,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
@@ -144,7 +162,6 @@ def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = No
         "# FTE truss study",
         "",
         "Stages run: " + ", ".join(summary["stages_run"]) + ".",
-        "Stages not built yet: " + ", ".join(summary["stages_pending"]) + ".",
         "",
         "## Spec check (initial model)",
         markdown_table(spec_rows),
@@ -160,6 +177,11 @@ def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = No
         f"non-AR update: {update['non_ar']['iterations']} iterations, {update['non_ar']['wall_time_s']:.1f} s.",
         "",
         markdown_table(cost_rows, digits=2),
+        "## Damage detection (Table 3; details in detection_report.md)",
+        markdown_table([{"detector": name, **{k: v for k, v in acc.items()}}
+                        for name, acc in detection["accuracy"].items()], digits=1),
+        "Paper: curve fit 92.6 %, pattern classifier 76.1 % of tests.",
+        "",
         f"Run time {elapsed:.1f} s.",
     ]
     (out / "report.md").write_text("\n".join(report) + "\n")

@@ -31,7 +31,7 @@ from frfdd.updating import (
     penalty_update,
 )
 
-__all__ = ["UpdateStudySettings", "run_update_study", "frf_cost", "identified_targets", "model_frf"]
+__all__ = ["UpdateStudySettings", "UpdateOutcome", "run_update_study", "frf_cost", "identified_targets", "model_frf"]
 
 PAPER_COSTS = {"initial": 76.17, "non-AR": 13.59, "AR": 7.03}
 PARAMETER_UNITS = {"E_L": "Pa", "I_batt": "m^4", "d_K": "m", "d_B": "m", "d_RB": "m", "d_TP": "m", "d_MP": "m"}
@@ -69,6 +69,16 @@ class UpdateStudySettings:
 
     def with_values(self, **values) -> "UpdateStudySettings":
         return replace(self, **values)
+
+
+@dataclass(frozen=True, eq=False)
+class UpdateOutcome:
+    """What the updating study hands on: its summary, the measured set, the AR model and its damping."""
+
+    summary: dict
+    measured: object
+    ar_params: fte.Parameters
+    ar_damping: ModalDamping
 
 
 def frf_cost(measured: FRF, model: FRF) -> float:
@@ -116,13 +126,14 @@ def _damping_for(params: fte.Parameters, naturals: Sequence[FrequencyTarget], id
 
 
 def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | None = None,
-                     progress: Callable[[str], None] | None = None) -> dict:
+                     progress: Callable[[str], None] | None = None) -> UpdateOutcome:
     """Run the updating study and write Tables 1–2, pairing tables, plots and ``update_summary.json``.
 
     Returns
     -------
-    dict
-        The summary (parameters, costs, iterations, times, counts).
+    UpdateOutcome
+        The summary (parameters, costs, iterations, times, counts), the measured set, and the
+        antiresonant-updated parameters with their identified damping.
     """
     settings = settings or UpdateStudySettings()
     say = progress or (lambda message: None)
@@ -207,6 +218,7 @@ def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | Non
                      "frequency_only_weight": settings.frequency_only_weight, "held_out": list(settings.held_out)},
         "measured_seed": measured.meta["seed"],
         "n_identified_modes": len(identified), "n_antiresonance_targets": len(zeros),
+        "first_identified_hz": identified[0].freq if identified else None,
         "n_minima_found": len(all_zeros),
         "ar": _result_summary(ar), "non_ar": _result_summary(nar),
         "costs": costs, "paper_costs": PAPER_COSTS, "elapsed_s": elapsed,
@@ -236,7 +248,8 @@ def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | Non
         f"Run time {elapsed:.1f} s.",
     ]
     (out / "update_report.md").write_text("\n".join(report) + "\n")
-    return summary
+    zeta, mean = damping["AR"]
+    return UpdateOutcome(summary, measured, models["AR"], ModalDamping(zeta, default=mean))
 
 
 def _result_summary(result: UpdateResult) -> dict:

@@ -208,6 +208,32 @@ def _evaluate(model, values, parameters, freq_targets, zero_targets, options, pr
                   np.vstack(rows), notes, vectors)
 
 
+def _bounded_step(normal: np.ndarray, gradient: np.ndarray, theta: np.ndarray, theta0: np.ndarray,
+                  lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """The penalty step with parameters held at a bound they would cross (an active set).
+
+    Parameters at a bound whose unconstrained step points outward are fixed and the step is
+    solved for the rest, repeatedly; the norm of this projected step is what converges.
+    """
+    free = np.ones(theta.size, dtype=bool)
+    step = np.zeros(theta.size)
+    # direction in θ of a step in x = θ/θ₀ follows the sign of θ₀
+    at_lower = theta <= lower * (1 + 1e-12) + 1e-300
+    at_upper = theta >= upper * (1 - 1e-12) - 1e-300
+    for _ in range(theta.size + 1):
+        step[:] = 0.0
+        step[free] = np.linalg.solve(normal[np.ix_(free, free)], gradient[free])
+        move = step * np.sign(theta0)
+        outward = free & ((at_lower & (move < 0)) | (at_upper & (move > 0)))
+        if not outward.any():
+            break
+        free &= ~outward
+        if not free.any():
+            step[:] = 0.0
+            break
+    return step, [int(i) for i in np.flatnonzero(~free)]
+
+
 def penalty_update(model: Callable[[Mapping[str, float]], System], parameters: Sequence[Parameter],
                    frequency_targets: Sequence[FrequencyTarget] = (),
                    antiresonance_targets: Sequence[AntiresonanceTarget] = (), *,
@@ -232,7 +258,8 @@ def penalty_update(model: Callable[[Mapping[str, float]], System], parameters: S
     tol
         Stop when ``‖δx‖₂ < tol`` (normalised step, x = θ/θ₀).
     max_iter
-        Iteration limit (the result says whether it converged).
+        Iteration limit (the result says whether it converged).  Parameters held at a bound
+        (the step would cross it) are left out of the step, so the update can converge there.
     scheme, rel_step
         Finite differences of the matrices when the model has no analytic ``derivatives``.
     pair_tol
@@ -298,13 +325,16 @@ def penalty_update(model: Callable[[Mapping[str, float]], System], parameters: S
         x = theta / theta0
         normal = state.S.T @ w_eps @ state.S + w_theta
         cost = float(state.residual @ w_eps @ state.residual + (x - 1.0) @ w_theta @ (x - 1.0))
-        step = np.linalg.solve(normal, state.S.T @ w_eps @ state.residual - w_theta @ (x - 1.0))
+        gradient = state.S.T @ w_eps @ state.residual - w_theta @ (x - 1.0)
+        step, held = _bounded_step(normal, gradient, theta, theta0, lower, upper)
         step_norm = float(np.linalg.norm(step))
         history.append({"values": dict(zip(names, theta.tolist())), "cost": cost,
                         "residual_norm": float(np.linalg.norm(state.residual / state.sigma)),
-                        "step_norm": step_norm, "n_paired": len(state.pairs)})
+                        "step_norm": step_norm, "n_paired": len(state.pairs),
+                        "at_bound": [names[i] for i in held]})
         if progress:
-            progress(f"iteration {iterations}: cost {cost:.5g}, step {step_norm:.3g}, {len(state.pairs)} paired")
+            bound = f", at bound: {' '.join(names[i] for i in held)}" if held else ""
+            progress(f"iteration {iterations}: cost {cost:.5g}, step {step_norm:.3g}, {len(state.pairs)} paired{bound}")
         if step_norm < tol:
             converged = True
             break

@@ -1,0 +1,21 @@
+"""Damage detection: the curve-fit matcher (eq 11), the pattern classifier, the shift method, evaluation.
+
+Knows nothing of how catalogues are built: it works on FRF arrays and labels.
+"""
+
+from frfdd.detect.augment import augment_log_magnitudes
+from frfdd.detect.classifier import NearestRegionClassifier
+from frfdd.detect.curve_fit import CurveFitMatcher, Match
+from frfdd.detect.evaluation import Evaluation, evaluate
+from frfdd.detect.features import log_magnitude_features, pair_indices
+
+__all__ = [
+    "CurveFitMatcher",
+    "Match",
+    "NearestRegionClassifier",
+    "augment_log_magnitudes",
+    "Evaluation",
+    "evaluate",
+    "log_magnitude_features",
+    "pair_indices",
+]

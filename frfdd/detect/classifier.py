@@ -1,0 +1,98 @@
+"""The pattern classifier: features condensed to a few dimensions, nearest region.
+
+A scikit-learn estimator: centring and a principal-component projection to
+``n_components`` dimensions, then class regions as Gaussians with a pooled, shrunk
+covariance; a sample belongs to the region of least Mahalanobis distance, and
+``predict_proba`` is the softmax of ``−d²/2``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils.extmath import randomized_svd
+from sklearn.utils.multiclass import check_classification_targets
+from sklearn.utils.validation import check_is_fitted, validate_data
+
+__all__ = ["NearestRegionClassifier"]
+
+
+class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
+    """Nearest class region in a principal-component space.
+
+    Parameters
+    ----------
+    n_components
+        Dimensions kept (the paper used 40); capped by the data's rank.
+    shrinkage
+        Weight of the identity (scaled by the mean variance) in the pooled covariance, in [0, 1].
+
+    Attributes
+    ----------
+    classes_, mean_, components_, centroids_, precision_
+        Fitted state.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.vstack([rng.normal(0, 1, (20, 5)), rng.normal(4, 1, (20, 5))])
+    >>> y = np.array(["a"] * 20 + ["b"] * 20)
+    >>> NearestRegionClassifier(n_components=2).fit(X, y).predict([[4, 4, 4, 4, 4]]).tolist()
+    ['b']
+    """
+
+    def __init__(self, n_components: int = 40, shrinkage: float = 0.1):
+        self.n_components = n_components
+        self.shrinkage = shrinkage
+
+    def fit(self, X, y):
+        X, y = validate_data(self, X, y)
+        check_classification_targets(y)
+        if not (0.0 <= self.shrinkage <= 1.0):
+            raise ValueError(f"shrinkage must lie in [0, 1], got {self.shrinkage!r}")
+        if int(self.n_components) < 1:
+            raise ValueError(f"n_components must be a positive integer, got {self.n_components!r}")
+        self.classes_, codes = np.unique(y, return_inverse=True)
+        self.mean_ = X.mean(axis=0)
+        centred = X - self.mean_
+        wanted = int(self.n_components)
+        if 4 * (wanted + 10) < min(X.shape):
+            # large problems: a randomised truncated SVD (fixed seed: the fit stays deterministic)
+            _, singular, vt = randomized_svd(centred, wanted + 10, n_iter=7, random_state=0)
+        else:
+            _, singular, vt = np.linalg.svd(centred, full_matrices=False)
+        rank = int(np.count_nonzero(singular > 1e-12 * max(singular.max(initial=0.0), 1e-300)))
+        k = max(1, min(wanted, rank if rank else 1))
+        self.components_ = vt[:k]
+        Z = centred @ self.components_.T
+        self.centroids_ = np.vstack([Z[codes == c].mean(axis=0) for c in range(self.classes_.size)])
+        within = Z - self.centroids_[codes]
+        dof = max(Z.shape[0] - self.classes_.size, 1)
+        covariance = within.T @ within / dof
+        scale = np.trace(covariance) / k if np.trace(covariance) > 0 else 1.0
+        covariance = (1.0 - self.shrinkage) * covariance + self.shrinkage * scale * np.eye(k)
+        self.precision_ = np.linalg.pinv(covariance)
+        return self
+
+    def _distances(self, X) -> np.ndarray:
+        check_is_fitted(self, "centroids_")
+        X = validate_data(self, X, reset=False)
+        Z = (X - self.mean_) @ self.components_.T
+        diff = Z[:, None, :] - self.centroids_[None, :, :]
+        return np.einsum("nck,kl,ncl->nc", diff, self.precision_, diff)
+
+    def decision_function(self, X):
+        """``−d²/2`` per class (binary problems: the second class's minus the first's)."""
+        scores = -0.5 * self._distances(X)
+        return scores[:, 1] - scores[:, 0] if scores.shape[1] == 2 else scores
+
+    def predict_proba(self, X):
+        scores = -0.5 * self._distances(X)
+        scores -= scores.max(axis=1, keepdims=True)
+        p = np.exp(scores)
+        return p / p.sum(axis=1, keepdims=True)
+
+    def predict(self, X):
+        nearest = np.argmin(self._distances(X), axis=1)
+        return self.classes_[nearest]

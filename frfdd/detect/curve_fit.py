@@ -1,0 +1,76 @@
+"""The curve-fit matcher (truss paper eq 11): least squared log-magnitude difference."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["CurveFitMatcher", "Match"]
+
+
+@dataclass(frozen=True)
+class Match:
+    """Ranked candidates for one test set: labels and costs, best first."""
+
+    labels: list[str]
+    costs: np.ndarray
+
+    @property
+    def best(self) -> str:
+        return self.labels[0]
+
+
+class CurveFitMatcher:
+    """Match test sets against catalogue cases by ``J = Σ (log|H_e| − log|H_cat|)²``.
+
+    Parameters
+    ----------
+    catalogue
+        Catalogue features ``(n_case, n_features)`` (see
+        :func:`~frfdd.detect.features.log_magnitude_features`).
+    labels
+        Case labels.
+    reference
+        Optional features subtracted from every catalogue row (the shift method: the
+        undamaged model's features); the tests must then be given as shifts too.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = CurveFitMatcher(np.array([[0.0, 0.0], [1.0, 1.0]]), ["a", "b"])
+    >>> m.predict(np.array([[0.9, 1.2]])).tolist()
+    ['b']
+    >>> m.costs(np.array([[0.9, 1.2]])).round(2).tolist()
+    [[2.25, 0.05]]
+    """
+
+    def __init__(self, catalogue: np.ndarray, labels: Sequence[str], reference: np.ndarray | None = None):
+        features = np.asarray(catalogue, dtype=float)
+        if features.ndim != 2 or features.shape[0] != len(labels):
+            raise ValueError(f"catalogue features {features.shape} do not match {len(labels)} labels")
+        if reference is not None:
+            features = features - np.asarray(reference, dtype=float)[None, :]
+        self.features = features
+        self.labels = list(labels)
+        self._norms = np.einsum("ij,ij->i", features, features)
+
+    def costs(self, tests: np.ndarray) -> np.ndarray:
+        """Cost of every test against every case, ``(n_test, n_case)`` (vectorised)."""
+        tests = np.atleast_2d(np.asarray(tests, dtype=float))
+        if tests.shape[1] != self.features.shape[1]:
+            raise ValueError(f"test features have {tests.shape[1]} columns, the catalogue {self.features.shape[1]} "
+                             "(different FRFs or frequency lines?)")
+        cost = np.einsum("ij,ij->i", tests, tests)[:, None] + self._norms[None, :] - 2.0 * tests @ self.features.T
+        return np.maximum(cost, 0.0)
+
+    def predict(self, tests: np.ndarray) -> np.ndarray:
+        """Best case label per test."""
+        return np.array(self.labels, dtype=object)[np.argmin(self.costs(tests), axis=1)]
+
+    def rank(self, tests: np.ndarray, top: int = 5) -> list[Match]:
+        """The ``top`` candidates per test with their costs."""
+        cost = self.costs(tests)
+        order = np.argsort(cost, axis=1)[:, :top]
+        return [Match([self.labels[j] for j in row], cost[k, row]) for k, row in enumerate(order)]
