@@ -27,6 +27,9 @@ def _build_parser() -> argparse.ArgumentParser:
     fte.add_argument("--sets", type=int, default=None, help="test sets per configuration (default 100)")
     fte.add_argument("--n-jobs", type=int, default=None, help="worker processes for the test sets (default 2)")
     fte.add_argument("--test-seed", type=int, default=None, help="seed of the test sets (default 1000)")
+    fte.add_argument("--set", action="append", default=[], metavar="SECTION.NAME=VALUE", dest="overrides",
+                     help="any setting, e.g. detection.training_per_case=20, update.antiresonance_std=0.02, "
+                          "rig.temperature_std=0.005 (repeatable; see frfdd.studies.fte)")
     _add_rig_options(fte)
     update = studies.add_parser("fte-update", help="the truss updating study (Tables 1–2 of the paper)")
     update.add_argument("--output", "-o", default="frfdd-output/fte-update", help="output folder (default: %(default)s)")
@@ -55,6 +58,52 @@ def _add_rig_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--as-built", action="append", default=[], metavar="NAME=VALUE",
                         help="an as-built (truth) parameter in SI units, e.g. E_L=55e9 (repeatable)")
     parser.add_argument("--clamped-base", action="store_true", help="no flexible base in the as-built structure")
+
+
+def _coerce(text: str, current):
+    if isinstance(current, bool):
+        if text.lower() in ("1", "true", "yes"):
+            return True
+        if text.lower() in ("0", "false", "no"):
+            return False
+        raise ValueError(f"{text!r} is not a boolean")
+    if isinstance(current, int):
+        return int(text)
+    if isinstance(current, float):
+        return float(text)
+    if isinstance(current, tuple):
+        return tuple(_coerce(part.strip(), current[0] if current else 0.0) for part in text.split(",") if part.strip())
+    return text
+
+
+def _apply_overrides(settings, overrides: list[str]):
+    """``section.name=value`` on the study's settings (sections: rig, update, detection)."""
+    from dataclasses import fields, replace
+
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        section, dot, name = key.strip().partition(".")
+        if not sep or not dot:
+            raise SystemExit(f"frfdd: --set takes SECTION.NAME=VALUE, got {item!r}")
+        if section == "rig":
+            target = settings.update.rig
+        elif section in ("update", "detection"):
+            target = getattr(settings, section)
+        else:
+            raise SystemExit(f"frfdd: --set {key}: section must be rig, update or detection")
+        known = {f.name for f in fields(target)}
+        if name not in known:
+            raise SystemExit(f"frfdd: --set {key}: no setting {name!r} in {section} (known: {', '.join(sorted(known))})")
+        try:
+            value = _coerce(text.strip(), getattr(target, name))
+        except ValueError as error:
+            raise SystemExit(f"frfdd: --set {key}: {error}") from None
+        changed = replace(target, **{name: value})
+        if section == "rig":
+            settings = replace(settings, update=replace(settings.update, rig=changed))
+        else:
+            settings = replace(settings, **{section: changed})
+    return settings
 
 
 def _update_settings(args: argparse.Namespace):
@@ -150,6 +199,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 if getattr(args, option) is not None:
                     detection = detection.with_values(**{field_name: getattr(args, option)})
             settings = settings.with_values(update=_update_settings(args), detection=detection)
+            settings = _apply_overrides(settings, args.overrides)
             run_fte_study(args.output, settings, progress=say)
             return 0
         if args.study == "fte-update":

@@ -117,3 +117,19 @@ def test_bad_as_built_option_is_refused():
         main(["study", "fte-update", "--as-built", "E_X=1"])
     with pytest.raises(SystemExit, match="NAME=VALUE"):
         main(["study", "fte-update", "--as-built", "E_L"])
+
+
+def test_every_setting_can_be_overridden_from_the_command_line():
+    from frfdd.cli import _apply_overrides
+    from frfdd.studies.fte import FteStudySettings
+
+    settings = _apply_overrides(FteStudySettings(), ["detection.training_per_case=20", "rig.temperature_std=0.005",
+                                                      "update.held_out=D1F0,D2F2-50", "rig.damping=0.01,0.02"])
+    assert settings.detection.training_per_case == 20
+    assert settings.update.rig.temperature_std == 0.005
+    assert settings.update.held_out == ("D1F0", "D2F2-50")
+    assert settings.update.rig.damping == (0.01, 0.02)
+    for bad, message in (("detection.foo=1", "no setting 'foo'"), ("plot.x=1", "section must be"),
+                         ("detection.n_jobs=two", "invalid literal"), ("detection", "SECTION.NAME=VALUE")):
+        with pytest.raises(SystemExit, match=message):
+            _apply_overrides(FteStudySettings(), [bad])

@@ -41,7 +41,7 @@ def plot_accuracy_by_category(accuracy: Mapping[str, Mapping[str, float]], path:
     ax.set_ylabel("test sets identified correctly [%]")
     ax.set_ylim(0, 105)
     ax.set_title("Damage detection accuracy by category (black: the paper's, where it gives one)")
-    ax.legend(fontsize=7, ncol=3)
+    ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.1))
     ax.grid(True, axis="y", alpha=0.3)
     path = Path(path)
     fig.savefig(path, dpi=120)
@@ -87,6 +87,8 @@ def plot_members_3d(members: Mapping[str, tuple[np.ndarray, np.ndarray]], true: 
         if name not in true and name not in identified:
             ax.plot(*xyz, color="0.7", lw=0.8)
     ax.set_box_aspect((1, 1, 6))
+    ax.set_xticks([-0.25, 0.25])
+    ax.set_yticks([-0.25, 0.25])
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
