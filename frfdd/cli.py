@@ -47,6 +47,16 @@ def _build_parser() -> argparse.ArgumentParser:
     for action in ("info", "verify"):
         sub = catalogue_commands.add_parser(action, help=f"{action} a catalogue file")
         sub.add_argument("file")
+    detect = commands.add_parser("detect", help="match measured FRFs (UFF 58 files) against a catalogue")
+    detect.add_argument("--catalogue", required=True, help="catalogue file (HDF5) from frfdd catalogue build")
+    detect.add_argument("--measured", required=True, nargs="+", help="UFF files or folders holding one measured set")
+    detect.add_argument("--frfs", default="common",
+                        help="'common' (every FRF in both, default), 'driving' (driving points), or "
+                             "'OUT/IN,OUT/IN' such as 81:ux/81:ux,82:uy/82:uy")
+    detect.add_argument("--top", type=int, default=5, help="ranked cases to print (default 5)")
+    detect.add_argument("--resample", action="store_true",
+                        help="interpolate the measured FRFs onto the catalogue's lines when the grids differ")
+    detect.add_argument("--csv", default=None, help="also write the full ranking to this CSV file")
     commands.add_parser("info", help="print the version and the available commands")
     return parser
 
@@ -138,6 +148,66 @@ def _update_settings(args: argparse.Namespace):
     return settings
 
 
+def _detect(args: argparse.Namespace) -> int:
+    import csv
+
+    from frfdd.catalogue import Catalogue, CatalogueError
+    from frfdd.detect import CurveFitMatcher, log_magnitude_features, pair_indices
+    from frfdd.dofs import format_dof
+    from frfdd.errors import FrfddError
+    from frfdd.dynamics import FRF
+    from frfdd.io import read_uff, resample
+    from frfdd.io.uff import same_lines
+
+    try:
+        catalogue = Catalogue.open(args.catalogue)
+        measured = read_uff(args.measured).frf
+        quantity = catalogue.attrs.get("quantity", "accelerance")
+        if measured.quantity != quantity:
+            measured = measured.to(quantity)
+        if same_lines(measured.freqs, catalogue.freqs):
+            measured = FRF(catalogue.freqs, measured.data, measured.outputs, measured.inputs, measured.quantity)
+        else:
+            if not args.resample:
+                raise FrfddError(f"measured lines ({measured.freqs.size}, {measured.freqs[0]:g}–{measured.freqs[-1]:g} Hz)"
+                                 f" differ from the catalogue's ({catalogue.freqs.size}, {catalogue.freqs[0]:g}–"
+                                 f"{catalogue.freqs[-1]:g} Hz); pass --resample to interpolate onto the catalogue's")
+            measured = resample(measured, catalogue.freqs)
+        cat_pairs = {(o, i) for o in catalogue.outputs for i in catalogue.inputs}
+        meas_pairs = [(format_dof(o), format_dof(i)) for o in measured.outputs for i in measured.inputs]
+        if args.frfs == "common":
+            pairs = [p for p in meas_pairs if p in cat_pairs]
+        elif args.frfs == "driving":
+            pairs = [p for p in meas_pairs if p in cat_pairs and p[0] == p[1]]
+        else:
+            pairs = [tuple(format_dof(x) for x in item.split("/")) for item in args.frfs.split(",") if item.strip()]
+        missing = [p for p in pairs if p not in cat_pairs or p not in meas_pairs]
+        if missing or not pairs:
+            raise FrfddError(f"FRFs {missing or pairs} are not in both the catalogue and the measured files")
+        data = catalogue.load()
+        ok = ~catalogue.failed
+        labels = [label for label, good in zip(catalogue.labels, ok) if good]
+        matcher = CurveFitMatcher(log_magnitude_features(data[ok], pair_indices(catalogue.outputs, catalogue.inputs,
+                                                                                  pairs)), labels)
+        test = log_magnitude_features(measured.data, pair_indices(measured.outputs, measured.inputs, pairs))
+        ranked = matcher.rank(test, top=len(labels))[0]
+    except (FrfddError, CatalogueError) as error:
+        print(f"frfdd: {error}", file=sys.stderr)
+        return 1
+    category = {c.label: c.category for c in catalogue.cases}
+    print(f"{len(pairs)} FRFs × {catalogue.freqs.size} lines against {len(labels)} cases of {args.catalogue}")
+    print(f"{'rank':>4}  {'case':<14} {'category':<10} {'cost (eq 11)':>12}")
+    for k, (label, cost) in enumerate(zip(ranked.labels[:args.top], ranked.costs[:args.top])):
+        print(f"{k + 1:>4}  {label:<14} {category[label]:<10} {cost:12.3f}")
+    if args.csv:
+        with open(args.csv, "w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(["rank", "case", "category", "cost"])
+            writer.writerows([k + 1, label, category[label], repr(float(cost))]
+                             for k, (label, cost) in enumerate(zip(ranked.labels, ranked.costs)))
+    return 0
+
+
 def _catalogue(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from dataclasses import replace
 
@@ -184,9 +254,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("  frfdd study fte-update [same options]   the truss updating study (Tables 1-2)")
         print("  frfdd catalogue build SPEC.toml [--n-jobs N] [--backend loky|dask] [--scheduler ADDR]")
         print("  frfdd catalogue info FILE | frfdd catalogue verify FILE")
+        print("  frfdd detect --catalogue FILE --measured DIR [--frfs common|driving|OUT/IN,...] [--top N]")
         return 0
     if args.command == "catalogue":
         return _catalogue(args, parser)
+    if args.command == "detect":
+        return _detect(args)
     if args.command == "study":
         say = lambda msg: print(msg, flush=True)  # noqa: E731
         if args.study == "fte":
