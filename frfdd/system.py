@@ -86,6 +86,8 @@ class System:
     name
         Free text carried into results and files.
 
+    Notes
+    -----
     Dense or sparse matrices are accepted; they are stored as ``scipy.sparse`` CSR.
     Construction checks shapes, finiteness and symmetry; positive definiteness of ``M``
     is checked by :meth:`check_mass` (called by the solvers).

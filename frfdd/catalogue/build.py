@@ -73,6 +73,7 @@ class CatalogueSpec:
         return self._hash
 
     def damping_json(self) -> str:
+        """The damping description stored in the file."""
         return json.dumps({"type": "modal, fixed C of the baseline", "zeta": self.damping.zeta,
                            "default": self.damping.default})
 

@@ -64,6 +64,7 @@ class Case:
         return tuple(c.target for c in self.changes)
 
     def to_json(self) -> str:
+        """The case as JSON (stored in the catalogue file)."""
         return json.dumps({"label": self.label, "category": self.category,
                            "changes": [[c.target, c.stiffness, c.mass, c.kind] for c in self.changes]})
 
@@ -142,6 +143,7 @@ class TaggedModelCatalogue:
             raise CatalogueError(f"scenario target {target!r} is neither an element name nor a tag of the model") from None
 
     def baseline(self) -> System:
+        """The undamaged system."""
         return self.model.assemble()
 
     def _factors(self, case: Case) -> tuple[dict[int, float], dict[int, float]]:
@@ -155,15 +157,18 @@ class TaggedModelCatalogue:
         return k, m
 
     def case_system(self, case: Case) -> System:
+        """The damaged system of a case, fully assembled (the re-solve path)."""
         k, m = self._factors(case)
         return self.model.assemble(stiffness_factors=k, mass_factors=m, name=case.label)
 
     def delta(self, case: Case) -> CaseDelta:
+        """The case's change of K and M on the DOFs its elements touch (the Woodbury path)."""
         k, m = self._factors(case)
         blocks = [(self.model.element_matrices(eid), k[eid] - 1.0, m[eid] - 1.0) for eid in k]
         return _combine(blocks)
 
     def fingerprint(self) -> dict:
+        """What identifies the model in a catalogue file (a hash of the baseline)."""
         return {"kind": "tagged-model", "model": system_hash(self.baseline())}
 
 
@@ -200,15 +205,18 @@ class FteCatalogue:
         self._by_label = {s.label: s for s in self.states}
 
     def baseline(self) -> System:
+        """The undamaged truss of these parameters."""
         return self._base.assemble()
 
     def _damage(self, case: Case) -> fte.Damage:
         return self._by_label[case.label]
 
     def case_system(self, case: Case) -> System:
+        """The damaged truss of a case, rebuilt and assembled (the re-solve path)."""
         return fte.build(self.params, self._damage(case)).assemble(name=case.label)
 
     def delta(self, case: Case) -> CaseDelta:
+        """The case's change of K and M: removed diagonals and end masses, or half-area sections."""
         damage = self._damage(case)
         base = self._base
         blocks = []
@@ -227,4 +235,5 @@ class FteCatalogue:
         return _combine(blocks)
 
     def fingerprint(self) -> dict:
+        """The parameters and a hash of the baseline."""
         return {"kind": "fte", "params": self.params.as_dict(), "model": system_hash(self.baseline())}

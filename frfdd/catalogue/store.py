@@ -134,6 +134,7 @@ class CatalogueWriter:
         return self.path
 
     def close(self) -> None:
+        """Close the partial file (it stays for a later resume)."""
         if self.file.id.valid:
             self.file.close()
 

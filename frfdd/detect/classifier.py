@@ -47,6 +47,7 @@ class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
         self.shrinkage = shrinkage
 
     def fit(self, X, y):
+        """Learn the projection and the class regions from ``X`` (n_samples × n_features) and labels ``y``."""
         X, y = validate_data(self, X, y)
         check_classification_targets(y)
         if not (0.0 <= self.shrinkage <= 1.0):
@@ -88,11 +89,13 @@ class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
         return scores[:, 1] - scores[:, 0] if scores.shape[1] == 2 else scores
 
     def predict_proba(self, X):
+        """Softmax of ``−d²/2`` over the classes, rows summing to 1."""
         scores = -0.5 * self._distances(X)
         scores -= scores.max(axis=1, keepdims=True)
         p = np.exp(scores)
         return p / p.sum(axis=1, keepdims=True)
 
     def predict(self, X):
+        """The class of least Mahalanobis distance for each row of ``X``."""
         nearest = np.argmin(self._distances(X), axis=1)
         return self.classes_[nearest]

@@ -45,6 +45,7 @@ class Evaluation:
         return sum(self.tests_correct.values()) / total if total else float("nan")
 
     def category_accuracy(self, category: str) -> float:
+        """Fraction of a category's test sets identified correctly."""
         return self.tests_correct[category] / self.tests_total[category] if self.tests_total[category] else float("nan")
 
     def rows(self) -> list[dict]:

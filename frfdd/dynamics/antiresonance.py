@@ -29,7 +29,7 @@ TWO_PI = 2.0 * np.pi
 
 #: A zero within this relative distance (in ω²) of a pole is a pole–zero cancellation.
 COINCIDENCE_RTOL = 1e-7
-#: A transfer zero counts as real when |Im λ| ≤ REAL_RTOL · |λ|.
+#: A transfer zero counts as real when ``|Im λ| ≤ REAL_RTOL · |λ|``.
 REAL_RTOL = 1e-7
 #: A zero counts as 0 Hz when λ ≤ ZERO_RTOL · max(diag K)/max(diag M).
 ZERO_RTOL = 1e-12

@@ -71,9 +71,11 @@ class ModalDamping:
         return zeta
 
     def modal(self, modes: Modes, system: System) -> tuple[float, np.ndarray]:
+        """Loss factor 0 and the modal viscous terms ``2 ζ_r ω_r`` (1/s) of ``modes``."""
         return 0.0, 2.0 * self.per_mode(modes) * modes.omega
 
     def physical(self, system: System) -> tuple[float, sp.csr_matrix]:
+        """Loss factor 0 and the matrix ``C = M Φ diag(2ζω) Φᵀ M`` over all modes (N·s/m)."""
         return 0.0, modal_damping_matrix(system, self).C
 
 
@@ -111,9 +113,11 @@ class RayleighDamping:
             return np.where(omega > 0, self.alpha / (2 * omega) + self.beta * omega / 2, np.inf)
 
     def modal(self, modes: Modes, system: System) -> tuple[float, np.ndarray]:
+        """Loss factor 0 and the modal terms ``α + β ω_r²`` (1/s)."""
         return 0.0, self.alpha + self.beta * modes.omega2
 
     def physical(self, system: System) -> tuple[float, sp.csr_matrix]:
+        """Loss factor 0 and ``C = α M + β K`` (N·s/m)."""
         return 0.0, (self.alpha * system.M + self.beta * system.K).tocsr()
 
 
@@ -134,9 +138,11 @@ class HystereticDamping:
             raise DampingError(f"HystereticDamping: eta must be a non-negative loss factor, got {self.eta!r}")
 
     def modal(self, modes: Modes, system: System) -> tuple[float, np.ndarray]:
+        """Loss factor η and no viscous terms."""
         return float(self.eta), np.zeros(modes.n_modes)
 
     def physical(self, system: System) -> tuple[float, None]:
+        """Loss factor η and no viscous matrix."""
         return float(self.eta), None
 
 
@@ -159,6 +165,7 @@ class ViscousDamping:
             raise DampingError(f"ViscousDamping: C has shape {self.C.shape}, the system has {system.n_dof} DOFs")
 
     def modal(self, modes: Modes, system: System) -> tuple[float, np.ndarray]:
+        """Loss factor 0 and ``Φᵀ C Φ`` (a vector when diagonal to 1e-10), 1/s."""
         self._check(system)
         c_modal = modes.shapes.T @ (self.C @ modes.shapes)
         off = c_modal - np.diag(np.diag(c_modal))
@@ -168,6 +175,7 @@ class ViscousDamping:
         return 0.0, c_modal
 
     def physical(self, system: System) -> tuple[float, sp.csr_matrix]:
+        """Loss factor 0 and the matrix C itself (N·s/m)."""
         self._check(system)
         return 0.0, self.C
 

@@ -179,6 +179,7 @@ class Beam(_Base):
         return _block_rotation(frame, 4) @ arms
 
     def matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Stiffness and mass (12×12, global axes, on the two nodes' DOFs through the arms)."""
         _, _, flexible = self.geometry(coords)
         mat, sec = self.material, self.section
         k_local = beam_local_stiffness(mat.E, mat.G, sec.A, sec.Iy, sec.Iz, sec.J, flexible)
@@ -228,6 +229,7 @@ class Rod(_Base):
             raise GeometryError(f"{self.label} between nodes {self.n1} and {self.n2} has zero length")
 
     def matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Stiffness and mass (12×12, global axes): axial and torsional stiffness, translational and twist mass."""
         axis = coords[self.n2] - coords[self.n1]
         length = float(np.linalg.norm(axis))
         if length <= 1e-12:
@@ -303,6 +305,7 @@ class Spring(_Base):
         return (self.node,) if self.node2 is None else (self.node, self.node2)
 
     def matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Stiffness (6×6 to ground or 12×12 between nodes, global axes) and a zero mass."""
         k6 = self.stiffness
         if self.node2 is None:
             return k6.copy(), np.zeros((6, 6))
@@ -352,6 +355,7 @@ class PointMass(_Base):
         return (self.node,)
 
     def matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Zero stiffness and the 6×6 mass at the node, carried from the offset centre."""
         m6 = np.zeros((6, 6))
         m6[:3, :3] = self.mass * np.eye(3)
         m6[3:, 3:] = self.inertia

@@ -78,18 +78,21 @@ class MatrixModel:
         return {i: e[0] for i, e in enumerate(self._elements)}
 
     def element_id(self, name: str) -> int:
+        """Element id of a named element."""
         for i, e in enumerate(self._elements):
             if e[0] == name:
                 return i
         raise ModelError(f"no element is named {name!r}")
 
     def group(self, tag: str) -> list[int]:
+        """Ids of the elements carrying ``tag``."""
         ids = [i for i, e in enumerate(self._elements) if tag in e[1]]
         if not ids:
             raise ModelError(f"no element carries the tag {tag!r}")
         return ids
 
     def element_matrices(self, element_id: int) -> ElementMatrices:
+        """One element's stiffness and mass on its system rows."""
         if not 0 <= element_id < len(self._elements):
             raise ModelError(f"element id {element_id!r} does not exist in the matrix model")
         _, _, idx, k_e, m_e = self._elements[element_id]

@@ -76,7 +76,7 @@ class IdentifiedAntiresonance:
     output, input
         The FRF.
     depth
-        ``log10`` of the median |H| of the surrounding lines over the minimum (decades).
+        ``log10`` of the median ``|H|`` of the surrounding lines over the minimum (decades).
     coherence
         Multiple coherence of the output at the minimum (1 when not known).
     quality

@@ -117,7 +117,7 @@ def pair_antiresonance_targets(targets: Sequence[AntiresonanceTarget], model_zer
                                *, rel_tol: float = 0.15, rule: str = "nearest") -> tuple[list[Pair], list[int]]:
     """Pair antiresonance targets with model zeros of the same FRF.
 
-    ``rule="nearest"`` pairs one-to-one by least total |log(f_model/f_target)| within
+    ``rule="nearest"`` pairs one-to-one by least total ``|log(f_model/f_target)|`` within
     ``rel_tol``; ``rule="order"`` pairs the k-th measured zero of an FRF with the k-th model
     zero (refusing pairs outside ``rel_tol``).
 

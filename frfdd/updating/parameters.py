@@ -146,6 +146,7 @@ class LinearMatrixModel:
         return System(M=M, K=K, dofs=self.base.dofs, name=self.base.name)
 
     def derivatives(self, values: Mapping[str, float], names: Sequence[str]) -> list[MatrixDerivative]:
+        """Exact ``∂K/∂θ`` and ``∂M/∂θ``: the parts the parameters multiply."""
         zero = sp.csr_matrix(self.base.M.shape)
         return [MatrixDerivative(self.stiffness_parts.get(n, zero), self.mass_parts.get(n, zero), n) for n in names]
 

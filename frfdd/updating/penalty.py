@@ -99,6 +99,7 @@ class UpdateResult:
                  "mac": "" if p.mac is None else p.mac} for p in self.pairs]
 
     def summary(self) -> str:
+        """One line: converged or not, iterations, cost, pairs, time."""
         state = "converged" if self.converged else "NOT converged"
         return (f"{state} in {self.iterations} iterations, cost {self.cost:.4g}, {len(self.pairs)} targets paired, "
                 f"{len(self.unpaired)} unpaired, {self.wall_time:.2f} s")

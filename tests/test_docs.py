@@ -1,0 +1,44 @@
+"""The documentation builds with warnings as errors, and every public name has a docstring."""
+
+import importlib
+import inspect
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ["frfdd", "frfdd.fe", "frfdd.dynamics", "frfdd.sensitivity", "frfdd.updating", "frfdd.measure",
+            "frfdd.catalogue", "frfdd.detect", "frfdd.structures", "frfdd.io", "frfdd.plot"]
+
+
+def test_sphinx_build_has_no_warnings(tmp_path):
+    pytest.importorskip("sphinx")
+    result = subprocess.run([sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", str(ROOT / "docs"),
+                             str(tmp_path / "html")], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert (tmp_path / "html" / "guide.html").is_file()
+    assert (tmp_path / "html" / "api" / "catalogue.html").is_file()
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_every_public_name_has_a_docstring(package):
+    module = importlib.import_module(package)
+    assert (module.__doc__ or "").strip(), package
+    missing = []
+    for name in getattr(module, "__all__", []):
+        obj = getattr(module, name)
+        if inspect.ismodule(obj) or not (inspect.isclass(obj) or inspect.isfunction(obj)):
+            continue
+        if not (inspect.getdoc(obj) or "").strip():
+            missing.append(name)
+        if inspect.isclass(obj):
+            for attr, member in vars(obj).items():
+                if attr.startswith("_") or not inspect.isfunction(member):
+                    continue
+                if member.__doc__ is None and not any(getattr(base, attr, None) is not None and
+                                                      getattr(getattr(base, attr), "__doc__", None)
+                                                      for base in obj.__mro__[1:]):
+                    missing.append(f"{name}.{attr}")
+    assert not missing, f"{package}: public names without a docstring: {missing}"
