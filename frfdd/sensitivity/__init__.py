@@ -9,6 +9,7 @@ from frfdd.sensitivity.eigen import (
     MatrixDerivative,
     close_eigenvalue_groups,
     eigenvalue_sensitivities,
+    mode_shape_sensitivities,
     mode_shape_sensitivity,
 )
 
@@ -16,6 +17,7 @@ __all__ = [
     "MatrixDerivative",
     "eigenvalue_sensitivities",
     "mode_shape_sensitivity",
+    "mode_shape_sensitivities",
     "antiresonance_sensitivities",
     "close_eigenvalue_groups",
 ]

@@ -12,7 +12,8 @@ import scipy.sparse as sp
 from frfdd.dynamics.modes import Modes
 from frfdd.system import System
 
-__all__ = ["MatrixDerivative", "eigenvalue_sensitivities", "mode_shape_sensitivity", "close_eigenvalue_groups"]
+__all__ = ["MatrixDerivative", "eigenvalue_sensitivities", "mode_shape_sensitivity", "mode_shape_sensitivities",
+           "close_eigenvalue_groups"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,3 +109,31 @@ def close_eigenvalue_groups(omega2: np.ndarray, rtol: float = 1e-3) -> list[list
     if len(current) > 1:
         groups.append(current)
     return groups
+
+
+def mode_shape_sensitivities(system: System, modes: Modes, mode: int,
+                             derivatives: Sequence[MatrixDerivative]) -> np.ndarray:
+    """Nelson's derivative of one mode shape for several parameters, with one factorisation.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_dof, n_params)``; column j equals :func:`mode_shape_sensitivity` for parameter j.
+    """
+    phi = modes.shapes[:, mode]
+    lam = modes.omega2[mode]
+    k = int(np.argmax(np.abs(phi)))
+    keep = np.delete(np.arange(system.n_dof), k)
+    a = (system.K - lam * system.M).toarray()[np.ix_(keep, keep)]
+    lu = scipy.linalg.lu_factor(a, check_finite=False)
+    m_phi = system.M @ phi
+    out = np.empty((system.n_dof, len(derivatives)))
+    for j, d in enumerate(derivatives):
+        dk_phi, dm_phi = d.dK @ phi, d.dM @ phi
+        dlam = phi @ dk_phi - lam * (phi @ dm_phi)
+        rhs = -(dk_phi - lam * dm_phi) + dlam * m_phi
+        v = np.zeros(system.n_dof)
+        v[keep] = scipy.linalg.lu_solve(lu, rhs[keep], check_finite=False)
+        c = -(phi @ (system.M @ v)) - 0.5 * (phi @ dm_phi)
+        out[:, j] = v + c * phi
+    return out

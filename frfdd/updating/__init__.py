@@ -3,9 +3,12 @@
 Knows nothing of element types: a model is any callable ``{name: value} → System``.
 """
 
+from frfdd.updating.damage_functions import DamageFunctions
+from frfdd.updating.modal_fit import MeasuredMode, ModalFitProblem, correction_model
 from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets, track_pairs
 from frfdd.updating.parameters import LinearMatrixModel, Parameter, ParametricModel, UpdateError, matrix_derivatives
 from frfdd.updating.penalty import CloseEigenvalueWarning, UpdateResult, penalty_update
+from frfdd.updating.trust_region import TrustRegionResult, trust_region_gauss_newton
 from frfdd.updating.targets import AntiresonanceTarget, FrequencyTarget, antiresonance_targets, frequency_targets
 
 __all__ = [
@@ -25,4 +28,10 @@ __all__ = [
     "penalty_update",
     "UpdateResult",
     "CloseEigenvalueWarning",
+    "DamageFunctions",
+    "MeasuredMode",
+    "ModalFitProblem",
+    "correction_model",
+    "trust_region_gauss_newton",
+    "TrustRegionResult",
 ]

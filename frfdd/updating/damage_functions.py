@@ -1,0 +1,87 @@
+"""Damage functions (bridge paper, eqs 9–13 and 18–19): piecewise-linear correction fields.
+
+A correction factor per element, ``X_e = X_e,0 (1 − a_e)``, is approximated on a coarse mesh of
+*damage elements* by triangular (hat) functions: ``a = N p``, with ``N[e, j] = N_j(x_e)`` the
+j-th hat function at element e's centre.  The Jacobian with respect to the few multipliers
+``p`` follows from the element-level one, ``J_p = J_a N``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from frfdd.updating.parameters import UpdateError
+
+__all__ = ["DamageFunctions"]
+
+
+@dataclass(frozen=True)
+class DamageFunctions:
+    """Hat functions on a 1-D mesh of damage elements, evaluated at finite-element centres.
+
+    Parameters
+    ----------
+    centres
+        Coordinate of each finite element's centre along the line, m (``n_elements``).
+    nodes
+        Coordinates of the damage-mesh nodes, m, ascending (``n_damage_elements + 1``).
+    held_zero
+        Indices of mesh nodes whose function is left out (the correction is held at zero
+        there), e.g. ``(0, -1)`` for the two ends.
+
+    Examples
+    --------
+    Four elements under two damage elements with the ends held: one function, peaked in the middle.
+
+    >>> df = DamageFunctions(centres=[0.5, 1.5, 2.5, 3.5], nodes=[0.0, 2.0, 4.0], held_zero=(0, -1))
+    >>> df.matrix.ravel().tolist()
+    [0.25, 0.75, 0.75, 0.25]
+    """
+
+    centres: Sequence[float]
+    nodes: Sequence[float]
+    held_zero: Sequence[int] = ()
+
+    def __post_init__(self) -> None:
+        centres = np.asarray(self.centres, dtype=float)
+        nodes = np.asarray(self.nodes, dtype=float)
+        if nodes.ndim != 1 or nodes.size < 2 or np.any(np.diff(nodes) <= 0):
+            raise UpdateError("damage-mesh nodes must be at least two ascending coordinates")
+        if np.any(centres < nodes[0] - 1e-12) or np.any(centres > nodes[-1] + 1e-12):
+            raise UpdateError(f"element centres lie outside the damage mesh [{nodes[0]:g}, {nodes[-1]:g}] m")
+        held = sorted({int(h) % nodes.size for h in self.held_zero})
+        object.__setattr__(self, "centres", centres)
+        object.__setattr__(self, "nodes", nodes)
+        object.__setattr__(self, "held_zero", tuple(held))
+
+    @property
+    def free_nodes(self) -> list[int]:
+        """Mesh nodes that carry a function."""
+        return [j for j in range(self.nodes.size) if j not in self.held_zero]
+
+    @property
+    def n_functions(self) -> int:
+        return len(self.free_nodes)
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """``N`` (n_elements × n_functions)."""
+        identity = np.eye(self.nodes.size)
+        columns = [np.interp(self.centres, self.nodes, identity[j]) for j in self.free_nodes]
+        return np.column_stack(columns) if columns else np.zeros((self.centres.size, 0))
+
+    def corrections(self, p: Sequence[float]) -> np.ndarray:
+        """Element correction factors ``a = N p``."""
+        p = np.asarray(p, dtype=float)
+        if p.shape != (self.n_functions,):
+            raise UpdateError(f"{self.n_functions} multipliers expected, got shape {p.shape}")
+        return self.matrix @ p
+
+    def field(self, p: Sequence[float], x: Sequence[float]) -> np.ndarray:
+        """The piecewise-linear correction at coordinates ``x`` (m), for plots."""
+        values = np.zeros(self.nodes.size)
+        values[self.free_nodes] = np.asarray(p, dtype=float)
+        return np.interp(np.asarray(x, dtype=float), self.nodes, values)

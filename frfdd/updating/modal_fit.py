@@ -1,0 +1,175 @@
+"""Frequency and mode-shape residuals for stiffness updating (bridge paper, eqs 1–3, 14–21).
+
+Residuals of measured modes paired with model modes by MAC (re-paired at every evaluation):
+
+* frequency, eq 2: ``r_f = (λ − λ̃) / λ̃``, ``λ = (2πf)²``;
+* mode shape, eq 3: ``r_s = φ_l/φ_r − φ̃_l/φ̃_r`` at the measured points ``l`` other than the
+  mode's reference point ``r`` (unscaled measured shapes need no scaling), with the model's
+  shape seen through an observation matrix ``C`` (measured quantity ``= C u``: a sideline
+  point on a rigid arm is a combination of DOFs);
+
+weighted per eq 21 (``w_f``, ``w_s``), with an exact Jacobian from eigenvalue and Nelson
+mode-shape derivatives (eqs 14–17).  For stiffness corrections approximated by damage
+functions the parameters are the multipliers ``p`` and the model's parts are
+``−Σ_e N_ej K_e``, which is ``J_p = J_a N`` (eq 19).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import linear_sum_assignment
+
+from frfdd.dynamics.mac import mac
+from frfdd.dynamics.modes import modes as compute_modes
+from frfdd.sensitivity import eigenvalue_sensitivities, mode_shape_sensitivities
+from frfdd.system import System
+from frfdd.updating.damage_functions import DamageFunctions
+from frfdd.updating.parameters import LinearMatrixModel, UpdateError
+
+__all__ = ["MeasuredMode", "ModalFitProblem", "correction_model"]
+
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass(frozen=True)
+class MeasuredMode:
+    """One identified mode: frequency (Hz) and unscaled shape at the measured points."""
+
+    freq: float
+    shape: np.ndarray
+    label: str = ""
+
+
+def correction_model(base: System, element_parts: Mapping[str, Sequence], functions: Mapping[str, DamageFunctions],
+                     extra_parts: Mapping[str, object] | None = None) -> tuple[LinearMatrixModel, list[str]]:
+    """A linear stiffness model ``K(p) = K₀ − Σ_X Σ_j p_Xj Σ_e N_X[e, j] K_e^X + Σ_k q_k K_k``.
+
+    Parameters
+    ----------
+    base
+        The reference system (``p = 0``, ``q = 0``).
+    element_parts
+        Property name (e.g. ``"E"``, ``"G"``) → per element, ``(dofs, K_e^X)``: the part of the
+        element's stiffness proportional to that property (an
+        :class:`~frfdd.fe.ElementMatrices`-like object with ``dofs`` and ``K``).
+    functions
+        Property name → :class:`DamageFunctions` over the same elements.
+    extra_parts
+        Further parameter name → stiffness matrix it scales (e.g. a soil-spring group);
+        parameter value ``q`` adds ``q K_k`` (so ``q = s − 1`` for a factor ``s``).
+
+    Returns
+    -------
+    model, names
+        The :class:`LinearMatrixModel` (exact derivatives) and its parameter names in order:
+        ``X1 … Xn`` per property, then the extra ones.
+    """
+    n = base.n_dof
+    parts: dict[str, sp.csr_matrix] = {}
+    names: list[str] = []
+    for prop, elements in element_parts.items():
+        N = functions[prop].matrix
+        if N.shape[0] != len(elements):
+            raise UpdateError(f"property {prop!r}: {len(elements)} elements but damage functions for {N.shape[0]}")
+        for j in range(N.shape[1]):
+            rows, cols, vals = [], [], []
+            for e, em in enumerate(elements):
+                if N[e, j] == 0.0:
+                    continue
+                r, c = np.meshgrid(em.dofs, em.dofs, indexing="ij")
+                rows.append(r.ravel())
+                cols.append(c.ravel())
+                vals.append((-N[e, j] * em.K).ravel())
+            name = f"{prop}{j + 1}"
+            parts[name] = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                        shape=(n, n))
+            names.append(name)
+    for name, matrix in (extra_parts or {}).items():
+        parts[name] = sp.csr_matrix(matrix)
+        names.append(name)
+    return LinearMatrixModel(base, parts), names
+
+
+class ModalFitProblem:
+    """Residuals and Jacobian of measured modes against a parametric model, for least squares.
+
+    Parameters
+    ----------
+    model
+        A model with exact ``derivatives`` (e.g. from :func:`correction_model`).
+    names
+        Parameter names, in the order of the vector ``p``.
+    observation
+        ``C`` (n_measured × n_dof): measured quantities ``= C u``.
+    measured
+        The measured modes.
+    shapes
+        Use mode-shape residuals (False: frequencies only).
+    freq_weight, shape_weight
+        ``w_f`` and ``w_s`` (the paper: 1 and 1/10).
+    references
+        Per measured mode, the index of its reference point (default: its largest component).
+    fixed
+        Further model inputs held constant.
+    n_model_modes
+        Model modes searched for partners (default: measured + 6).
+    """
+
+    def __init__(self, model: LinearMatrixModel, names: Sequence[str], observation, measured: Sequence[MeasuredMode], *,
+                 shapes: bool = True, freq_weight: float = 1.0, shape_weight: float = 0.1,
+                 references: Sequence[int] | None = None, fixed: Mapping[str, float] | None = None,
+                 n_model_modes: int | None = None):
+        self.model = model
+        self.names = list(names)
+        self.C = sp.csr_matrix(observation)
+        self.measured = list(measured)
+        for m in self.measured:
+            if np.asarray(m.shape).shape != (self.C.shape[0],):
+                raise UpdateError(f"measured mode {m.label or m.freq}: shape has {np.size(m.shape)} values, "
+                                  f"the observation matrix {self.C.shape[0]} rows")
+        self.shapes = shapes
+        self.w_f, self.w_s = freq_weight, shape_weight
+        self.references = [int(np.argmax(np.abs(m.shape))) for m in self.measured] if references is None \
+            else list(references)
+        self.fixed = dict(fixed or {})
+        self.n_model_modes = n_model_modes or len(self.measured) + 6
+        self.last: dict = {}
+
+    def values(self, p: Sequence[float]) -> dict[str, float]:
+        return {**self.fixed, **dict(zip(self.names, np.asarray(p, dtype=float).tolist()))}
+
+    def __call__(self, p: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        """``(r, J)`` at ``p``; details of the pairing are kept in :attr:`last`."""
+        values = self.values(p)
+        system = self.model(values)
+        modes = compute_modes(system, n=min(self.n_model_modes, system.n_dof))
+        observed = self.C @ modes.shapes
+        macs = mac(np.column_stack([m.shape for m in self.measured]), observed)
+        rows, cols = linear_sum_assignment(-macs)
+        partner = dict(zip(rows.tolist(), cols.tolist()))
+        derivatives = self.model.derivatives(values, self.names)
+        residuals, jacobian = [], []
+        paired = []
+        for k, measured in enumerate(self.measured):
+            j = partner[k]
+            lam_e = (TWO_PI * measured.freq) ** 2
+            selected = modes.select([j])
+            dlam = eigenvalue_sensitivities(selected, derivatives)[0]
+            residuals.append(self.w_f * (modes.omega2[j] - lam_e) / lam_e)
+            jacobian.append(self.w_f * dlam / lam_e)
+            paired.append({"measured": k, "model": j, "measured_hz": measured.freq, "model_hz": float(modes.freqs[j]),
+                           "mac": float(macs[k, j])})
+            if self.shapes:
+                ref = self.references[k]
+                phi = observed[:, j]
+                dphi = self.C @ mode_shape_sensitivities(system, modes, j, derivatives)
+                target = np.asarray(measured.shape, dtype=float)
+                others = np.delete(np.arange(phi.size), ref)
+                residuals.extend(self.w_s * (phi[others] / phi[ref] - target[others] / target[ref]))
+                jacobian.extend(self.w_s * (dphi[others] / phi[ref] - np.outer(phi[others], dphi[ref]) / phi[ref] ** 2))
+        self.last = {"system": system, "modes": modes, "pairs": paired}
+        return np.asarray(residuals, dtype=float), np.vstack([np.atleast_2d(row) for row in jacobian])
