@@ -140,6 +140,7 @@ class ModalFitProblem:
         self.last: dict = {}
 
     def values(self, p: Sequence[float]) -> dict[str, float]:
+        """The model's input mapping for the parameter vector ``p`` (fixed inputs included)."""
         return {**self.fixed, **dict(zip(self.names, np.asarray(p, dtype=float).tolist()))}
 
     def __call__(self, p: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
