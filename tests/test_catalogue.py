@@ -270,3 +270,14 @@ def test_cli_build_info_verify(tmp_path, capsys):
     bad.write_text('[catalogue]\nstructure = "bridge"\n')
     assert main(["catalogue", "build", str(bad)]) == 1
     assert "supported: 'fte'" in capsys.readouterr().err
+
+
+def test_modal_and_full_baseline_stores_give_the_same_variants():
+    model = FteCatalogue()
+    lines = fte.frequency_lines(60)
+    modal = Baseline(model.baseline(), lines, fte.INPUTS, fte.OUTPUTS, DAMPING, store="modal")
+    full = Baseline(model.baseline(), lines, fte.INPUTS, fte.OUTPUTS, DAMPING, store="full")
+    for case in model.cases[::20]:
+        a, b = modal.run(model, case).data, full.run(model, case).data
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
+    assert modal.nbytes < full.nbytes / 10

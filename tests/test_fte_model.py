@@ -86,7 +86,18 @@ def test_damage_lowers_frequencies_and_unknown_member_is_refused():
     damaged = _frequencies(fte.build(damage=fte.Damage(removed=("D1F0", "D1F1"), label="x", category="double")), n=6)
     assert np.all(damaged <= base * (1 + 1e-9)) and np.any(damaged < base * 0.999)
     with pytest.raises(ModelError, match="D9F0"):
-        fte.Damage(removed=("D9F0",))
+        fte.build(damage=fte.Damage(removed=("D9F0",)))  # no bay 9 in the 8-bay truss
+    with pytest.raises(ModelError, match="D1F7"):
+        fte.Damage(removed=("D1F7",))
+
+
+def test_parametric_n_bay_truss():
+    """The scale benchmarks' N-bay truss: 24 DOFs per level, 1 + 14 N configurations."""
+    for n in (2, 8, 12):
+        system = fte.build(n_bays=n).assemble()
+        assert system.n_dof == 24 * n
+        assert len(fte.damage_states(n)) == 1 + 14 * n
+    np.testing.assert_allclose(_frequencies(fte.build(n_bays=8))[:6], SPEC_FREQUENCIES_HZ, rtol=1e-4)
 
 
 def test_flexible_base_softens_and_adds_dofs():

@@ -11,7 +11,7 @@ import hashlib
 import itertools
 import json
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -195,10 +195,13 @@ class FteCatalogue:
     """
 
     params: fte.Parameters = fte.INITIAL
-    states: list = field(default_factory=fte.damage_states)
+    states: list | None = None
+    n_bays: int = fte.N_BAYS
 
     def __post_init__(self) -> None:
-        self._base = fte.build(self.params)
+        if self.states is None:
+            self.states = fte.damage_states(self.n_bays)
+        self._base = fte.build(self.params, n_bays=self.n_bays)
         self.cases = [Case(s.label, s.category, tuple([Change(n, 0.0, 0.0, "removed") for n in s.removed]
                                                       + [Change(n, 1.0, 1.0, "half-area") for n in s.half_area]))
                       for s in self.states]
@@ -213,7 +216,7 @@ class FteCatalogue:
 
     def case_system(self, case: Case) -> System:
         """The damaged truss of a case, rebuilt and assembled (the re-solve path)."""
-        return fte.build(self.params, self._damage(case)).assemble(name=case.label)
+        return fte.build(self.params, self._damage(case), n_bays=self.n_bays).assemble(name=case.label)
 
     def delta(self, case: Case) -> CaseDelta:
         """The case's change of K and M: removed diagonals and end masses, or half-area sections."""
@@ -228,7 +231,7 @@ class FteCatalogue:
                     continue  # base ends of level-1 diagonals carry no mass
                 blocks.append((base.element_matrices(eid), -1.0, -1.0))
         if damage.half_area:
-            damaged = fte.build(self.params, fte.Damage(half_area=damage.half_area, label="half"))
+            damaged = fte.build(self.params, fte.Damage(half_area=damage.half_area, label="half"), n_bays=self.n_bays)
             for name in damage.half_area:
                 blocks.append((base.element_matrices(base.element_id(name)), -1.0, -1.0))
                 blocks.append((damaged.element_matrices(damaged.element_id(name)), 1.0, 1.0))
@@ -236,4 +239,5 @@ class FteCatalogue:
 
     def fingerprint(self) -> dict:
         """The parameters and a hash of the baseline."""
-        return {"kind": "fte", "params": self.params.as_dict(), "model": system_hash(self.baseline())}
+        return {"kind": "fte", "params": self.params.as_dict(), "n_bays": self.n_bays,
+                "model": system_hash(self.baseline())}

@@ -16,7 +16,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from frfdd.catalogue.scenarios import Case, CaseDelta
 from frfdd.dofs import parse_dofs
@@ -58,10 +57,16 @@ class Baseline:
         ``receptance``, ``mobility`` or ``accelerance``.
     dofs
         System rows any case may change (default: all).
+    store
+        ``"modal"`` (default): the modes are kept and each case's few rows are synthesised when
+        needed (memory ``n_rows × n_modes``); ``"full"``: the receptance among all the rows at
+        every line is computed once and kept (memory ``16 · n_lines · n_rows²`` bytes: 236 MB
+        for the truss).  Both give the same numbers; on the truss the modal store prepares in
+        0.03 s instead of 1 s and is as fast per case.
     """
 
     def __init__(self, system: System, freqs_hz, inputs, outputs, damping: ModalDamping, *,
-                 quantity: str = "accelerance", dofs: Sequence[int] | None = None):
+                 quantity: str = "accelerance", dofs: Sequence[int] | None = None, store: str = "modal"):
         self.system = system
         self.freqs = check_frequencies(freqs_hz)
         if np.any(self.freqs <= 0):
@@ -82,19 +87,32 @@ class Baseline:
         omega = TWO_PI * self.freqs
         zeta = damping.per_mode(self.modes)
         denom = self.modes.omega2[None, :] - omega[:, None] ** 2 + 2j * zeta * self.modes.omega * omega[:, None]
-        phi = self.modes.shapes[self.rows]
-        # Receptance among all rows that matter: (n_freq, n_rows, n_rows).
-        self.H = np.einsum("am,fm,bm->fab", phi, 1.0 / denom, phi, optimize=True)
+        self._phi = self.modes.shapes[self.rows]
+        self._inverse = 1.0 / denom
+        if store not in ("full", "modal"):
+            raise ValueError(f"store must be 'modal' or 'full', got {store!r}")
+        self.store = store
+        # Receptance among all rows that matter: (n_freq, n_rows, n_rows), when it fits.
+        self.H = self._synthesise(np.arange(self.rows.size), np.arange(self.rows.size)) if store == "full" else None
         self._flex = None
         self.n_rigid = self.modes.n_rigid
 
+    def _synthesise(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.einsum("am,fm,bm->fab", self._phi[a], self._inverse, self._phi[b], optimize=True)
+
+    def _block(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Baseline receptance ``(n_freq, len(a), len(b))`` between local rows ``a`` and ``b``."""
+        if self.H is not None:
+            return self.H[:, a][:, :, b]
+        return self._synthesise(a, b)
+
     @property
     def nbytes(self) -> int:
-        return int(self.H.nbytes)
+        return int(self.H.nbytes) if self.H is not None else int(self._phi.nbytes + self._inverse.nbytes)
 
     def baseline_frf(self) -> np.ndarray:
         """Baseline FRFs ``(n_freq, n_out, n_in)`` in the catalogue's quantity."""
-        return self.H[:, self._out][:, :, self._in] * self.factor[:, None, None]
+        return self._block(self._out, self._in) * self.factor[:, None, None]
 
     def _local(self, dofs: np.ndarray) -> np.ndarray:
         try:
@@ -106,13 +124,15 @@ class Baseline:
         """Why the variant is a mechanism (singular K), or ``""``."""
         if delta.dofs.size == 0 or self.n_rigid:
             return ""
-        if self._flex is None:
-            lu = scipy.linalg.lu_factor(self.system.K.toarray())
-            rhs = np.zeros((self.system.n_dof, self.rows.size))
-            rhs[self.rows, np.arange(self.rows.size)] = 1.0
-            self._flex = scipy.linalg.lu_solve(lu, rhs)[self.rows]  # static flexibility among the rows
         u = self._local(delta.dofs)
-        static = np.eye(u.size) + self._flex[np.ix_(u, u)] @ delta.dK
+        if self._flex is None:
+            import scipy.sparse.linalg as spla
+
+            self._flex = spla.splu(self.system.K.tocsc())  # static flexibility, solved per case's rows
+        rhs = np.zeros((self.system.n_dof, u.size))
+        rhs[self.rows[u], np.arange(u.size)] = 1.0
+        flexibility = self._flex.solve(rhs)[self.rows[u]]
+        static = np.eye(u.size) + flexibility @ delta.dK
         sv = np.linalg.svd(static, compute_uv=False)
         if sv[-1] <= MECHANISM_RTOL * max(sv[0], 1.0):
             return f"mechanism: the stiffness matrix becomes singular (static rank loss, σ_min/σ_max = {sv[-1] / sv[0]:.1e})"
@@ -120,15 +140,15 @@ class Baseline:
 
     def woodbury(self, delta: CaseDelta) -> np.ndarray:
         """FRFs of a variant, ``(n_freq, n_out, n_in)``, by the Woodbury identity."""
-        base = self.H[:, self._out][:, :, self._in]
+        base = self._block(self._out, self._in)
         if delta.dofs.size == 0:
             return base * self.factor[:, None, None]
         u = self._local(delta.dofs)
         omega2 = (TWO_PI * self.freqs) ** 2
         D = delta.dK[None, :, :] - omega2[:, None, None] * delta.dM[None, :, :]
-        h_uu = self.H[:, u][:, :, u]
-        h_ui = self.H[:, u][:, :, self._in]
-        h_ou = self.H[:, self._out][:, :, u]
+        h_uu = self._block(u, u)
+        h_ui = self._block(u, self._in)
+        h_ou = self._block(self._out, u)
         capacitance = np.eye(u.size)[None] + h_uu @ D
         correction = h_ou @ (D @ np.linalg.solve(capacitance, h_ui))
         return (base - correction) * self.factor[:, None, None]

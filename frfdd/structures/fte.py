@@ -15,6 +15,7 @@ joint masses on the masters.  The 32 masters of levels 1–8 carry all 192 DOFs.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 
@@ -148,10 +149,9 @@ class Damage:
     category: str = "undamaged"
 
     def __post_init__(self) -> None:
-        known = set(diagonal_names())
         for name in (*self.removed, *self.half_area):
-            if name not in known:
-                raise ModelError(f"damage {self.label!r}: {name!r} is not a diagonal (D1F0 … D8F3)")
+            if not re.fullmatch(r"D[1-9][0-9]*F[0-3]", name):
+                raise ModelError(f"damage {self.label!r}: {name!r} is not a diagonal name (D1F0 … D8F3)")
         both = set(self.removed) & set(self.half_area)
         if both:
             raise ModelError(f"damage {self.label!r}: {sorted(both)} both removed and at half area")
@@ -167,9 +167,9 @@ def node_id(level: int, corner: int) -> int:
     return 10 * level + corner + 1
 
 
-def diagonal_names() -> list[str]:
+def diagonal_names(n_bays: int = N_BAYS) -> list[str]:
     """``D1F0, D1F1, …, D8F3`` in bay-then-face order (the order of the spec's scatter draw)."""
-    return [f"D{b}F{f}" for b in range(1, N_BAYS + 1) for f in range(4)]
+    return [f"D{b}F{f}" for b in range(1, n_bays + 1) for f in range(4)]
 
 
 _DIAGONAL_CORNERS = {0: (0, 1), 1: (2, 1), 2: (2, 3), 3: (0, 3)}  # odd bays: from (level b−1) → to (level b)
@@ -187,13 +187,16 @@ def diagonal_ends(name: str) -> tuple[int, int]:
 UNDAMAGED = Damage()
 
 
-def joint_type(level: int, corner: int) -> str:
-    """``base``, ``vertical-plate``, ``regular``, ``mid-plate`` or ``top-plate``."""
+def joint_type(level: int, corner: int, n_bays: int = N_BAYS) -> str:
+    """``base``, ``vertical-plate``, ``regular``, ``mid-plate`` or ``top-plate``.
+
+    For a truss of other than 8 bays (the scale benchmarks), the mid-plate level is ``n_bays // 2``.
+    """
     if level == 0:
         return "base"
-    if level == 4:
+    if level == n_bays // 2:
         return "mid-plate"
-    if level == N_BAYS:
+    if level == n_bays:
         return "top-plate"
     takes_diagonals = corner in ((1, 3) if level % 2 == 1 else (0, 2))
     return "vertical-plate" if takes_diagonals else "regular"
@@ -214,7 +217,7 @@ def half_area_diameter(outer: float = DIAGONAL_OD, inner: float = DIAGONAL_ID) -
 
 def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage | None = None, *,
           base: FlexibleBase | None = None, diagonal_modulus_factors: Mapping[str, float] | None = None,
-          modulus_factor: float = 1.0) -> Model:
+          modulus_factor: float = 1.0, n_bays: int = N_BAYS) -> Model:
     """Build the truss model.
 
     Parameters
@@ -229,6 +232,9 @@ def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage
         Diagonal name → factor on its Young's modulus (as-built member scatter).
     modulus_factor
         Factor on every Young's modulus (temperature variability of the virtual test).
+    n_bays
+        Bays (8 for the spec's truss; other values build the parametric N-bay truss of the
+        scale benchmarks, mid-plate at bay ``n_bays // 2``).
 
     Returns
     -------
@@ -245,12 +251,15 @@ def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage
         p = INITIAL.with_values(**dict(params))
     damage = UNDAMAGED if damage is None else damage
     factors = dict(diagonal_modulus_factors or {})
-    unknown = set(factors) - set(diagonal_names())
+    unknown = set(factors) - set(diagonal_names(n_bays))
     if unknown:
         raise ModelError(f"diagonal_modulus_factors: {sorted(unknown)} are not diagonals")
 
+    missing = [n for n in damage.members if n not in set(diagonal_names(n_bays))]
+    if missing:
+        raise ModelError(f"damage {damage.label!r}: {missing} are not diagonals of a {n_bays}-bay truss")
     model = Model(name=f"FTE truss ({damage.label})")
-    for level in range(N_BAYS + 1):
+    for level in range(n_bays + 1):
         for c, (x, y) in enumerate(CORNERS):
             model.add_node(node_id(level, c), (x, y, BAY_HEIGHT * level))
 
@@ -261,24 +270,24 @@ def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage
     full_diagonal = Section.round_tube(DIAGONAL_OD, DIAGONAL_ID, name="diagonal")
     half_diagonal = Section.round_tube(DIAGONAL_OD, half_area_diameter(), name="diagonal 50%")
 
-    for level in range(1, N_BAYS + 1):
+    for level in range(1, n_bays + 1):
         for c in range(4):
             model.add_beam(node_id(level - 1, c), node_id(level, c), aluminium, longeron,
                            arms=(p.d_L, p.d_L), name=f"L{level}C{c}", tags=("longeron", f"bay{level}"))
-    for level in range(1, N_BAYS + 1):
+    for level in range(1, n_bays + 1):
         for c in range(4):
             c2 = (c + 1) % 4
-            arms = (_batten_arm(p, joint_type(level, c)), _batten_arm(p, joint_type(level, c2)))
+            arms = (_batten_arm(p, joint_type(level, c, n_bays)), _batten_arm(p, joint_type(level, c2, n_bays)))
             model.add_beam(node_id(level, c), node_id(level, c2), batten_material, batten, arms=arms,
                            name=f"B{level}C{c}", tags=("batten", f"level{level}"))
-    for name in diagonal_names():
+    for name in diagonal_names(n_bays):
         if name in damage.removed:
             continue
         bay = int(name[1:name.index("F")])
         lower, upper = diagonal_ends(name)
         l_level, l_corner = divmod(lower - 1, 10)
         u_level, u_corner = divmod(upper - 1, 10)
-        arms = (_diagonal_arm(p, joint_type(l_level, l_corner)), _diagonal_arm(p, joint_type(u_level, u_corner)))
+        arms = (_diagonal_arm(p, joint_type(l_level, l_corner, n_bays)), _diagonal_arm(p, joint_type(u_level, u_corner, n_bays)))
         material = Material(E=POLYCARBONATE["E"] * factors.get(name, 1.0) * modulus_factor,
                             nu=POLYCARBONATE["nu"], rho=POLYCARBONATE["rho"], name="polycarbonate")
         section = half_diagonal if name in damage.half_area else full_diagonal
@@ -289,9 +298,9 @@ def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage
             model.add_mass(lower, DIAGONAL_END_MASS, offset=p.d_M * e, name=f"{name}:m1", tags=(name, "end-mass"))
         model.add_mass(upper, DIAGONAL_END_MASS, offset=-p.d_M * e, name=f"{name}:m2", tags=(name, "end-mass"))
 
-    for level in range(1, N_BAYS + 1):
+    for level in range(1, n_bays + 1):
         for c in range(4):
-            joint = joint_type(level, c)
+            joint = joint_type(level, c, n_bays)
             model.add_mass(node_id(level, c), JOINT_MASS[joint], name=f"J{level}C{c}", tags=("joint-mass", joint))
 
     for c in range(4):
@@ -306,13 +315,16 @@ def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage
     return model
 
 
-def damage_states() -> list[Damage]:
-    """The 113 configurations: undamaged, 32 × 50 %, 32 × 100 %, 48 × double (pairs within a bay)."""
-    names = diagonal_names()
+def damage_states(n_bays: int = N_BAYS) -> list[Damage]:
+    """The 113 configurations: undamaged, 32 × 50 %, 32 × 100 %, 48 × double (pairs within a bay).
+
+    For ``n_bays`` bays: 1 + 4n + 4n + 6n configurations.
+    """
+    names = diagonal_names(n_bays)
     states = [UNDAMAGED]
     states += [Damage(half_area=(n,), label=f"{n}-50", category="50%") for n in names]
     states += [Damage(removed=(n,), label=n, category="100%") for n in names]
-    for bay in range(1, N_BAYS + 1):
+    for bay in range(1, n_bays + 1):
         in_bay = [n for n in names if n.startswith(f"D{bay}F")]
         for i in range(4):
             for j in range(i + 1, 4):
