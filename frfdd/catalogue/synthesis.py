@@ -98,7 +98,9 @@ class Baseline:
         self.n_rigid = self.modes.n_rigid
 
     def _synthesise(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return np.einsum("am,fm,bm->fab", self._phi[a], self._inverse, self._phi[b], optimize=True)
+        # Σ_m φ_am φ_bm / d_m(ω): the products φ_am φ_bm (real, a·b × m) times 1/d (lines × m)
+        pairs = (self._phi[a][:, None, :] * self._phi[b][None, :, :]).reshape(-1, self._phi.shape[1])
+        return (self._inverse @ pairs.T).reshape(self.freqs.size, a.size, b.size)
 
     def _block(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Baseline receptance ``(n_freq, len(a), len(b))`` between local rows ``a`` and ``b``."""
@@ -146,9 +148,13 @@ class Baseline:
         u = self._local(delta.dofs)
         omega2 = (TWO_PI * self.freqs) ** 2
         D = delta.dK[None, :, :] - omega2[:, None, None] * delta.dM[None, :, :]
-        h_uu = self._block(u, u)
-        h_ui = self._block(u, self._in)
-        h_ou = self._block(self._out, u)
+        rows = np.concatenate([u, self._out, self._in])
+        block = self._block(rows, rows)  # one synthesis of every row the case needs
+        nu, no = u.size, self._out.size
+        h_uu = block[:, :nu, :nu]
+        h_ui = block[:, :nu, nu + no:]
+        h_ou = block[:, nu:nu + no, :nu]
+        base = block[:, nu:nu + no, nu + no:]
         capacitance = np.eye(u.size)[None] + h_uu @ D
         correction = h_ou @ (D @ np.linalg.solve(capacitance, h_ui))
         return (base - correction) * self.factor[:, None, None]

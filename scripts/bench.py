@@ -1,0 +1,252 @@
+"""frfdd benchmarks, side by side in one process: python scripts/bench.py [--out DIR] [--quick]
+
+Sections (ratios measured in one run; medians of repeated runs where cheap):
+
+1. FRF synthesis on the truss (192 DOFs, 400 lines, 8 × 2 accelerances): frfdd's modal path,
+   frfdd's direct solve, and pyyeti's frequency-domain solvers (``FreqDirect`` on the physical
+   matrices, ``SolveUnc`` on modal coordinates) when pyyeti is installed (``pip install pyyeti``).
+2. Catalogue: Woodbury vs re-solve cases/s; full 113-case builds on 1 and 2 workers.
+3. Updating: the truss antiresonant update (wall time, iterations).
+4. Matching: test sets per second for the curve-fit matcher and the pattern classifier.
+5. Scale: the N-bay truss (N = 8, 32, 128) with every double-damage case within a bay:
+   cases/s and peak memory against N.
+
+Writes ``bench.json``, ``bench.md`` and ``bench_scale.png`` into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+import frfdd as fd
+from frfdd.catalogue import Baseline, CatalogueSpec, FteCatalogue, build_catalogue
+from frfdd.detect import CurveFitMatcher, NearestRegionClassifier
+from frfdd.structures import fte
+
+DAMPING = fd.ModalDamping((0.012, 0.010, 0.008, 0.009, 0.011, 0.007, 0.010, 0.008, 0.012, 0.009, 0.010), default=0.01)
+
+
+def median_time(function, repeats: int = 5) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def bench_frf(repeats: int) -> dict:
+    system = fte.build().assemble()
+    lines = fte.frequency_lines()
+    modes = fd.modes(system)
+    out = {}
+    out["frfdd modal (modes given)"] = median_time(lambda: fd.frf(system, lines, fte.INPUTS, fte.OUTPUTS, damping=DAMPING,
+                                                                  quantity="accelerance", modes=modes), repeats)
+    out["frfdd modal (with eigensolution)"] = median_time(
+        lambda: fd.frf(system, lines, fte.INPUTS, fte.OUTPUTS, damping=DAMPING, quantity="accelerance"), repeats)
+    out["frfdd direct"] = median_time(lambda: fd.frf(system, lines, fte.INPUTS, fte.OUTPUTS, damping=DAMPING,
+                                                     quantity="accelerance", method="direct"), max(1, repeats // 2))
+    reference = fd.frf(system, lines, fte.INPUTS, fte.OUTPUTS, damping=DAMPING, quantity="accelerance",
+                       method="direct").data
+    accuracy = {}
+    try:
+        from pyyeti import ode
+    except ImportError:
+        out["pyyeti"] = None
+        return {"seconds": out, "max_rel_difference": accuracy}
+    C = fd.modal_damping_matrix(system, DAMPING, modes).C.toarray()
+    M, K = system.M.toarray(), system.K.toarray()
+    in_idx, out_idx = system.indices(list(fte.INPUTS)), system.indices(list(fte.OUTPUTS))
+
+    def pyyeti_direct():
+        solver = ode.FreqDirect(M, C, K)
+        result = np.empty((lines.size, len(out_idx), len(in_idx)), complex)
+        for j, col in enumerate(in_idx):
+            force = np.zeros((system.n_dof, lines.size))
+            force[col] = 1.0
+            result[:, :, j] = solver.fsolve(force, lines).a[out_idx].T
+        return result
+
+    phi = modes.shapes
+    zeta = DAMPING.per_mode(modes)
+
+    def pyyeti_modal():
+        solver = ode.SolveUnc(np.ones(modes.n_modes), 2 * zeta * modes.omega, modes.omega2, pre_eig=False)
+        result = np.empty((lines.size, len(out_idx), len(in_idx)), complex)
+        for j, col in enumerate(in_idx):
+            force = np.outer(phi[col], np.ones(lines.size))
+            result[:, :, j] = (phi[out_idx] @ solver.fsolve(force, lines).a).T
+        return result
+
+    out["pyyeti FreqDirect"] = median_time(pyyeti_direct, max(1, repeats // 2))
+    out["pyyeti SolveUnc (modes given)"] = median_time(pyyeti_modal, repeats)
+    for name, data in (("pyyeti FreqDirect", pyyeti_direct()), ("pyyeti SolveUnc", pyyeti_modal()),
+                       ("frfdd modal", fd.frf(system, lines, fte.INPUTS, fte.OUTPUTS, damping=DAMPING,
+                                              quantity="accelerance", modes=modes).data)):
+        accuracy[name] = float(np.abs(data - reference).max() / np.abs(reference).max())
+    return {"seconds": out, "max_rel_difference_vs_frfdd_direct": accuracy}
+
+
+def bench_catalogue(n_resolve: int, workers: tuple[int, ...]) -> dict:
+    model = FteCatalogue()
+    lines = fte.frequency_lines()
+    sample = [model.cases[i] for i in np.linspace(0, len(model.cases) - 1, n_resolve).astype(int)]
+    with threadpool_limits(limits=1):
+        baseline = Baseline(model.baseline(), lines, fte.INPUTS, fte.OUTPUTS, DAMPING)
+        t0 = time.perf_counter()
+        fast = [baseline.run(model, c) for c in sample]
+        t_fast = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        slow = [baseline.run(model, c, "resolve") for c in sample]
+        t_slow = time.perf_counter() - t0
+    worst = max(np.abs(a.data - b.data).max() / np.abs(b.data).max() for a, b in zip(fast, slow))
+    builds = {}
+    spec = CatalogueSpec(model, lines, list(fte.INPUTS), list(fte.OUTPUTS), DAMPING)
+    with tempfile.TemporaryDirectory() as tmp:
+        for n_jobs in workers:
+            path = Path(tmp) / f"c{n_jobs}.h5"
+            report = build_catalogue(spec, path, n_jobs=n_jobs, progress=None)
+            builds[str(n_jobs)] = {"seconds": report.elapsed_s, "cases_per_s": report.cases_per_second,
+                                   "file_mb": path.stat().st_size / 1e6}
+    return {"woodbury_cases_per_s": len(sample) / t_fast, "resolve_cases_per_s": len(sample) / t_slow,
+            "speedup": t_slow / t_fast, "max_rel_difference": worst, "builds": builds}
+
+
+def bench_update() -> dict:
+    from frfdd.studies.fte_update import identified_targets
+    from frfdd.structures.fte_rig import VirtualRig
+    from frfdd.updating import Parameter, penalty_update
+
+    rig = VirtualRig()
+    measured = rig.measure(fte.UNDAMAGED, 1, seed=1)[0]
+    _, naturals, zeros, _ = identified_targets(measured, natural_std=0.005, antiresonance_std=0.01, fmin=2, fmax=56)
+    params = [Parameter(n, getattr(fte.INITIAL, n), fte.PARAMETER_STD[n], lower=0.05 * getattr(fte.INITIAL, n),
+                        upper=3 * getattr(fte.INITIAL, n)) for n in fte.UPDATE_PARAMETERS]
+    t0 = time.perf_counter()
+    result = penalty_update(lambda v: fte.build(v).assemble(), params, naturals, zeros, tol=1e-3)
+    return {"seconds": time.perf_counter() - t0, "iterations": result.iterations, "converged": result.converged,
+            "targets": len(naturals) + len(zeros), "paired": len(result.pairs)}
+
+
+def bench_matching(n_tests: int) -> dict:
+    rng = np.random.default_rng(0)
+    out = {}
+    for name, n_features in (("2 driving points", 800), ("16 FRFs", 6400)):
+        catalogue = rng.standard_normal((113, n_features))
+        labels = [f"c{k}" for k in range(113)]
+        tests = catalogue[rng.integers(0, 113, n_tests)] + 0.1 * rng.standard_normal((n_tests, n_features))
+        matcher = CurveFitMatcher(catalogue, labels)
+        t_cf = median_time(lambda: matcher.predict(tests), 3)
+        train = np.repeat(catalogue, 10, axis=0) + 0.1 * rng.standard_normal((1130, n_features))
+        classifier = NearestRegionClassifier(40).fit(train, np.repeat(labels, 10))
+        t_pc = median_time(lambda: classifier.predict(tests), 3)
+        out[name] = {"curve_fit_sets_per_s": n_tests / t_cf, "classifier_sets_per_s": n_tests / t_pc}
+    return out
+
+
+def bench_scale(bays: tuple[int, ...], lines: np.ndarray) -> dict:
+    out = {}
+    for n in bays:
+        tracemalloc.start()
+        t0 = time.perf_counter()
+        states = [s for s in fte.damage_states(n) if s.category == "double"]
+        model = FteCatalogue(fte.INITIAL, states, n_bays=n)
+        baseline = Baseline(model.baseline(), lines, fte.INPUTS, fte.OUTPUTS, fd.ModalDamping(0.01))
+        t_prepare = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for case in model.cases:
+            baseline.run(model, case)
+        t_cases = time.perf_counter() - t0
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        out[str(n)] = {"dofs": baseline.system.n_dof, "cases": len(model.cases), "prepare_s": t_prepare,
+                       "cases_per_s": len(model.cases) / t_cases, "peak_memory_mb": peak / 2**20}
+        print(f"  N = {n}: {baseline.system.n_dof} DOFs, {len(model.cases)} cases, {len(model.cases) / t_cases:.1f} "
+              f"cases/s, prepare {t_prepare:.1f} s, peak {peak / 2**20:.0f} MB", flush=True)
+    return out
+
+
+def write_outputs(results: dict, out: Path) -> None:
+    (out / "bench.json").write_text(json.dumps(results, indent=2))
+    lines = ["# frfdd benchmarks", "", "## FRF synthesis (truss, 192 DOFs, 400 lines, 8 × 2)", "",
+             "| path | seconds (median) | ratio to frfdd modal |", "|---|---|---|"]
+    frf = results["frf"]["seconds"]
+    base = frf["frfdd modal (modes given)"]
+    for name, value in frf.items():
+        if value is not None:
+            lines.append(f"| {name} | {value:.4f} | {value / base:.1f} |")
+    lines += ["", "Accuracy against frfdd's direct solve (max relative difference): " + ", ".join(
+        f"{k} {v:.1e}" for k, v in results["frf"].get("max_rel_difference_vs_frfdd_direct", {}).items()), ""]
+    cat = results["catalogue"]
+    lines += ["## Catalogue (113 truss cases)", "", "| path | cases/s | ratio |", "|---|---|---|",
+              f"| re-solve | {cat['resolve_cases_per_s']:.2f} | 1 |",
+              f"| Woodbury | {cat['woodbury_cases_per_s']:.1f} | {cat['speedup']:.0f} |", ""]
+    for n_jobs, b in cat["builds"].items():
+        lines.append(f"- full build on {n_jobs} worker(s): {b['seconds']:.2f} s, {b['cases_per_s']:.1f} cases/s, "
+                     f"{b['file_mb']:.1f} MB")
+    up = results["update"]
+    lines += ["", "## Updating", "", f"Truss antiresonant update: {up['seconds']:.1f} s, {up['iterations']} iterations, "
+              f"{up['paired']}/{up['targets']} targets paired (paper: 5 iterations, 19.5 min on a 166-MHz PC).", "",
+              "## Matching (test sets per second, 113 cases)", "", "| FRFs | curve fit | classifier |", "|---|---|---|"]
+    for name, m in results["matching"].items():
+        lines.append(f"| {name} | {m['curve_fit_sets_per_s']:.0f} | {m['classifier_sets_per_s']:.0f} |")
+    lines += ["", "## Scale (N-bay truss, all double-damage cases within bays)", "",
+              "| N | DOFs | cases | cases/s | prepare s | peak MB |", "|---|---|---|---|---|---|"]
+    for n, s in results["scale"].items():
+        lines.append(f"| {n} | {s['dofs']} | {s['cases']} | {s['cases_per_s']:.1f} | {s['prepare_s']:.1f} | "
+                     f"{s['peak_memory_mb']:.0f} |")
+    (out / "bench.md").write_text("\n".join(lines) + "\n")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ns = [int(n) for n in results["scale"]]
+    fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
+    ax.loglog(ns, [1 / results["scale"][str(n)]["cases_per_s"] for n in ns], "o-", label="seconds per case")
+    ax.loglog(ns, [results["scale"][str(n)]["prepare_s"] for n in ns], "s--", label="baseline preparation, s")
+    ax.set_xlabel("bays N")
+    ax.set_ylabel("seconds")
+    ax.set_title("Catalogue cost against truss size")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.savefig(out / "bench_scale.png", dpi=110)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description="frfdd benchmarks")
+    parser.add_argument("--out", default="bench-results")
+    parser.add_argument("--quick", action="store_true", help="smaller scale section (N = 8, 16) and fewer repeats")
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    repeats = 3 if args.quick else 7
+    results = {}
+    print("[1/5] FRF synthesis", flush=True)
+    results["frf"] = bench_frf(repeats)
+    print("[2/5] catalogue", flush=True)
+    results["catalogue"] = bench_catalogue(6 if args.quick else 12, (1, 2))
+    print("[3/5] updating", flush=True)
+    results["update"] = bench_update()
+    print("[4/5] matching", flush=True)
+    results["matching"] = bench_matching(2000)
+    print("[5/5] scale", flush=True)
+    bays = (8, 16) if args.quick else (8, 32, 128)
+    results["scale"] = bench_scale(bays, fte.frequency_lines(400))
+    results["total_seconds"] = time.perf_counter() - started
+    write_outputs(results, out)
+    print((out / "bench.md").read_text())
+    print(f"total {results['total_seconds']:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
