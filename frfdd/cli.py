@@ -34,6 +34,12 @@ def _build_parser() -> argparse.ArgumentParser:
     update = studies.add_parser("fte-update", help="the truss updating study (Tables 1–2 of the paper)")
     update.add_argument("--output", "-o", default="frfdd-output/fte-update", help="output folder (default: %(default)s)")
     _add_rig_options(update)
+    bridge = studies.add_parser("z24", help="the bridge study: damage functions, trust-region Gauss-Newton "
+                                             "(simulated two-stage update and the paper's frequencies)")
+    bridge.add_argument("--output", "-o", default="frfdd-output/z24", help="output folder (default: %(default)s)")
+    bridge.add_argument("--seed", type=int, default=None, help="seed of the simulated noise (default 1)")
+    bridge.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
+                        help="any setting of frfdd.studies.z24.Z24StudySettings, e.g. shape_weight=0.2 (repeatable)")
     catalogue = commands.add_parser("catalogue", help="build, inspect and verify damage catalogues (HDF5)")
     catalogue_commands = catalogue.add_subparsers(dest="catalogue_command", metavar="ACTION")
     build = catalogue_commands.add_parser("build", help="build or resume a catalogue from a TOML specification")
@@ -252,6 +258,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("  frfdd study fte [--quick] [--output DIR] [--sets N] [--n-jobs N] [--seed N] [--noise EPS]")
         print("        [--as-built NAME=VALUE ...]   the truss study: update, catalogue, detection (Tables 1-3)")
         print("  frfdd study fte-update [same options]   the truss updating study (Tables 1-2)")
+        print("  frfdd study z24 [--output DIR] [--seed N] [--set NAME=VALUE ...]   the bridge study")
         print("  frfdd catalogue build SPEC.toml [--n-jobs N] [--backend loky|dask] [--scheduler ADDR]")
         print("  frfdd catalogue info FILE | frfdd catalogue verify FILE")
         print("  frfdd detect --catalogue FILE --measured DIR [--frfs common|driving|OUT/IN,...] [--top N]")
@@ -280,6 +287,28 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             run_update_study(args.output, _update_settings(args), progress=say)
             print(f"report in {args.output}/update_report.md")
+            return 0
+        if args.study == "z24":
+            from dataclasses import fields
+
+            from frfdd.studies.z24 import Z24StudySettings, run_z24_study
+
+            settings = Z24StudySettings()
+            if args.seed is not None:
+                settings = settings.with_values(seed=args.seed)
+            known = {f.name: getattr(settings, f.name) for f in fields(settings)}
+            for item in args.overrides:
+                name, sep, text = item.partition("=")
+                name = name.strip()
+                if not sep or name not in known:
+                    raise SystemExit(f"frfdd: --set takes NAME=VALUE with NAME one of {', '.join(sorted(known))}; "
+                                     f"got {item!r}")
+                try:
+                    settings = settings.with_values(**{name: _coerce(text.strip(), known[name])})
+                except ValueError as error:
+                    raise SystemExit(f"frfdd: --set {name}: {error}") from None
+            run_z24_study(args.output, settings, progress=say)
+            print(f"report in {args.output}/z24_report.md")
             return 0
         parser.parse_args(["study", "--help"])
     return 2

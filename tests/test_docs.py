@@ -10,7 +10,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ["frfdd", "frfdd.fe", "frfdd.dynamics", "frfdd.sensitivity", "frfdd.updating", "frfdd.measure",
-            "frfdd.catalogue", "frfdd.detect", "frfdd.structures", "frfdd.io", "frfdd.plot"]
+            "frfdd.catalogue", "frfdd.detect", "frfdd.structures", "frfdd.structures.z24", "frfdd.io", "frfdd.plot",
+            "frfdd.studies.z24"]
 
 
 def test_sphinx_build_has_no_warnings(tmp_path):

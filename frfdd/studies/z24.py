@@ -1,0 +1,672 @@
+"""The bridge study (``shared/specs/z24-bridge.md``): two-stage damage-function updating of the
+Z24-type bridge by trust-region Gauss–Newton, on simulated data and on the paper's frequencies.
+
+Simulated study (truth known):
+
+* *as-built (reference) truth* = the initial model with the reference pattern of
+  :func:`reference_pattern` (stiffer above both piers, torsion 8 % softer) and the soil
+  values the paper identified (``K_v,p = 157e6``, ``K_h,a = 145e6`` N/m³);
+* *damaged truth* = the as-built state with a crack zone over the pier at 44 m
+  (:func:`crack_pattern`: bending −35 %, torsion −24 %, tapering to zero 6 m either side);
+* data: the truths' modes on the 148-quantity grid, frequencies with 0.7 % and shapes with
+  2 % (of the largest component) Gaussian noise;
+* stage 1: the five modes of the as-built truth, 16 unknowns (7 + 7 damage functions on
+  8 damage elements, ends held, plus ``K_v,p`` and ``K_h,a``), from the initial model;
+* stage 2: the four vertical modes (1, 3, 4, 5) of the damaged truth, 14 unknowns, from the
+  stage-1 model (its E and G are the reference values).
+
+Paper data: the five and four frequencies of the paper's Table 2, with no shapes.  See
+:func:`run_paper_update` for what they can identify.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import linear_sum_assignment
+
+from frfdd.dynamics.mac import mac
+from frfdd.dynamics.modes import modes as compute_modes
+from frfdd.fe.model import ElementMatrices
+from frfdd.structures import z24
+from frfdd.studies.tables import markdown_table, write_table
+from frfdd.system import System
+from frfdd.updating import (
+    DamageFunctions,
+    MeasuredMode,
+    ModalFitProblem,
+    TrustRegionResult,
+    correction_model,
+    trust_region_gauss_newton,
+)
+
+__all__ = [
+    "Z24StudySettings",
+    "BridgeState",
+    "StageResult",
+    "reference_pattern",
+    "crack_pattern",
+    "bridge_state",
+    "simulated_modes",
+    "run_stage",
+    "run_simulated_study",
+    "run_paper_update",
+    "run_z24_study",
+    "SimulatedStudy",
+    "PaperUpdate",
+    "UniformFunction",
+]
+
+VERTICAL_MODES = (0, 2, 3, 4)  # the bending and bending-torsion modes among the first five
+
+
+@dataclass(frozen=True)
+class Z24StudySettings:
+    """Settings of the bridge study (SI; losses and noise as fractions).
+
+    Attributes
+    ----------
+    seed
+        Seed of the simulated noise (stage 1 uses it, stage 2 ``seed + 1``).
+    freq_noise, shape_noise
+        Relative frequency noise and shape noise (of the largest component), standard deviations.
+    shape_weight
+        ``w_s`` of eq 21 (frequencies have 1).
+    n_damage_elements
+        Damage elements over the girder; the outer nodes are held at zero.
+    crack_centre, crack_half_width, bending_loss, torsion_loss
+        The simulated crack zone: centre and taper half-width (m), peak losses.
+    true_K_vp, true_K_ha
+        Soil values of the as-built truth, N/m³.
+    lower, upper
+        Bounds on the damage-function multipliers (correction factors ``a``).
+    soil_bounds
+        Bounds on the soil factors ``K/K_initial``.
+    max_iter
+        Trust-region iteration limit per stage.
+    paper_tikhonov
+        Weight of the zero-prior on the multipliers in the paper-data damage update.
+    """
+
+    seed: int = 1
+    freq_noise: float = 0.007
+    shape_noise: float = 0.02
+    shape_weight: float = 0.1
+    n_damage_elements: int = 8
+    crack_centre: float = 44.0
+    crack_half_width: float = 6.0
+    bending_loss: float = 0.35
+    torsion_loss: float = 0.24
+    true_K_vp: float = 157e6
+    true_K_ha: float = 145e6
+    lower: float = -0.5
+    upper: float = 0.9
+    soil_bounds: tuple[float, float] = (0.2, 5.0)
+    max_iter: int = 40
+    paper_tikhonov: float = 0.01
+
+    def with_values(self, **values) -> "Z24StudySettings":
+        """A copy with some settings replaced."""
+        return replace(self, **values)
+
+
+def _hat(x: np.ndarray, centre: float, half_width: float) -> np.ndarray:
+    return np.clip(1.0 - np.abs(np.asarray(x, dtype=float) - centre) / half_width, 0.0, 1.0)
+
+
+def reference_pattern(x: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    """Correction factors of the simulated as-built state relative to the initial model.
+
+    ``a_E = −0.05 − 0.12 (hat(14 m) + hat(44 m))`` (bending 5 % stiffer everywhere and up to
+    17 % above the piers, hats of ±7 m) and ``a_G = 0.08`` (torsion 8 % softer).  Negative
+    ``a`` is a stiffening, as ``X = X₀ (1 − a)``.
+    """
+    x = np.asarray(x, dtype=float)
+    piers = sum(_hat(x, px, 7.0) for px in z24.PIER_X)
+    return -0.05 - 0.12 * piers, np.full(x.shape, 0.08)
+
+
+def crack_pattern(x: Sequence[float], settings: Z24StudySettings | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Losses of the simulated crack zone relative to the as-built state, ``(d_E, d_G)``."""
+    s = settings or Z24StudySettings()
+    taper = _hat(x, s.crack_centre, s.crack_half_width)
+    return s.bending_loss * taper, s.torsion_loss * taper
+
+
+@dataclass(frozen=True, eq=False)
+class BridgeState:
+    """A girder state: the assembled system and its girder correction factors and soil values.
+
+    ``a_E``, ``a_G`` are relative to the initial model (``X = X₀ (1 − a)``), per girder element;
+    ``soil`` holds ``K_vp`` and ``K_ha`` in N/m³.
+    """
+
+    system: System
+    a_E: np.ndarray
+    a_G: np.ndarray
+    soil: dict
+
+
+class _Bridge:
+    """The initial model's pieces the study re-uses: system, element parts, soil groups, grid."""
+
+    def __init__(self, params: z24.BridgeParameters | None = None):
+        self.params = params or z24.BridgeParameters()
+        self.model = z24.build(self.params)
+        self.system = self.model.assemble()
+        self.parts = z24.girder_stiffness_parts(self.params)
+        self.soil = {name: z24.soil_stiffness(self.model, self.system, tag) for name, tag in z24.SOIL_PARAMETERS.items()}
+        self.C, self.labels = z24.measurement_grid(self.system)
+        self.centres = z24.girder_element_centres()
+
+    def element_sum(self, prop: str, weights: np.ndarray) -> sp.csr_matrix:
+        rows, cols, vals = [], [], []
+        for em, w in zip(self.parts[prop], weights):
+            if w == 0.0:
+                continue
+            r, c = np.meshgrid(em.dofs, em.dofs, indexing="ij")
+            rows.append(r.ravel())
+            cols.append(c.ravel())
+            vals.append((w * em.K).ravel())
+        n = self.system.n_dof
+        if not vals:
+            return sp.csr_matrix((n, n))
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+
+    def state(self, a_E: np.ndarray, a_G: np.ndarray, soil: Mapping[str, float], name: str = "") -> BridgeState:
+        initial = {"K_vp": self.params.K_vp, "K_ha": self.params.K_ha}
+        K = self.system.K - self.element_sum("E", a_E) - self.element_sum("G", a_G)
+        for key, value in soil.items():
+            K = K + (value / initial[key] - 1.0) * self.soil[key]
+        system = System(M=self.system.M, K=sp.csr_matrix(K), dofs=self.system.dofs, name=name)
+        return BridgeState(system, np.asarray(a_E, dtype=float), np.asarray(a_G, dtype=float), dict(soil))
+
+    def functions(self, n_damage_elements: int) -> DamageFunctions:
+        return DamageFunctions(self.centres, np.linspace(0.0, sum(z24.SPANS), n_damage_elements + 1), held_zero=(0, -1))
+
+
+def bridge_state(a_E: Sequence[float], a_G: Sequence[float], soil: Mapping[str, float] | None = None,
+                 params: z24.BridgeParameters | None = None) -> BridgeState:
+    """The bridge with girder correction factors ``a_E``, ``a_G`` (82 each) and soil values (N/m³)."""
+    bridge = _Bridge(params)
+    soil = soil or {"K_vp": bridge.params.K_vp, "K_ha": bridge.params.K_ha}
+    return bridge.state(np.asarray(a_E, dtype=float), np.asarray(a_G, dtype=float), soil)
+
+
+def simulated_modes(system: System, C, count_or_index, *, freq_noise: float, shape_noise: float,
+                    rng: np.random.Generator) -> list[MeasuredMode]:
+    """Noisy "measured" modes of ``system`` on the grid ``C``: modes by index (or the first n)."""
+    index = list(range(count_or_index)) if isinstance(count_or_index, int) else list(count_or_index)
+    true = compute_modes(system, n=max(index) + 1)
+    measured = []
+    for k in index:
+        shape = np.asarray(C @ true.shapes[:, k]).ravel()
+        noisy = shape + shape_noise * np.abs(shape).max() * rng.standard_normal(shape.size)
+        measured.append(MeasuredMode(float(true.freqs[k] * (1.0 + freq_noise * rng.standard_normal())), noisy,
+                                     label=f"mode {k + 1}"))
+    return measured
+
+
+@dataclass(frozen=True, eq=False)
+class StageResult:
+    """One updating stage: the solver's result, the updated state and the modal comparison.
+
+    ``comparison`` rows: ``mode, measured_hz, before_hz, after_hz, before_error, after_error,
+    mac_before, mac_after``.
+    """
+
+    name: str
+    result: TrustRegionResult
+    names: list[str]
+    state: BridgeState
+    damage_E: np.ndarray
+    damage_G: np.ndarray
+    comparison: list[dict]
+    functions: DamageFunctions
+
+
+def _pairs(problem: ModalFitProblem, p: np.ndarray) -> list[dict]:
+    problem(p)
+    return problem.last["pairs"]
+
+
+def run_stage(bridge: _Bridge, start: BridgeState, measured: Sequence[MeasuredMode], *, update_soil: bool,
+              settings: Z24StudySettings, name: str, shapes: bool = True, tikhonov: float = 0.0,
+              functions: DamageFunctions | None = None,
+              progress: Callable[[str], None] | None = None) -> StageResult:
+    """Update the girder (and optionally the soil) from ``start`` to the measured modes.
+
+    The reference values of the stage are ``start``'s: the identified multipliers ``p`` give
+    ``X = X_start (1 − N p)``.  With ``tikhonov > 0`` the residual gains ``√w · p`` (a zero
+    prior on the multipliers and on the soil factors' changes ``K/K_start − 1``).
+    """
+    functions = functions or bridge.functions(settings.n_damage_elements)
+    parts = {prop: [ElementMatrices(em.dofs, (1.0 - a) * em.K, em.M) for em, a in zip(bridge.parts[prop], alpha)]
+             for prop, alpha in (("E", start.a_E), ("G", start.a_G))}
+    extra = {f"{key}": bridge.soil[key] * (start.soil[key] / getattr(bridge.params, key)) for key in bridge.soil} \
+        if update_soil else {}
+    linear, names = correction_model(start.system, parts, {"E": functions, "G": functions}, extra)
+    problem = ModalFitProblem(linear, names, bridge.C, measured, shapes=shapes, shape_weight=settings.shape_weight)
+    n_damage = 2 * functions.n_functions
+    lower = np.r_[np.full(n_damage, settings.lower), np.full(len(extra), settings.soil_bounds[0] - 1.0)]
+    upper = np.r_[np.full(n_damage, settings.upper), np.full(len(extra), settings.soil_bounds[1] - 1.0)]
+    weight = np.full(len(names), np.sqrt(tikhonov))
+
+    def fun(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r, J = problem(p)
+        if tikhonov > 0.0:
+            return np.r_[r, weight * p], np.vstack([J, np.diag(weight)])
+        return r, J
+
+    p0 = np.zeros(len(names))
+    before = _pairs(problem, p0)
+    result = trust_region_gauss_newton(fun, p0, lower=lower, upper=upper, radius=0.2, max_iter=settings.max_iter, ftol=1e-10,
+                                       progress=(lambda line: progress(f"  {name}: {line}")) if progress else None)
+    after = _pairs(problem, result.p)
+    n_f = functions.n_functions
+    d_E = functions.corrections(result.p[:n_f])
+    d_G = functions.corrections(result.p[n_f:n_damage])
+    a_E = 1.0 - (1.0 - start.a_E) * (1.0 - d_E)
+    a_G = 1.0 - (1.0 - start.a_G) * (1.0 - d_G)
+    soil = dict(start.soil)
+    for k, key in enumerate(extra):
+        soil[key] = start.soil[key] * (1.0 + result.p[n_damage + k])
+    state = bridge.state(a_E, a_G, soil, name=name)
+    comparison = []
+    for m, b, a in zip(measured, before, after):
+        comparison.append({"mode": m.label, "measured_hz": m.freq, "before_hz": b["model_hz"], "after_hz": a["model_hz"],
+                           "before_error": b["model_hz"] / m.freq - 1.0, "after_error": a["model_hz"] / m.freq - 1.0,
+                           "mac_before": b["mac"], "mac_after": a["mac"]})
+    return StageResult(name, result, names, state, d_E, d_G, comparison, functions)
+
+
+@dataclass(frozen=True)
+class UniformFunction:
+    """One constant correction over all girder elements (``a_e = p``), with the interface of
+    :class:`~frfdd.updating.DamageFunctions` that the study uses."""
+
+    n_elements: int
+
+    @property
+    def n_functions(self) -> int:
+        """Always 1."""
+        return 1
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """``N`` = a column of ones."""
+        return np.ones((self.n_elements, 1))
+
+    def corrections(self, p: Sequence[float]) -> np.ndarray:
+        """Element correction factors (all ``p[0]``)."""
+        return np.full(self.n_elements, float(np.asarray(p, dtype=float).reshape(-1)[0]))
+
+    def field(self, p: Sequence[float], x: Sequence[float]) -> np.ndarray:
+        """The constant correction at coordinates ``x``."""
+        return np.full(np.shape(x), float(np.asarray(p, dtype=float).reshape(-1)[0]))
+
+
+def _damage_peak(functions, p: np.ndarray, grid: np.ndarray) -> dict:
+    n = functions.n_functions
+    bending, torsion = functions.field(p[:n], grid), functions.field(p[n:2 * n], grid)
+    return {"bending_peak_x": float(grid[np.argmax(bending)]), "bending_peak": float(bending.max()),
+            "torsion_peak_x": float(grid[np.argmax(torsion)]), "torsion_peak": float(torsion.max())}
+
+
+@dataclass(frozen=True, eq=False)
+class SimulatedStudy:
+    """The simulated two-stage study: truths, measured data, both stages and the damage peaks."""
+
+    reference_truth: BridgeState
+    damaged_truth: BridgeState
+    stage1: StageResult
+    stage2: StageResult
+    peaks: dict
+    true_peaks: dict
+
+
+def run_simulated_study(settings: Z24StudySettings | None = None, *, params: z24.BridgeParameters | None = None,
+                        progress: Callable[[str], None] | None = None) -> SimulatedStudy:
+    """Stage 1 (reference, 16 unknowns) and stage 2 (damaged, 14 unknowns) on simulated data.
+
+    The damage identified in stage 2 is relative to the stage-1 model; the truth's is relative
+    to the as-built truth, so the two compare directly (``peaks`` vs ``true_peaks``).
+    """
+    s = settings or Z24StudySettings()
+    bridge = _Bridge(params)
+    x = bridge.centres
+    a_E, a_G = reference_pattern(x)
+    reference = bridge.state(a_E, a_G, {"K_vp": s.true_K_vp, "K_ha": s.true_K_ha}, name="as-built truth")
+    d_E, d_G = crack_pattern(x, s)
+    damaged = bridge.state(1 - (1 - a_E) * (1 - d_E), 1 - (1 - a_G) * (1 - d_G), reference.soil, name="damaged truth")
+    initial = bridge.state(np.zeros_like(x), np.zeros_like(x), {"K_vp": bridge.params.K_vp, "K_ha": bridge.params.K_ha},
+                           name="initial")
+    noise = dict(freq_noise=s.freq_noise, shape_noise=s.shape_noise)
+    measured_reference = simulated_modes(reference.system, bridge.C, 5, rng=np.random.default_rng(s.seed), **noise)
+    measured_damaged = simulated_modes(damaged.system, bridge.C, VERTICAL_MODES, rng=np.random.default_rng(s.seed + 1),
+                                       **noise)
+    if progress:
+        progress("bridge, simulated stage 1: 5 modes, 16 unknowns (7 E + 7 G functions, K_vp, K_ha)")
+    stage1 = run_stage(bridge, initial, measured_reference, update_soil=True, settings=s, name="stage 1",
+                       progress=progress)
+    if progress:
+        progress("bridge, simulated stage 2: 4 vertical modes, 14 unknowns")
+    stage2 = run_stage(bridge, stage1.state, measured_damaged, update_soil=False, settings=s, name="stage 2",
+                       progress=progress)
+    grid = np.linspace(0.0, sum(z24.SPANS), 581)
+    true_peaks = {"bending_peak_x": s.crack_centre, "bending_peak": s.bending_loss,
+                  "torsion_peak_x": s.crack_centre, "torsion_peak": s.torsion_loss}
+    return SimulatedStudy(reference, damaged, stage1, stage2, _damage_peak(stage2.functions, stage2.result.p, grid),
+                          true_peaks)
+
+
+def _paired_shapes(system: System, C, tracked: Sequence[np.ndarray], freqs: Sequence[float],
+                   labels: Sequence[str]) -> list[MeasuredMode]:
+    """Measured frequencies carrying ``system``'s shapes (on the grid) of the modes that best match
+    (MAC) the ``tracked`` shapes: for pairing only, as no shapes were measured."""
+    model_modes = compute_modes(system, n=len(tracked) + 6)
+    observed = C @ model_modes.shapes
+    macs = mac(np.column_stack(tracked), observed)
+    rows, cols = linear_sum_assignment(-macs)
+    partner = dict(zip(rows.tolist(), cols.tolist()))
+    return [MeasuredMode(float(f), np.asarray(observed[:, partner[k]]).ravel(), label=label)
+            for k, (f, label) in enumerate(zip(freqs, labels))]
+
+
+@dataclass(frozen=True, eq=False)
+class PaperUpdate:
+    """The frequency-only update on the paper's Table 2.
+
+    Attributes
+    ----------
+    reference
+        Stage P1: uniform E and G factors and the two soil values from the five undamaged
+        frequencies (4 unknowns).
+    damaged
+        Stage P2: 7 + 7 damage functions from the four damaged bending frequencies, with a
+        zero prior of weight ``paper_tikhonov`` (14 unknowns, 4 data).
+    mirror
+        One bending and one torsion hat at the mesh node over each pier: node → stage result.
+        On a bridge symmetric under a half-turn about the vertical axis through mid-span the
+        two fit the frequencies equally well: frequencies cannot tell which pier settled.
+    """
+
+    reference: StageResult
+    damaged: StageResult
+    mirror: dict
+
+
+def run_paper_update(settings: Z24StudySettings | None = None, *, params: z24.BridgeParameters | None = None,
+                     progress: Callable[[str], None] | None = None) -> PaperUpdate:
+    """Frequency-only, regularised update on the paper's Table 2 frequencies (no shapes were published).
+
+    The measured modes are paired with the model's by tracking the initial model's shapes
+    (MAC), since the measured shapes are not available.
+    """
+    s = settings or Z24StudySettings()
+    bridge = _Bridge(params)
+    n = bridge.centres.size
+    initial = bridge.state(np.zeros(n), np.zeros(n), {"K_vp": bridge.params.K_vp, "K_ha": bridge.params.K_ha},
+                           name="initial")
+    initial_modes = compute_modes(initial.system, n=5)
+    initial_shapes = [np.asarray(bridge.C @ initial_modes.shapes[:, k]).ravel() for k in range(5)]
+    labels = [f"mode {k + 1}" for k in range(5)]
+    undamaged = _paired_shapes(initial.system, bridge.C, initial_shapes, z24.PAPER_MEASURED_HZ["undamaged"], labels)
+    if progress:
+        progress("bridge, paper data P1: 5 frequencies, 4 unknowns (uniform E, uniform G, K_vp, K_ha), "
+                 f"zero prior of weight {s.paper_tikhonov}")
+    reference = run_stage(bridge, initial, undamaged, update_soil=True, settings=s, name="paper P1", shapes=False,
+                          tikhonov=s.paper_tikhonov, functions=UniformFunction(n), progress=progress)
+    damaged_modes = _paired_shapes(reference.state.system, bridge.C, [initial_shapes[k] for k in VERTICAL_MODES],
+                                   [z24.PAPER_MEASURED_HZ["damaged"][k] for k in VERTICAL_MODES],
+                                   [labels[k] for k in VERTICAL_MODES])
+    if progress:
+        progress(f"bridge, paper data P2: 4 frequencies, 14 unknowns, zero prior of weight {s.paper_tikhonov}")
+    damaged = run_stage(bridge, reference.state, damaged_modes, update_soil=False, settings=s, name="paper P2",
+                        shapes=False, tikhonov=s.paper_tikhonov, progress=progress)
+    mirror = {}
+    mesh = np.linspace(0.0, sum(z24.SPANS), s.n_damage_elements + 1)
+    for pier in z24.PIER_X:
+        index = int(np.argmin(np.abs(mesh - pier)))
+        node = float(mesh[index])
+        hat = DamageFunctions(bridge.centres, mesh, held_zero=[j for j in range(mesh.size) if j != index])
+        mirror[node] = run_stage(bridge, reference.state, damaged_modes, update_soil=False, settings=s,
+                                 name=f"paper P2, hat at {node:g} m", shapes=False, functions=hat)
+    return PaperUpdate(reference, damaged, mirror)
+
+
+def _stage_rows(stage: StageResult) -> list[dict]:
+    return [{"stage": stage.name, **row} for row in stage.comparison]
+
+
+def _parameter_rows(stage: StageResult, start: BridgeState) -> list[dict]:
+    rows = []
+    for k, name in enumerate(stage.names):
+        row = {"stage": stage.name, "parameter": name, "value": float(stage.result.p[k])}
+        if name in start.soil:
+            row["meaning"] = f"{name} = {start.soil[name] * (1 + stage.result.p[k]):.4g} N/m³"
+        else:
+            row["meaning"] = "correction-factor multiplier (X = X_start (1 − N p))"
+        rows.append(row)
+    return rows
+
+
+def _plot_distributions(study: SimulatedStudy, path: Path) -> Path:
+    """Paper Fig 6: bending and torsional stiffness along the girder, and the damage factors."""
+    from frfdd.plot.detection import _pyplot
+
+    plt = _pyplot()
+    x = z24.girder_element_centres()
+    grid = np.linspace(0.0, sum(z24.SPANS), 581)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True, sharex=True)
+    for col, (prop, label) in enumerate((("E", "bending stiffness EI / EI₀"), ("G", "torsional stiffness GJ / GJ₀"))):
+        ax = axes[0, col]
+        ax.step(x, np.ones_like(x), where="mid", color="0.5", ls="-.", label="initial")
+        truth_ref = 1 - getattr(study.reference_truth, f"a_{prop}")
+        truth_dam = 1 - getattr(study.damaged_truth, f"a_{prop}")
+        ax.plot(x, truth_ref, color="C0", lw=1, alpha=0.6, label="as-built truth")
+        ax.plot(x, truth_dam, color="C3", lw=1, alpha=0.6, label="damaged truth")
+        ax.step(x, 1 - getattr(study.stage1.state, f"a_{prop}"), where="mid", color="C0", ls="--", label="updated, reference")
+        ax.step(x, 1 - getattr(study.stage2.state, f"a_{prop}"), where="mid", color="C3", label="updated, damaged")
+        ax.set_ylabel(label)
+        ax.legend(fontsize=7)
+        ax = axes[1, col]
+        n = study.stage2.functions.n_functions
+        p = study.stage2.result.p[:n] if prop == "E" else study.stage2.result.p[n:2 * n]
+        ax.plot(grid, study.stage2.functions.field(p, grid), color="C3", label="identified a (damage functions)")
+        nodes = study.stage2.functions.nodes
+        ax.plot(nodes, study.stage2.functions.field(p, nodes), "o", color="C3", ms=4)
+        truth = 1 - (1 - getattr(study.damaged_truth, f"a_{prop}")) / (1 - getattr(study.reference_truth, f"a_{prop}"))
+        ax.plot(x, truth, color="k", ls=":", label="true loss")
+        ax.axhline(0.0, color="0.7", lw=0.8)
+        ax.set_ylabel(f"a_{prop},dam")
+        ax.set_xlabel("x along the girder (m)")
+        ax.legend(fontsize=7)
+    for ax in axes.ravel():
+        for px in z24.PIER_X:
+            ax.axvline(px, color="0.85", lw=0.8, zorder=0)
+    fig.suptitle("Z24-type bridge, simulated: identified vs true stiffness (cf. paper Fig 6)")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _plot_modal_bars(stages: Sequence[StageResult], path: Path, title: str) -> Path:
+    """Paper Figs 8–9: frequency errors and MACs before and after updating, per stage."""
+    from frfdd.plot.detection import _pyplot
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, len(stages), figsize=(5 * len(stages), 6), constrained_layout=True, squeeze=False)
+    for col, stage in enumerate(stages):
+        labels = [row["mode"].replace("mode ", "") for row in stage.comparison]
+        x = np.arange(len(labels))
+        ax = axes[0, col]
+        ax.bar(x - 0.2, [100 * row["before_error"] for row in stage.comparison], 0.4, label="before", color="0.6")
+        ax.bar(x + 0.2, [100 * row["after_error"] for row in stage.comparison], 0.4, label="after", color="C0")
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.set_xticks(x, labels)
+        ax.set_ylabel("frequency error (%)")
+        ax.set_title(stage.name)
+        ax.legend(fontsize=8)
+        ax = axes[1, col]
+        ax.bar(x - 0.2, [row["mac_before"] for row in stage.comparison], 0.4, label="before", color="0.6")
+        ax.bar(x + 0.2, [row["mac_after"] for row in stage.comparison], 0.4, label="after", color="C0")
+        ax.set_ylim(min(0.5, min(row["mac_before"] for row in stage.comparison) - 0.05), 1.0)
+        ax.set_xticks(x, labels)
+        ax.set_xlabel("mode")
+        ax.set_ylabel("MAC")
+    fig.suptitle(title)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _plot_paper_fields(paper: PaperUpdate, path: Path) -> Path:
+    from frfdd.plot.detection import _pyplot
+
+    plt = _pyplot()
+    grid = np.linspace(0.0, sum(z24.SPANS), 581)
+    fig, ax = plt.subplots(figsize=(8, 3.5), constrained_layout=True)
+    stage = paper.damaged
+    n = stage.functions.n_functions
+    ax.plot(grid, stage.functions.field(stage.result.p[:n], grid), label="a_E (7 functions, zero prior)")
+    ax.plot(grid, stage.functions.field(stage.result.p[n:2 * n], grid), label="a_G (7 functions, zero prior)")
+    for node, mirrored in paper.mirror.items():
+        ax.plot(grid, mirrored.functions.field(mirrored.result.p[:1], grid), ls="--",
+                label=f"a_E, one hat at {node:g} m (cost {mirrored.result.cost:.4g})")
+    for px in z24.PIER_X:
+        ax.axvline(px, color="0.85", lw=0.8, zorder=0)
+    ax.set_xlabel("x along the girder (m)")
+    ax.set_ylabel("identified loss a")
+    ax.set_title("paper frequencies only: damage fields (the two piers fit equally)")
+    ax.legend(fontsize=7)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = None, *,
+                  progress: Callable[[str], None] | None = None) -> dict:
+    """``frfdd study z24``: the initial-model check, the simulated two-stage study and the
+    frequency-only update on the paper's data; writes tables (Markdown, CSV), plots and
+    ``z24_report.md`` into ``output_dir``; returns a summary dict.
+    """
+    s = settings or Z24StudySettings()
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda message: None)
+    started = time.perf_counter()
+    bridge = _Bridge()
+    initial_modes = compute_modes(bridge.system, n=8)
+    check = z24.initial_check(bridge.system, initial_modes)
+    write_table(check, out / "z24_initial_check", "Initial model: mode types and frequencies vs the paper's")
+    say("bridge: initial check " + ", ".join(f"{r['model_hz']:.2f} Hz {r['type']}{'' if r['ok'] else ' (FAILS)'}"
+                                            for r in check))
+    simulated = run_simulated_study(s, progress=progress)
+    modal_rows = _stage_rows(simulated.stage1) + _stage_rows(simulated.stage2)
+    write_table(modal_rows, out / "z24_simulated_modes", "Simulated study: frequencies and MACs before/after")
+    parameter_rows = _parameter_rows(simulated.stage1, simulated.stage1.state) + \
+        _parameter_rows(simulated.stage2, simulated.stage1.state)
+    soil_start = {"K_vp": bridge.params.K_vp, "K_ha": bridge.params.K_ha}
+    for row in parameter_rows:
+        if row["parameter"] in soil_start:
+            row["meaning"] = f"{row['parameter']} = {soil_start[row['parameter']] * (1 + row['value']):.4g} N/m³"
+    write_table(parameter_rows, out / "z24_simulated_parameters", "Simulated study: identified parameters")
+    peaks = [{"quantity": key, "identified": simulated.peaks[key], "truth": simulated.true_peaks[key]}
+             for key in simulated.peaks]
+    peaks += [{"quantity": f"{key} (stage 1)", "identified": float(simulated.stage1.state.soil[key]),
+               "truth": float(simulated.reference_truth.soil[key])} for key in soil_start]
+    write_table(peaks, out / "z24_simulated_damage", "Simulated study: identified damage vs truth")
+    _plot_distributions(simulated, out / "z24_stiffness.png")
+    _plot_modal_bars([simulated.stage1, simulated.stage2], out / "z24_simulated_modal.png",
+                     "Simulated: frequency errors and MACs (cf. paper Figs 8-9)")
+    paper = run_paper_update(s, progress=progress)
+    paper_rows = _stage_rows(paper.reference) + _stage_rows(paper.damaged) + \
+        [row for stage in paper.mirror.values() for row in _stage_rows(stage)]
+    write_table(paper_rows, out / "z24_paper_modes", "Paper data (frequencies only): before/after")
+    paper_params = _parameter_rows(paper.reference, paper.reference.state)
+    for row in paper_params:
+        if row["parameter"] in soil_start:
+            row["meaning"] = f"{row['parameter']} = {soil_start[row['parameter']] * (1 + row['value']):.4g} N/m³"
+        else:
+            row["meaning"] = f"uniform: {row['parameter'][0]} × {1 - row['value']:.4f}"
+    paper_params += _parameter_rows(paper.damaged, paper.reference.state)
+    paper_params += [{"stage": stage.name, "parameter": name, "value": float(value),
+                      "meaning": f"cost {stage.result.cost:.6g}"}
+                     for stage in paper.mirror.values() for name, value in zip(stage.names, stage.result.p)]
+    write_table(paper_params, out / "z24_paper_parameters", "Paper data: identified parameters")
+    _plot_paper_fields(paper, out / "z24_paper_damage.png")
+    _plot_modal_bars([paper.reference, paper.damaged], out / "z24_paper_modal.png",
+                     "Paper frequencies: errors before/after (MAC against the tracked model shapes)")
+    mirror_costs = [stage.result.cost for stage in paper.mirror.values()]
+    summary = {
+        "initial_check_ok": all(r["ok"] for r in check),
+        "initial_hz": [r["model_hz"] for r in check],
+        "simulated": {**simulated.peaks,
+                      "max_frequency_error_after": max(abs(r["after_error"]) for r in modal_rows),
+                      "min_mac_after": min(r["mac_after"] for r in modal_rows),
+                      "stage1_iterations": simulated.stage1.result.iterations,
+                      "stage2_iterations": simulated.stage2.result.iterations,
+                      "K_vp": float(simulated.stage1.state.soil["K_vp"]),
+                      "K_ha": float(simulated.stage1.state.soil["K_ha"])},
+        "paper": {"P1_max_frequency_error": max(abs(r["after_error"]) for r in _stage_rows(paper.reference)),
+                  "P2_max_frequency_error": max(abs(r["after_error"]) for r in _stage_rows(paper.damaged)),
+                  "mirror_costs": mirror_costs,
+                  "mirror_relative_difference": abs(mirror_costs[0] - mirror_costs[-1]) / max(mirror_costs)},
+        "settings": asdict(s),
+        "wall_time_s": time.perf_counter() - started,
+    }
+    _write_report(out, summary, check, modal_rows, peaks, paper_rows, paper_params)
+    (out / "z24_summary.json").write_text(__import__("json").dumps(summary, indent=2, default=float))
+    say(f"bridge study done in {summary['wall_time_s']:.1f} s; report in {out / 'z24_report.md'}")
+    return summary
+
+
+def _write_report(out: Path, summary: dict, check, modal_rows, peaks, paper_rows, paper_params) -> None:
+    sim = summary["simulated"]
+    paper = summary["paper"]
+    lines = [
+        "# Z24-type bridge: damage functions and trust-region Gauss–Newton",
+        "",
+        "## Initial model check (spec: mode order and ±10 % of the paper's initial model)",
+        "",
+        markdown_table(check, 3),
+        "## Simulated study",
+        "",
+        f"Bending loss peak {100 * sim['bending_peak']:.1f} % at {sim['bending_peak_x']:.1f} m, torsional "
+        f"{100 * sim['torsion_peak']:.1f} % at {sim['torsion_peak_x']:.1f} m (truth: 35 % and 24 % at 44 m). "
+        f"Largest frequency error after updating {100 * sim['max_frequency_error_after']:.2f} %, smallest MAC "
+        f"{sim['min_mac_after']:.4f}.",
+        "",
+        markdown_table(peaks, 4),
+        markdown_table(modal_rows, 4),
+        "![stiffness](z24_stiffness.png)",
+        "",
+        "![modal](z24_simulated_modal.png)",
+        "",
+        "## Paper data (frequencies only)",
+        "",
+        "Five undamaged frequencies fix four global unknowns (uniform E and G factors, K_v,p, K_h,a) "
+        "only with a prior; four damaged frequencies cannot localise damage. The bridge is symmetric under a "
+        "half-turn about the vertical axis through mid-span (both piers skewed alike), so a crack over either "
+        "pier gives the same frequencies: the single-hat fits over the two piers reach costs "
+        f"{paper['mirror_costs'][0]:.6g} and {paper['mirror_costs'][-1]:.6g} "
+        f"(relative difference {paper['mirror_relative_difference']:.1e}). "
+        "The 14-function fit with a zero prior gives the minimum-norm spread of the "
+        "loss, not its location.",
+        "",
+        markdown_table(paper_rows, 4),
+        markdown_table(paper_params, 4),
+        "![paper damage](z24_paper_damage.png)",
+        "",
+        "![paper modal](z24_paper_modal.png)",
+        "",
+        f"Wall time {summary['wall_time_s']:.1f} s.",
+        "",
+    ]
+    (out / "z24_report.md").write_text("\n".join(lines))

@@ -1,0 +1,166 @@
+"""The Z24-type bridge model and study (spec z24-bridge.md; bridge paper, eqs 2–3, 6–8, 14–21)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import frfdd as fd
+from frfdd.cli import main
+from frfdd.structures import z24
+from frfdd.studies import z24 as study
+from frfdd.updating import MeasuredMode, ModalFitProblem, correction_model
+
+ELEMENT = 58.0 / 8  # one damage element, m
+
+
+@pytest.fixture(scope="module")
+def bridge():
+    return study._Bridge()
+
+
+def test_initial_model_meets_the_spec_check(bridge):
+    modes = fd.modes(bridge.system, n=6)
+    rows = z24.initial_check(bridge.system, modes)
+    assert [r["type"] for r in rows] == list(z24.EXPECTED_TYPES)
+    assert all(abs(r["deviation"]) <= 0.10 for r in rows), rows
+    assert modes.freqs[5] > modes.freqs[4]  # a sixth mode above the fifth, not a near-repeated pair
+    assert len(z24.girder_elements(bridge.model)) == 82
+    np.testing.assert_allclose(z24.girder_x()[[0, 20, 62, 82]], [0.0, 14.0, 44.0, 58.0])
+
+
+def test_unknown_bridge_parameter_is_named():
+    with pytest.raises(fd.errors.ModelError, match="I_vertcal"):
+        z24.BridgeParameters().with_values(I_vertcal=1.0)
+
+
+def test_girder_parts_split_the_element_stiffness_into_bending_and_torsion(bridge):
+    for k, eid in enumerate(z24.girder_elements(bridge.model)[::9]):
+        element = bridge.model.element_matrices(eid)
+        e_part, g_part = bridge.parts["E"][9 * k], bridge.parts["G"][9 * k]
+        np.testing.assert_allclose(e_part.K + g_part.K, element.K, atol=1e-6 * np.abs(element.K).max())
+        twist = [i for i, dof in enumerate(element.dofs) if bridge.system.dofs[dof][1] == "rx"]
+        others = np.setdiff1d(np.arange(len(element.dofs)), twist)
+        assert np.abs(g_part.K[np.ix_(others, others)]).max() <= 1e-9 * np.abs(g_part.K).max()
+
+
+def test_soil_groups_and_corrections_equal_rebuilding_the_model(bridge):
+    x = bridge.centres
+    a_E, a_G = study.reference_pattern(x)
+    state = bridge.state(np.zeros_like(x), np.zeros_like(x), {"K_vp": 157e6, "K_ha": 145e6})
+    rebuilt = z24.build(z24.BridgeParameters(K_vp=157e6, K_ha=145e6)).assemble()
+    assert abs(state.system.K - rebuilt.K).max() <= 1e-10 * abs(rebuilt.K).max()
+    # uniform factors on E and G equal a model built with scaled moduli
+    uniform = bridge.state(np.full_like(x, 0.1), np.full_like(x, -0.2), {"K_vp": 180e6, "K_ha": 200e6})
+    scaled = z24.build(z24.BridgeParameters(E=0.9 * 37.5e9, G=1.2 * 16e9)).assemble()
+    girder = [i for i, (node, _) in enumerate(scaled.dofs) if node < 1000]
+    difference = (uniform.system.K - scaled.K)[np.ix_(girder, girder)]
+    assert abs(difference).max() <= 1e-9 * abs(scaled.K).max()
+    assert a_E.min() == pytest.approx(-0.17, abs=0.01) and np.all(a_G == 0.08)
+
+
+def test_measurement_grid_has_148_quantities_with_sidelines_on_rigid_arms(bridge):
+    C, labels = bridge.C, bridge.labels
+    assert C.shape == (148, bridge.system.n_dof) and len(labels) == 148
+    assert sum(label.startswith("centre uz") for label in labels) == 39
+    assert sum(label.startswith("centre uy") for label in labels) == 31
+    row = labels.index("side+ uz @ 29.00 m")
+    node = int(np.argmin(np.abs(z24.girder_x() - 29.0)))
+    assert C[row, bridge.system.index((node, "uz"))] == 1.0
+    assert C[row, bridge.system.index((node, "rx"))] == pytest.approx(z24.SIDELINE)
+
+
+def test_full_residual_jacobian_matches_finite_differences(bridge):
+    """Stage 1's 16 unknowns (7 + 7 damage functions, two soil groups) on all 148 grid quantities."""
+    functions = bridge.functions(8)
+    linear, names = correction_model(bridge.system, bridge.parts, {"E": functions, "G": functions}, bridge.soil)
+    assert len(names) == 16
+    truth = linear({name: 0.08 for name in names})
+    true_modes = fd.modes(truth, n=5)
+    measured = [MeasuredMode(true_modes.freqs[k], bridge.C @ true_modes.shapes[:, k]) for k in range(5)]
+    problem = ModalFitProblem(linear, names, bridge.C, measured)
+    p = np.random.default_rng(11).uniform(0.0, 0.1, len(names))
+    r, J = problem(p)
+    assert r.shape == (5 * 148,) and J.shape == (5 * 148, 16)
+    # h = 1e-3: the sparse eigensolver's noise (~1e-9) over h stays below the O(h²) truncation;
+    # measured: 1.0e-5 relative at h = 1e-3, growing as 1/h below it (1.4e-4 at 1e-4)
+    h = 1e-3
+    fd_jac = np.column_stack([(problem(p + h * e)[0] - problem(p - h * e)[0]) / (2 * h) for e in np.eye(len(p))])
+    scale = np.abs(fd_jac).max()
+    assert np.abs(J - fd_jac).max() < 3e-5 * scale
+    rows = np.abs(fd_jac).max(axis=1) > 1e-2 * scale
+    assert np.max(np.abs(J[rows] - fd_jac[rows]) / np.abs(fd_jac[rows]).max(axis=1, keepdims=True)) < 1e-3
+
+
+@pytest.fixture(scope="module")
+def simulated():
+    return study.run_simulated_study(study.Z24StudySettings(seed=1))
+
+
+def test_simulated_crack_zone_is_identified(simulated):
+    """Done-when of the bridge issue, on seed 1 (0.7 % frequency, 2 % shape noise).
+
+    Measured on seeds 1–8: the bending peak lies at 43.5 m in 6 of 8 (31–38 %); see the issue note.
+    """
+    peaks = simulated.peaks
+    assert abs(peaks["bending_peak_x"] - 44.0) <= ELEMENT
+    assert peaks["bending_peak"] == pytest.approx(0.35, abs=0.10)
+    assert abs(peaks["torsion_peak_x"] - 44.0) <= ELEMENT
+    assert peaks["torsion_peak"] == pytest.approx(0.24, abs=0.10)
+    for stage in (simulated.stage1, simulated.stage2):
+        assert all(abs(row["after_error"]) < 0.01 for row in stage.comparison), stage.comparison
+        assert min(row["mac_after"] for row in stage.comparison) >= 0.95
+
+
+def test_trust_region_history_on_the_bridge(simulated):
+    for stage, n_unknowns in ((simulated.stage1, 16), (simulated.stage2, 14)):
+        result = stage.result
+        assert len(stage.names) == n_unknowns
+        costs = [h["cost"] for h in result.history]
+        assert all(b <= a for a, b in zip(costs, costs[1:]))  # never increases
+        assert costs[-1] < 0.5 * costs[0]
+        assert np.all(result.p[:14] >= -0.5) and np.all(result.p[:14] <= 0.9)
+        assert all({"radius", "rho", "accepted"} <= set(h) for h in result.history)
+    soil = simulated.stage1.state.soil
+    assert 0.2 * 180e6 <= soil["K_vp"] <= 5 * 180e6 and 0.2 * 200e6 <= soil["K_ha"] <= 5 * 200e6
+
+
+@pytest.fixture(scope="module")
+def cli_output(tmp_path_factory):
+    out = tmp_path_factory.mktemp("z24")
+    assert main(["study", "z24", "--output", str(out)]) == 0
+    return out
+
+
+def test_study_command_writes_tables_plots_and_the_paper_data_result(cli_output):
+    for name in ("z24_report.md", "z24_stiffness.png", "z24_simulated_modal.png", "z24_paper_damage.png",
+                 "z24_paper_modal.png", "z24_initial_check.csv", "z24_simulated_modes.md", "z24_paper_parameters.csv"):
+        assert (cli_output / name).stat().st_size > 0, name
+    summary = json.loads((cli_output / "z24_summary.json").read_text())
+    assert summary["initial_check_ok"]
+    assert summary["simulated"]["max_frequency_error_after"] < 0.01
+    paper = summary["paper"]
+    # frequencies alone cannot tell a crack over the pier at 14.5 m from one at 43.5 m
+    assert paper["mirror_relative_difference"] < 1e-6
+    assert paper["P2_max_frequency_error"] < 0.02
+
+
+def test_paper_damage_field_from_frequencies_is_mirror_symmetric(cli_output):
+    """With a zero prior the frequency-only fit spreads the loss symmetrically over both piers."""
+    import csv
+
+    with (cli_output / "z24_paper_parameters.csv").open() as handle:
+        rows = [row for row in csv.DictReader(handle) if row["stage"] == "paper P2"]
+    values = {row["parameter"]: float(row["value"]) for row in rows}
+    bending = np.array([values[f"E{j}"] for j in range(1, 8)])
+    torsion = np.array([values[f"G{j}"] for j in range(1, 8)])
+    np.testing.assert_allclose(bending, bending[::-1], atol=2e-3)
+    np.testing.assert_allclose(torsion, torsion[::-1], atol=2e-3)
+    assert np.abs(bending).max() > 0.05  # the loss is there, only its location is not
+
+
+def test_study_override_errors_name_the_setting(tmp_path):
+    with pytest.raises(SystemExit, match="shape_wieght"):
+        main(["study", "z24", "--output", str(tmp_path), "--set", "shape_wieght=0.2"])
