@@ -164,3 +164,21 @@ def test_paper_damage_field_from_frequencies_is_mirror_symmetric(cli_output):
 def test_study_override_errors_name_the_setting(tmp_path):
     with pytest.raises(SystemExit, match="shape_wieght"):
         main(["study", "z24", "--output", str(tmp_path), "--set", "shape_wieght=0.2"])
+
+
+@pytest.mark.slow
+def test_simulated_study_over_eight_seeds():
+    """The noise-level spread (about 80 s).  Measured on seeds 1–8: the bending peak lies within one
+    damage element of 44 m in 6 of 8 (31–38 %; seeds 2 and 8 put it at 7.25 m), and all of the
+    issue's criteria hold in 5 of 8 (seeds 1, 3, 4, 5, 6)."""
+    located = complete = 0
+    for seed in range(1, 9):
+        result = study.run_simulated_study(study.Z24StudySettings(seed=seed))
+        peaks = result.peaks
+        bending = abs(peaks["bending_peak_x"] - 44.0) <= ELEMENT and abs(peaks["bending_peak"] - 0.35) <= 0.10
+        torsion = abs(peaks["torsion_peak_x"] - 44.0) <= ELEMENT and abs(peaks["torsion_peak"] - 0.24) <= 0.10
+        rows = result.stage1.comparison + result.stage2.comparison
+        modal = max(abs(r["after_error"]) for r in rows) < 0.01 and min(r["mac_after"] for r in rows) >= 0.95
+        located += bending
+        complete += bending and torsion and modal
+    assert located >= 6 and complete >= 5
