@@ -18,7 +18,7 @@ ELEMENT = 58.0 / 8  # one damage element, m
 
 @pytest.fixture(scope="module")
 def bridge():
-    return study._Bridge()
+    return study.BridgeSetup()
 
 
 def test_initial_model_meets_the_spec_check(bridge):

@@ -47,6 +47,7 @@ from frfdd.updating import (
 
 __all__ = [
     "Z24StudySettings",
+    "BridgeSetup",
     "BridgeState",
     "StageResult",
     "reference_pattern",
@@ -152,8 +153,22 @@ class BridgeState:
     soil: dict
 
 
-class _Bridge:
-    """The initial model's pieces the study re-uses: system, element parts, soil groups, grid."""
+class BridgeSetup:
+    """The initial bridge model's pieces a study re-uses.
+
+    Attributes
+    ----------
+    params, model, system
+        The bridge's parameters, model and assembled initial system.
+    parts
+        ``"E"`` / ``"G"`` → per girder element, the stiffness part proportional to that modulus.
+    soil
+        ``"K_vp"`` / ``"K_ha"`` → stiffness of the spring group the soil parameter scales.
+    C, labels
+        The measurement grid's observation matrix and labels (148 quantities).
+    centres
+        Girder element centres, m.
+    """
 
     def __init__(self, params: z24.BridgeParameters | None = None):
         self.params = params or z24.BridgeParameters()
@@ -165,6 +180,7 @@ class _Bridge:
         self.centres = z24.girder_element_centres()
 
     def element_sum(self, prop: str, weights: np.ndarray) -> sp.csr_matrix:
+        """``Σ_e w_e K_e^prop`` in system DOFs."""
         rows, cols, vals = [], [], []
         for em, w in zip(self.parts[prop], weights):
             if w == 0.0:
@@ -179,6 +195,7 @@ class _Bridge:
         return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
 
     def state(self, a_E: np.ndarray, a_G: np.ndarray, soil: Mapping[str, float], name: str = "") -> BridgeState:
+        """The state with girder corrections ``a_E``, ``a_G`` (relative to the initial model) and soil values (N/m³)."""
         initial = {"K_vp": self.params.K_vp, "K_ha": self.params.K_ha}
         K = self.system.K - self.element_sum("E", a_E) - self.element_sum("G", a_G)
         for key, value in soil.items():
@@ -187,13 +204,14 @@ class _Bridge:
         return BridgeState(system, np.asarray(a_E, dtype=float), np.asarray(a_G, dtype=float), dict(soil))
 
     def functions(self, n_damage_elements: int) -> DamageFunctions:
+        """Hat functions on ``n_damage_elements`` equal damage elements, outer nodes held at zero."""
         return DamageFunctions(self.centres, np.linspace(0.0, sum(z24.SPANS), n_damage_elements + 1), held_zero=(0, -1))
 
 
 def bridge_state(a_E: Sequence[float], a_G: Sequence[float], soil: Mapping[str, float] | None = None,
                  params: z24.BridgeParameters | None = None) -> BridgeState:
     """The bridge with girder correction factors ``a_E``, ``a_G`` (82 each) and soil values (N/m³)."""
-    bridge = _Bridge(params)
+    bridge = BridgeSetup(params)
     soil = soil or {"K_vp": bridge.params.K_vp, "K_ha": bridge.params.K_ha}
     return bridge.state(np.asarray(a_E, dtype=float), np.asarray(a_G, dtype=float), soil)
 
@@ -235,7 +253,7 @@ def _pairs(problem: ModalFitProblem, p: np.ndarray) -> list[dict]:
     return problem.last["pairs"]
 
 
-def run_stage(bridge: _Bridge, start: BridgeState, measured: Sequence[MeasuredMode], *, update_soil: bool,
+def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[MeasuredMode], *, update_soil: bool,
               settings: Z24StudySettings, name: str, shapes: bool = True, tikhonov: float = 0.0,
               functions: DamageFunctions | None = None,
               progress: Callable[[str], None] | None = None) -> StageResult:
@@ -338,7 +356,7 @@ def run_simulated_study(settings: Z24StudySettings | None = None, *, params: z24
     to the as-built truth, so the two compare directly (``peaks`` vs ``true_peaks``).
     """
     s = settings or Z24StudySettings()
-    bridge = _Bridge(params)
+    bridge = BridgeSetup(params)
     x = bridge.centres
     a_E, a_G = reference_pattern(x)
     reference = bridge.state(a_E, a_G, {"K_vp": s.true_K_vp, "K_ha": s.true_K_ha}, name="as-built truth")
@@ -409,7 +427,7 @@ def run_paper_update(settings: Z24StudySettings | None = None, *, params: z24.Br
     (MAC), since the measured shapes are not available.
     """
     s = settings or Z24StudySettings()
-    bridge = _Bridge(params)
+    bridge = BridgeSetup(params)
     n = bridge.centres.size
     initial = bridge.state(np.zeros(n), np.zeros(n), {"K_vp": bridge.params.K_vp, "K_ha": bridge.params.K_ha},
                            name="initial")
@@ -561,7 +579,7 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda message: None)
     started = time.perf_counter()
-    bridge = _Bridge()
+    bridge = BridgeSetup()
     initial_modes = compute_modes(bridge.system, n=8)
     check = z24.initial_check(bridge.system, initial_modes)
     write_table(check, out / "z24_initial_check", "Initial model: mode types and frequencies vs the paper's")
@@ -573,9 +591,6 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
     parameter_rows = _parameter_rows(simulated.stage1, simulated.stage1.state) + \
         _parameter_rows(simulated.stage2, simulated.stage1.state)
     soil_start = {"K_vp": bridge.params.K_vp, "K_ha": bridge.params.K_ha}
-    for row in parameter_rows:
-        if row["parameter"] in soil_start:
-            row["meaning"] = f"{row['parameter']} = {soil_start[row['parameter']] * (1 + row['value']):.4g} N/m³"
     write_table(parameter_rows, out / "z24_simulated_parameters", "Simulated study: identified parameters")
     peaks = [{"quantity": key, "identified": simulated.peaks[key], "truth": simulated.true_peaks[key]}
              for key in simulated.peaks]
@@ -591,9 +606,7 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
     write_table(paper_rows, out / "z24_paper_modes", "Paper data (frequencies only): before/after")
     paper_params = _parameter_rows(paper.reference, paper.reference.state)
     for row in paper_params:
-        if row["parameter"] in soil_start:
-            row["meaning"] = f"{row['parameter']} = {soil_start[row['parameter']] * (1 + row['value']):.4g} N/m³"
-        else:
+        if row["parameter"] not in soil_start:
             row["meaning"] = f"uniform: {row['parameter'][0]} × {1 - row['value']:.4f}"
     paper_params += _parameter_rows(paper.damaged, paper.reference.state)
     paper_params += [{"stage": stage.name, "parameter": name, "value": float(value),
