@@ -182,3 +182,31 @@ def test_simulated_study_over_eight_seeds():
         located += bending
         complete += bending and torsion and modal
     assert located >= 6 and complete >= 5
+
+
+def test_calibration_script_shows_which_value_places_which_mode(tmp_path, monkeypatch):
+    import csv
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "scripts" / "z24_calibration.py"
+    spec = importlib.util.spec_from_file_location("z24_calibration", path)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    monkeypatch.setattr(sys, "argv", ["z24_calibration.py", "--out", str(tmp_path)])
+    script.main()
+    with (tmp_path / "z24_calibration.csv").open() as handle:
+        rows = {row["value"]: row for row in csv.DictReader(handle)}
+    assert set(rows) == set(script.CALIBRATED)
+
+    def s(name, mode):
+        return float(next(v for k, v in rows[name].items() if k.startswith(f"mode {mode} ")))
+
+    assert max(script.CALIBRATED, key=lambda name: abs(s(name, 1))) == "I_vertical"
+    assert max(script.CALIBRATED, key=lambda name: abs(s(name, 2))) == "I_lateral"
+    # mode 4 is torsion-dominated: stiffness GJ and inertia ρI_p enter as GJ/(ρI_p)
+    assert s("J", 4) == pytest.approx(-s("I_polar", 4), abs=0.03)
+    # every stiffness scaled by c scales f by √c: no single value exceeds 1/2
+    assert all(abs(s(name, k)) <= 0.5 + 1e-3 for name in script.CALIBRATED for k in range(1, 6)
+               if name not in ("I_polar", "skew_deg"))

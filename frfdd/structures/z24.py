@@ -27,6 +27,9 @@ footprint's second moment of area (m⁴) for rocking.  Choices made here, beyond
   on both sidelines 4.3 m either side (``u_z ± 4.3 m · r_x``: a rigid arm across the deck),
   and transverse displacement at 31 centreline stations: 148 quantities.
 
+``scripts/z24_calibration.py`` tabulates how each calibrated value moves each of the first
+five frequencies.
+
 >>> model = build()
 >>> len(girder_elements(model)), model.assemble().n_dof
 (82, 594)

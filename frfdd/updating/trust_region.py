@@ -124,8 +124,9 @@ def trust_region_gauss_newton(fun: Callable[[np.ndarray], tuple[np.ndarray, np.n
     max_iter
         Iteration limit.
     xtol, ftol, gtol
-        Stop when an accepted step is below ``xtol (1 + ‖p‖)``, the relative cost decrease below
-        ``ftol``, or the projected gradient's norm below ``gtol``.
+        Stop when an accepted step is below ``xtol (1 + ‖p‖)``, the relative cost decrease (actual,
+        or predicted by the linearised model before a step is tried) below ``ftol``, or the
+        projected gradient's norm below ``gtol``.
     eta
         Least ρ for accepting a step (the paper: 0.0001).
     progress
@@ -154,6 +155,9 @@ def trust_region_gauss_newton(fun: Callable[[np.ndarray], tuple[np.ndarray, np.n
         step_norm = float(np.linalg.norm(z))
         if step_norm == 0.0 or predicted <= 0.0:
             converged, message = True, "no descent step left within the bounds"
+            break
+        if predicted < ftol * cost:
+            converged, message = True, "predicted cost decrease below tolerance"
             break
         r_new, J_new = fun(p + z)
         cost_new = 0.5 * float(r_new @ r_new)
