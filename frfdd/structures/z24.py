@@ -10,17 +10,19 @@ footprint's second moment of area (m⁴) for rocking.  Choices made here, beyond
   density.  Equivalent vertical and lateral bending inertias (0.5 and 40 m⁴), torsion
   constant (2.7 m⁴) and torsional mass moment (35 m⁴) were calibrated once so that the
   initial model meets the spec's check.  Over the piers (±4 m) every stiffness is 1.1 × and
-  the area 1.3 × (thicker slabs).  Material ``E₀ = 37.5 GPa``, ``G₀ = 16 GPa``.
+  the area and the torsional mass moment 1.3 × (thicker slabs).  Material ``E₀ = 37.5 GPa``, ``G₀ = 16 GPa``.
 * **Piers** (x = 14 and 44 m): a wall 8 m wide and 9 m high, skewed by 10° about the vertical
   (its plane makes 10° with the bridge's transverse axis).  It is modelled as two columns at
   the wall's ends, each tied to the girder node by a rigid link (the width of the pier),
-  each on a 6 m × 6 m footing.  The transverse horizontal spring under a pier column acts
+  each on a 6 m × 6 m footing (springs along the global axes; the 10° skew of the footing
+  itself is neglected).  The transverse horizontal spring under a pier column acts
   on an *effective* 0.3 m²: calibrated, it stands for the lateral flexibility of the
   pier (cracked wall, footing sliding) that the beam model does not have, and it places
   the transverse mode.
 * **Abutments**: three columns (1 m × 1 m, 2 m high, at y = −3.5, 0, +3.5 m) per end, tied to
   the girder's end node by rigid links, on 2 m × 2 m footings (``K_v,c``, ``K_h,c``), with
-  ``K_v,ac = K_h,ac`` on 4 m² around each column's mid-height.  The abutment itself is a
+  ``K_h,ac`` (both horizontal directions) and ``K_v,ac`` (vertical, skin friction) on 4 m²
+  around each column's mid-height.  The abutment itself is a
   spring set at the girder end: vertical on 5 m × 2 m (``K_v,a``), horizontal on 26 m² of
   back wall longitudinally and 20 m² transversely (``K_h,a``).
 * **Measurement grid**: vertical displacement at 39 girder stations on the centreline and
@@ -159,9 +161,10 @@ def _girder_section(p: BridgeParameters, centre: float) -> Section:
                    Ip=p.I_polar * heavy, name="box girder over a pier" if over_pier else "box girder")
 
 
-def _footing(length: float, width: float) -> tuple[float, float, float]:
-    """Area and the second moments about the footing's two axes, m² and m⁴."""
-    return length * width, length * width**3 / 12.0, width * length**3 / 12.0
+def _footing(x_extent: float, y_extent: float) -> tuple[float, float, float]:
+    """Area (m²) of a footing ``x_extent × y_extent`` (m, along global x and y) and its second
+    moments (m⁴) about the global x axis (rocking r_x: ``x y³/12``) and the y axis (``y x³/12``)."""
+    return x_extent * y_extent, x_extent * y_extent**3 / 12.0, y_extent * x_extent**3 / 12.0
 
 
 def build(params: BridgeParameters | None = None) -> Model:
@@ -175,7 +178,7 @@ def build(params: BridgeParameters | None = None) -> Model:
     """
     p = params or BridgeParameters()
     model = Model(name="Z24-type bridge")
-    concrete = Material(E=p.E, G=p.G, rho=p.rho, nu=p.E / (2.0 * p.G) - 1.0, name="girder concrete")
+    concrete = Material(E=p.E, G=p.G, rho=p.rho, nu=0.2, name="girder concrete")  # nu unused: G is given
     x = girder_x()
     for i, xi in enumerate(x):
         model.add_node(i, (xi, 0.0, 0.0))
@@ -190,7 +193,9 @@ def build(params: BridgeParameters | None = None) -> Model:
     half = p.pier_width / 2.0
     column = Section(A=thickness * half, Iy=half * thickness**3 / 12, Iz=thickness * half**3 / 12,
                      J=0.29 * half * thickness**3, name="pier wall half")
-    area, i_across, i_along = _footing(*p.pier_footing)
+    # the wall runs (nearly) along y: its footing's along-wall side is the y extent
+    along, across = p.pier_footing
+    area, i_about_x, i_about_y = _footing(across, along)
     for k, px in enumerate(PIER_X):
         girder_node = int(np.argmin(np.abs(x - px)))
         for side in (-1.0, 1.0):
@@ -204,10 +209,10 @@ def build(params: BridgeParameters | None = None) -> Model:
             model.add_beam(base, top, substructure, column, reference=tuple(along_wall), name=f"P{k}{'ab'[side > 0]}",
                            tags=("pier",))
             label = f"pier{k}{'ab'[side > 0]}"
-            model.add_spring(base, [0.0, 0.0, p.K_vp * area, p.K_vp * i_across, p.K_vp * i_along, 0.0],
+            model.add_spring(base, [0.0, 0.0, p.K_vp * area, p.K_vp * i_about_x, p.K_vp * i_about_y, 0.0],
                              name=f"{label}-v", tags=("pier-soil-vertical", "soil"))
             model.add_spring(base, [p.K_hp * area, p.K_hp * p.pier_lateral_area, 0.0, 0.0, 0.0,
-                                    p.K_hp * (i_across + i_along)], name=f"{label}-h",
+                                    p.K_hp * (i_about_x + i_about_y)], name=f"{label}-h",
                              tags=("pier-soil-horizontal", "soil"))
     col = Section.rectangle(1.0, 1.0, name="abutment column")
     col_area, col_i, _ = _footing(2.0, 2.0)
@@ -226,7 +231,7 @@ def build(params: BridgeParameters | None = None) -> Model:
             model.add_spring(base, [p.K_hc * col_area, p.K_hc * col_area, p.K_vc * col_area, p.K_vc * col_i,
                                     p.K_vc * col_i, p.K_hc * 2 * col_i], name=f"column{k}{j}",
                              tags=("column-soil", "soil"))
-            model.add_spring(mid, [p.K_hac * 4.0, p.K_hac * 4.0, 0, 0, 0, 0], name=f"around{k}{j}",
+            model.add_spring(mid, [p.K_hac * 4.0, p.K_hac * 4.0, p.K_vac * 4.0, 0, 0, 0], name=f"around{k}{j}",
                              tags=("column-around-soil", "soil"))
         model.add_spring(girder_node, [0.0, 0.0, p.K_va * ab_area, p.K_va * ab_ix, p.K_va * ab_iy, 0.0],
                          name=f"abutment{k}-v", tags=("abutment-soil-vertical", "soil"))

@@ -31,6 +31,7 @@ import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
 from frfdd.dynamics.mac import mac
+from frfdd.errors import ModelError
 from frfdd.dynamics.modes import modes as compute_modes
 from frfdd.fe.model import ElementMatrices
 from frfdd.structures import z24
@@ -87,11 +88,12 @@ class Z24StudySettings:
     lower, upper
         Bounds on the damage-function multipliers (correction factors ``a``).
     soil_bounds
-        Bounds on the soil factors ``K/K_initial``.
+        Bounds on the soil factors ``K/K_start`` (the stage's starting values).
     max_iter
         Trust-region iteration limit per stage.
     paper_tikhonov
-        Weight of the zero-prior on the multipliers in the paper-data damage update.
+        Weight of the zero prior on all unknowns (multipliers and soil-factor changes) of both
+        paper-data stages.
     """
 
     seed: int = 1
@@ -108,11 +110,14 @@ class Z24StudySettings:
     lower: float = -0.5
     upper: float = 0.9
     soil_bounds: tuple[float, float] = (0.2, 5.0)
-    max_iter: int = 40
-    paper_tikhonov: float = 0.01
+    max_iter: int = 60
+    paper_tikhonov: float = 0.03
 
     def with_values(self, **values) -> "Z24StudySettings":
         """A copy with some settings replaced."""
+        unknown = set(values) - set(asdict(self))
+        if unknown:
+            raise ModelError(f"unknown bridge-study setting(s) {sorted(unknown)}; known: {sorted(asdict(self))}")
         return replace(self, **values)
 
 
@@ -125,7 +130,9 @@ def reference_pattern(x: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
 
     ``a_E = −0.05 − 0.12 (hat(14 m) + hat(44 m))`` (bending 5 % stiffer everywhere and up to
     17 % above the piers, hats of ±7 m) and ``a_G = 0.08`` (torsion 8 % softer).  Negative
-    ``a`` is a stiffening, as ``X = X₀ (1 − a)``.
+    ``a`` is a stiffening, as ``X = X₀ (1 − a)``.  The uniform parts reach the abutments, where
+    the damage functions are held at zero: the truth is not exactly representable, as a real
+    bridge's would not be, and stage 1 is biased near the ends.
     """
     x = np.asarray(x, dtype=float)
     piers = sum(_hat(x, px, 7.0) for px in z24.PIER_X)
@@ -197,6 +204,15 @@ class BridgeSetup:
     def state(self, a_E: np.ndarray, a_G: np.ndarray, soil: Mapping[str, float], name: str = "") -> BridgeState:
         """The state with girder corrections ``a_E``, ``a_G`` (relative to the initial model) and soil values (N/m³)."""
         initial = {"K_vp": self.params.K_vp, "K_ha": self.params.K_ha}
+        n = self.centres.size
+        for label, values in (("a_E", a_E), ("a_G", a_G)):
+            if np.shape(values) != (n,):
+                raise ModelError(f"{label} needs one correction factor per girder element ({n}), got shape "
+                                 f"{np.shape(values)}")
+            if not np.all(np.isfinite(values)) or np.any(np.asarray(values) >= 1.0):
+                raise ModelError(f"{label}: correction factors must be finite and below 1 (X = X₀ (1 − a) > 0)")
+        if set(soil) != set(initial):
+            raise ModelError(f"soil values needed for exactly {sorted(initial)} (N/m³), got {sorted(soil)}")
         K = self.system.K - self.element_sum("E", a_E) - self.element_sum("G", a_G)
         for key, value in soil.items():
             K = K + (value / initial[key] - 1.0) * self.soil[key]
@@ -219,7 +235,7 @@ def bridge_state(a_E: Sequence[float], a_G: Sequence[float], soil: Mapping[str, 
 def simulated_modes(system: System, C, count_or_index, *, freq_noise: float, shape_noise: float,
                     rng: np.random.Generator) -> list[MeasuredMode]:
     """Noisy "measured" modes of ``system`` on the grid ``C``: modes by index (or the first n)."""
-    index = list(range(count_or_index)) if isinstance(count_or_index, int) else list(count_or_index)
+    index = list(range(int(count_or_index))) if np.ndim(count_or_index) == 0 else [int(k) for k in count_or_index]
     true = compute_modes(system, n=max(index) + 1)
     measured = []
     for k in index:
@@ -235,7 +251,8 @@ class StageResult:
     """One updating stage: the solver's result, the updated state and the modal comparison.
 
     ``comparison`` rows: ``mode, measured_hz, before_hz, after_hz, before_error, after_error,
-    mac_before, mac_after``.
+    mac_before, mac_after``.  ``cost_function`` evaluates the stage's ``½‖r‖²`` (prior included)
+    at any parameter vector.
     """
 
     name: str
@@ -246,6 +263,7 @@ class StageResult:
     damage_G: np.ndarray
     comparison: list[dict]
     functions: DamageFunctions
+    cost_function: Callable[[np.ndarray], float] | None = None
 
 
 def _pairs(problem: ModalFitProblem, p: np.ndarray) -> list[dict]:
@@ -283,7 +301,8 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
 
     p0 = np.zeros(len(names))
     before = _pairs(problem, p0)
-    result = trust_region_gauss_newton(fun, p0, lower=lower, upper=upper, radius=0.2, max_iter=settings.max_iter, ftol=1e-10,
+    result = trust_region_gauss_newton(fun, p0, lower=lower, upper=upper, radius=0.2, max_iter=settings.max_iter,
+                                       ftol=1e-10,
                                        progress=(lambda line: progress(f"  {name}: {line}")) if progress else None)
     after = _pairs(problem, result.p)
     n_f = functions.n_functions
@@ -300,7 +319,11 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
         comparison.append({"mode": m.label, "measured_hz": m.freq, "before_hz": b["model_hz"], "after_hz": a["model_hz"],
                            "before_error": b["model_hz"] / m.freq - 1.0, "after_error": a["model_hz"] / m.freq - 1.0,
                            "mac_before": b["mac"], "mac_after": a["mac"]})
-    return StageResult(name, result, names, state, d_E, d_G, comparison, functions)
+    def cost_function(p: np.ndarray) -> float:
+        r, _ = fun(np.asarray(p, dtype=float))
+        return 0.5 * float(r @ r)
+
+    return StageResult(name, result, names, state, d_E, d_G, comparison, functions, cost_function)
 
 
 @dataclass(frozen=True)
@@ -412,11 +435,16 @@ class PaperUpdate:
         One bending and one torsion hat at the mesh node over each pier: node → stage result.
         On a bridge symmetric under a half-turn about the vertical axis through mid-span the
         two fit the frequencies equally well: frequencies cannot tell which pier settled.
+    mirrored_cost
+        P2's cost at its solution mirrored about mid-span (the E and G multipliers reversed):
+        equal to P2's own cost, so P2's minimum has a mirror image and the pier it lands on is
+        decided by round-off.
     """
 
     reference: StageResult
     damaged: StageResult
     mirror: dict
+    mirrored_cost: float = float("nan")
 
 
 def run_paper_update(settings: Z24StudySettings | None = None, *, params: z24.BridgeParameters | None = None,
@@ -455,7 +483,9 @@ def run_paper_update(settings: Z24StudySettings | None = None, *, params: z24.Br
         hat = DamageFunctions(bridge.centres, mesh, held_zero=[j for j in range(mesh.size) if j != index])
         mirror[node] = run_stage(bridge, reference.state, damaged_modes, update_soil=False, settings=s,
                                  name=f"paper P2, hat at {node:g} m", shapes=False, functions=hat)
-    return PaperUpdate(reference, damaged, mirror)
+    n_f = damaged.functions.n_functions
+    mirrored = np.r_[damaged.result.p[:n_f][::-1], damaged.result.p[n_f:2 * n_f][::-1]]
+    return PaperUpdate(reference, damaged, mirror, damaged.cost_function(mirrored))
 
 
 def _stage_rows(stage: StageResult) -> list[dict]:
@@ -630,6 +660,8 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
         "paper": {"P1_max_frequency_error": max(abs(r["after_error"]) for r in _stage_rows(paper.reference)),
                   "P2_max_frequency_error": max(abs(r["after_error"]) for r in _stage_rows(paper.damaged)),
                   "mirror_costs": mirror_costs,
+                  "P2_cost": paper.damaged.result.cost, "P2_mirrored_cost": paper.mirrored_cost,
+                  "P1_converged": paper.reference.result.converged, "P2_converged": paper.damaged.result.converged,
                   "mirror_relative_difference": abs(mirror_costs[0] - mirror_costs[-1]) / max(mirror_costs)},
         "settings": asdict(s),
         "wall_time_s": time.perf_counter() - started,
@@ -652,7 +684,9 @@ def _write_report(out: Path, summary: dict, check, modal_rows, peaks, paper_rows
         "## Simulated study",
         "",
         f"Bending loss peak {100 * sim['bending_peak']:.1f} % at {sim['bending_peak_x']:.1f} m, torsional "
-        f"{100 * sim['torsion_peak']:.1f} % at {sim['torsion_peak_x']:.1f} m (truth: 35 % and 24 % at 44 m). "
+        f"{100 * sim['torsion_peak']:.1f} % at {sim['torsion_peak_x']:.1f} m (truth: "
+        f"{100 * summary['settings']['bending_loss']:.0f} % and {100 * summary['settings']['torsion_loss']:.0f} % at "
+        f"{summary['settings']['crack_centre']:g} m). "
         f"Largest frequency error after updating {100 * sim['max_frequency_error_after']:.2f} %, smallest MAC "
         f"{sim['min_mac_after']:.4f}.",
         "",
@@ -670,8 +704,9 @@ def _write_report(out: Path, summary: dict, check, modal_rows, peaks, paper_rows
         "pier gives the same frequencies: the single-hat fits over the two piers reach costs "
         f"{paper['mirror_costs'][0]:.6g} and {paper['mirror_costs'][-1]:.6g} "
         f"(relative difference {paper['mirror_relative_difference']:.1e}). "
-        "The 14-function fit with a zero prior gives the minimum-norm spread of the "
-        "loss, not its location.",
+        "The 14-function fit (zero prior) has two mirror-image minima: its solution reversed about "
+        f"mid-span costs {paper['P2_mirrored_cost']:.8g} against {paper['P2_cost']:.8g}, so the pier it "
+        "picks is decided by round-off.",
         "",
         markdown_table(paper_rows, 4),
         markdown_table(paper_params, 4),

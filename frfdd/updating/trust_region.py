@@ -131,6 +131,10 @@ def trust_region_gauss_newton(fun: Callable[[np.ndarray], tuple[np.ndarray, np.n
         Least ρ for accepting a step (the paper: 0.0001).
     progress
         Called with one line per iteration.
+
+    A trust region that collapses (radius below ``xtol`` after rejected steps) is reported as
+    not converged: the linearised model then fails to predict the cost, as when a mode pairing
+    switches between two evaluations.
     """
     started = time.perf_counter()
     p = np.asarray(p0, dtype=float).copy()
@@ -180,7 +184,7 @@ def trust_region_gauss_newton(fun: Callable[[np.ndarray], tuple[np.ndarray, np.n
             converged, message = True, "step or cost change below tolerance"
             break
         if not accepted and radius < xtol * (1.0 + np.linalg.norm(p)):
-            converged, message = True, "trust region collapsed"
+            converged, message = False, "trust region collapsed: the linearised model does not predict the cost"
             break
     return TrustRegionResult(p=p, cost=cost, converged=converged, iterations=len(history), history=history,
                              residual=r, jacobian=J, wall_time=time.perf_counter() - started, message=message)
