@@ -4,7 +4,7 @@ Knows nothing of frequencies, updating or files.
 """
 
 from frfdd.fe.elements import Beam, PointMass, Rod, Spring, beam_local_mass, beam_local_stiffness
-from frfdd.fe.model import ElementMatrices, Model, RigidLink
+from frfdd.fe.model import ElementMatrices, Model, RigidLink, stiffness_sum
 from frfdd.fe.properties import Material, Section
 
 __all__ = [
@@ -17,6 +17,7 @@ __all__ = [
     "PointMass",
     "RigidLink",
     "ElementMatrices",
+    "stiffness_sum",
     "beam_local_stiffness",
     "beam_local_mass",
 ]

@@ -22,7 +22,7 @@ from frfdd.fe.geometry import rigid_offset
 from frfdd.fe.properties import Material, Section
 from frfdd.system import System
 
-__all__ = ["Model", "RigidLink", "ElementMatrices"]
+__all__ = ["Model", "RigidLink", "ElementMatrices", "stiffness_sum"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,27 @@ class ElementMatrices:
     dofs: np.ndarray
     K: np.ndarray
     M: np.ndarray
+
+
+def stiffness_sum(elements: Sequence[ElementMatrices], weights: Sequence[float], n_dof: int) -> sp.csr_matrix:
+    """``Σ_e w_e K_e`` in system DOFs (``n_dof × n_dof``), skipping zero weights.
+
+    >>> a = ElementMatrices(np.array([0, 1]), np.array([[1.0, -1.0], [-1.0, 1.0]]), np.zeros((2, 2)))
+    >>> b = ElementMatrices(np.array([1, 2]), np.array([[1.0, -1.0], [-1.0, 1.0]]), np.zeros((2, 2)))
+    >>> stiffness_sum([a, b], [2.0, 3.0], 3).toarray().tolist()
+    [[2.0, -2.0, 0.0], [-2.0, 5.0, -3.0], [0.0, -3.0, 3.0]]
+    """
+    rows, cols, vals = [], [], []
+    for element, weight in zip(elements, weights, strict=True):
+        if weight == 0.0:
+            continue
+        r, c = np.meshgrid(element.dofs, element.dofs, indexing="ij")
+        rows.append(r.ravel())
+        cols.append(c.ravel())
+        vals.append((weight * np.asarray(element.K)).ravel())
+    if not vals:
+        return sp.csr_matrix((n_dof, n_dof))
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_dof, n_dof))
 
 
 class Model:

@@ -7,22 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
+from frfdd.plot.backend import pyplot
+
 __all__ = ["plot_accuracy_by_category", "plot_confusion", "plot_members_3d"]
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def plot_accuracy_by_category(accuracy: Mapping[str, Mapping[str, float]], path: str | Path,
                               paper: Mapping[str, Mapping[str, float]] | None = None) -> Path:
     """Grouped bars: detector → category → % of tests correct (paper values as black ticks)."""
-    plt = _pyplot()
+    plt = pyplot()
     detectors = list(accuracy)
     categories = list(next(iter(accuracy.values())))
     fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
@@ -52,7 +45,7 @@ def plot_accuracy_by_category(accuracy: Mapping[str, Mapping[str, float]], path:
 def plot_confusion(true: Sequence[str], predicted: Sequence[str], labels: Sequence[str], path: str | Path,
                    title: str = "") -> Path:
     """Counts of predicted vs true configuration (rows true, columns predicted), log colour scale."""
-    plt = _pyplot()
+    plt = pyplot()
     where = {label: i for i, label in enumerate(labels)}
     counts = np.zeros((len(labels), len(labels)))
     for t, p in zip(true, predicted):
@@ -75,7 +68,7 @@ def plot_confusion(true: Sequence[str], predicted: Sequence[str], labels: Sequen
 def plot_members_3d(members: Mapping[str, tuple[np.ndarray, np.ndarray]], true: Sequence[str],
                     identified: Sequence[str], path: str | Path, title: str = "") -> Path:
     """The structure's members as lines; the true damaged ones red, the identified ones dashed blue."""
-    plt = _pyplot()
+    plt = pyplot()
     fig = plt.figure(figsize=(5, 8), constrained_layout=True)
     ax = fig.add_subplot(projection="3d")
     for name, (a, b) in members.items():

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from frfdd.dynamics.response import FRF
+from frfdd.plot.backend import pyplot
 
 __all__ = ["plot_frf_overlay"]
 
@@ -29,11 +30,7 @@ def plot_frf_overlay(curves: Mapping[str, FRF], output: str, input: str, path: s
     title
         Figure title.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
     unit = ""
     for label, H in curves.items():

@@ -48,7 +48,7 @@ import scipy.sparse as sp
 
 from frfdd.errors import ModelError
 from frfdd.fe import Material, Model, Section
-from frfdd.fe.model import ElementMatrices
+from frfdd.fe.model import ElementMatrices, stiffness_sum
 from frfdd.system import System
 
 __all__ = [
@@ -269,18 +269,8 @@ def girder_stiffness_parts(params: BridgeParameters | None = None) -> dict[str, 
 
 def soil_stiffness(model: Model, system: System, tag: str) -> sp.csr_matrix:
     """The stiffness of the springs tagged ``tag``, in ``system``'s DOFs (a soil-parameter group)."""
-    ids = [eid for eid, element in model.elements.items() if tag in element.tags]
-    if not ids:
-        raise ModelError(f"no springs are tagged {tag!r}")
-    rows, cols, vals = [], [], []
-    for eid in ids:
-        em = model.element_matrices(eid)
-        r, c = np.meshgrid(em.dofs, em.dofs, indexing="ij")
-        rows.append(r.ravel())
-        cols.append(c.ravel())
-        vals.append(np.asarray(em.K).ravel())
-    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                         shape=(system.n_dof, system.n_dof))
+    springs = [model.element_matrices(eid) for eid in model.group(tag)]
+    return stiffness_sum(springs, np.ones(len(springs)), system.n_dof)
 
 
 def measurement_grid(system: System) -> tuple[sp.csr_matrix, list[str]]:

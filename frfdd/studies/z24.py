@@ -21,6 +21,7 @@ Paper data: the five and four frequencies of the paper's Table 2, with no shapes
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
@@ -31,9 +32,9 @@ import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
 from frfdd.dynamics.mac import mac
-from frfdd.errors import ModelError
 from frfdd.dynamics.modes import modes as compute_modes
-from frfdd.fe.model import ElementMatrices
+from frfdd.errors import ModelError
+from frfdd.fe.model import ElementMatrices, stiffness_sum
 from frfdd.structures import z24
 from frfdd.studies.tables import markdown_table, write_table
 from frfdd.system import System
@@ -65,6 +66,7 @@ __all__ = [
 ]
 
 VERTICAL_MODES = (0, 2, 3, 4)  # the bending and bending-torsion modes among the first five
+FIELD_GRID = np.linspace(0.0, sum(z24.SPANS), 581)  # m, where damage fields are evaluated and drawn
 
 
 @dataclass(frozen=True)
@@ -186,24 +188,19 @@ class BridgeSetup:
         self.C, self.labels = z24.measurement_grid(self.system)
         self.centres = z24.girder_element_centres()
 
-    def element_sum(self, prop: str, weights: np.ndarray) -> sp.csr_matrix:
-        """``Σ_e w_e K_e^prop`` in system DOFs."""
-        rows, cols, vals = [], [], []
-        for em, w in zip(self.parts[prop], weights):
-            if w == 0.0:
-                continue
-            r, c = np.meshgrid(em.dofs, em.dofs, indexing="ij")
-            rows.append(r.ravel())
-            cols.append(c.ravel())
-            vals.append((w * em.K).ravel())
-        n = self.system.n_dof
-        if not vals:
-            return sp.csr_matrix((n, n))
-        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    @property
+    def initial_soil(self) -> dict[str, float]:
+        """The initial model's values of the updated soil parameters, N/m³."""
+        return {key: getattr(self.params, key) for key in z24.SOIL_PARAMETERS}
+
+    def initial_state(self) -> BridgeState:
+        """The initial model as a state (no corrections, initial soil)."""
+        n = self.centres.size
+        return self.state(np.zeros(n), np.zeros(n), self.initial_soil, name="initial")
 
     def state(self, a_E: np.ndarray, a_G: np.ndarray, soil: Mapping[str, float], name: str = "") -> BridgeState:
         """The state with girder corrections ``a_E``, ``a_G`` (relative to the initial model) and soil values (N/m³)."""
-        initial = {"K_vp": self.params.K_vp, "K_ha": self.params.K_ha}
+        initial = self.initial_soil
         n = self.centres.size
         for label, values in (("a_E", a_E), ("a_G", a_G)):
             if np.shape(values) != (n,):
@@ -213,7 +210,8 @@ class BridgeSetup:
                 raise ModelError(f"{label}: correction factors must be finite and below 1 (X = X₀ (1 − a) > 0)")
         if set(soil) != set(initial):
             raise ModelError(f"soil values needed for exactly {sorted(initial)} (N/m³), got {sorted(soil)}")
-        K = self.system.K - self.element_sum("E", a_E) - self.element_sum("G", a_G)
+        n_dof = self.system.n_dof
+        K = self.system.K - stiffness_sum(self.parts["E"], a_E, n_dof) - stiffness_sum(self.parts["G"], a_G, n_dof)
         for key, value in soil.items():
             K = K + (value / initial[key] - 1.0) * self.soil[key]
         system = System(M=self.system.M, K=sp.csr_matrix(K), dofs=self.system.dofs, name=name)
@@ -228,7 +226,7 @@ def bridge_state(a_E: Sequence[float], a_G: Sequence[float], soil: Mapping[str, 
                  params: z24.BridgeParameters | None = None) -> BridgeState:
     """The bridge with girder correction factors ``a_E``, ``a_G`` (82 each) and soil values (N/m³)."""
     bridge = BridgeSetup(params)
-    soil = soil or {"K_vp": bridge.params.K_vp, "K_ha": bridge.params.K_ha}
+    soil = soil or bridge.initial_soil
     return bridge.state(np.asarray(a_E, dtype=float), np.asarray(a_G, dtype=float), soil)
 
 
@@ -259,16 +257,9 @@ class StageResult:
     result: TrustRegionResult
     names: list[str]
     state: BridgeState
-    damage_E: np.ndarray
-    damage_G: np.ndarray
     comparison: list[dict]
     functions: DamageFunctions
     cost_function: Callable[[np.ndarray], float] | None = None
-
-
-def _pairs(problem: ModalFitProblem, p: np.ndarray) -> list[dict]:
-    problem(p)
-    return problem.last["pairs"]
 
 
 def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[MeasuredMode], *, update_soil: bool,
@@ -284,7 +275,7 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
     functions = functions or bridge.functions(settings.n_damage_elements)
     parts = {prop: [ElementMatrices(em.dofs, (1.0 - a) * em.K, em.M) for em, a in zip(bridge.parts[prop], alpha)]
              for prop, alpha in (("E", start.a_E), ("G", start.a_G))}
-    extra = {f"{key}": bridge.soil[key] * (start.soil[key] / getattr(bridge.params, key)) for key in bridge.soil} \
+    extra = {key: bridge.soil[key] * (start.soil[key] / getattr(bridge.params, key)) for key in bridge.soil} \
         if update_soil else {}
     linear, names = correction_model(start.system, parts, {"E": functions, "G": functions}, extra)
     problem = ModalFitProblem(linear, names, bridge.C, measured, shapes=shapes, shape_weight=settings.shape_weight)
@@ -292,19 +283,20 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
     lower = np.r_[np.full(n_damage, settings.lower), np.full(len(extra), settings.soil_bounds[0] - 1.0)]
     upper = np.r_[np.full(n_damage, settings.upper), np.full(len(extra), settings.soil_bounds[1] - 1.0)]
     weight = np.full(len(names), np.sqrt(tikhonov))
+    pairs_at: dict[bytes, list[dict]] = {}  # the pairing of every evaluated point, for the comparison
 
     def fun(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r, J = problem(p)
+        pairs_at[np.asarray(p, dtype=float).tobytes()] = problem.last["pairs"]
         if tikhonov > 0.0:
             return np.r_[r, weight * p], np.vstack([J, np.diag(weight)])
         return r, J
 
     p0 = np.zeros(len(names))
-    before = _pairs(problem, p0)
     result = trust_region_gauss_newton(fun, p0, lower=lower, upper=upper, radius=0.2, max_iter=settings.max_iter,
                                        ftol=1e-10,
                                        progress=(lambda line: progress(f"  {name}: {line}")) if progress else None)
-    after = _pairs(problem, result.p)
+    before, after = pairs_at[p0.tobytes()], pairs_at[result.p.tobytes()]
     n_f = functions.n_functions
     d_E = functions.corrections(result.p[:n_f])
     d_G = functions.corrections(result.p[n_f:n_damage])
@@ -319,11 +311,12 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
         comparison.append({"mode": m.label, "measured_hz": m.freq, "before_hz": b["model_hz"], "after_hz": a["model_hz"],
                            "before_error": b["model_hz"] / m.freq - 1.0, "after_error": a["model_hz"] / m.freq - 1.0,
                            "mac_before": b["mac"], "mac_after": a["mac"]})
+
     def cost_function(p: np.ndarray) -> float:
         r, _ = fun(np.asarray(p, dtype=float))
         return 0.5 * float(r @ r)
 
-    return StageResult(name, result, names, state, d_E, d_G, comparison, functions, cost_function)
+    return StageResult(name, result, names, state, comparison, functions, cost_function)
 
 
 @dataclass(frozen=True)
@@ -371,22 +364,22 @@ class SimulatedStudy:
     true_peaks: dict
 
 
-def run_simulated_study(settings: Z24StudySettings | None = None, *, params: z24.BridgeParameters | None = None,
+def run_simulated_study(settings: Z24StudySettings | None = None, *, bridge: BridgeSetup | None = None,
                         progress: Callable[[str], None] | None = None) -> SimulatedStudy:
     """Stage 1 (reference, 16 unknowns) and stage 2 (damaged, 14 unknowns) on simulated data.
 
     The damage identified in stage 2 is relative to the stage-1 model; the truth's is relative
-    to the as-built truth, so the two compare directly (``peaks`` vs ``true_peaks``).
+    to the as-built truth, so the two compare directly (``peaks`` vs ``true_peaks``).  ``bridge``
+    defaults to the default bridge model.
     """
     s = settings or Z24StudySettings()
-    bridge = BridgeSetup(params)
+    bridge = bridge or BridgeSetup()
     x = bridge.centres
     a_E, a_G = reference_pattern(x)
     reference = bridge.state(a_E, a_G, {"K_vp": s.true_K_vp, "K_ha": s.true_K_ha}, name="as-built truth")
     d_E, d_G = crack_pattern(x, s)
     damaged = bridge.state(1 - (1 - a_E) * (1 - d_E), 1 - (1 - a_G) * (1 - d_G), reference.soil, name="damaged truth")
-    initial = bridge.state(np.zeros_like(x), np.zeros_like(x), {"K_vp": bridge.params.K_vp, "K_ha": bridge.params.K_ha},
-                           name="initial")
+    initial = bridge.initial_state()
     noise = dict(freq_noise=s.freq_noise, shape_noise=s.shape_noise)
     measured_reference = simulated_modes(reference.system, bridge.C, 5, rng=np.random.default_rng(s.seed), **noise)
     measured_damaged = simulated_modes(damaged.system, bridge.C, VERTICAL_MODES, rng=np.random.default_rng(s.seed + 1),
@@ -399,10 +392,9 @@ def run_simulated_study(settings: Z24StudySettings | None = None, *, params: z24
         progress("bridge, simulated stage 2: 4 vertical modes, 14 unknowns")
     stage2 = run_stage(bridge, stage1.state, measured_damaged, update_soil=False, settings=s, name="stage 2",
                        progress=progress)
-    grid = np.linspace(0.0, sum(z24.SPANS), 581)
     true_peaks = {"bending_peak_x": s.crack_centre, "bending_peak": s.bending_loss,
                   "torsion_peak_x": s.crack_centre, "torsion_peak": s.torsion_loss}
-    return SimulatedStudy(reference, damaged, stage1, stage2, _damage_peak(stage2.functions, stage2.result.p, grid),
+    return SimulatedStudy(reference, damaged, stage1, stage2, _damage_peak(stage2.functions, stage2.result.p, FIELD_GRID),
                           true_peaks)
 
 
@@ -447,22 +439,23 @@ class PaperUpdate:
     mirrored_cost: float = float("nan")
 
 
-def run_paper_update(settings: Z24StudySettings | None = None, *, params: z24.BridgeParameters | None = None,
+def run_paper_update(settings: Z24StudySettings | None = None, *, bridge: BridgeSetup | None = None,
                      progress: Callable[[str], None] | None = None) -> PaperUpdate:
     """Frequency-only, regularised update on the paper's Table 2 frequencies (no shapes were published).
 
     The measured modes are paired with the model's by tracking the initial model's shapes
-    (MAC), since the measured shapes are not available.
+    (MAC), since the measured shapes are not available.  ``bridge`` defaults to the default
+    bridge model.
     """
     s = settings or Z24StudySettings()
-    bridge = BridgeSetup(params)
+    bridge = bridge or BridgeSetup()
     n = bridge.centres.size
-    initial = bridge.state(np.zeros(n), np.zeros(n), {"K_vp": bridge.params.K_vp, "K_ha": bridge.params.K_ha},
-                           name="initial")
+    initial = bridge.initial_state()
     initial_modes = compute_modes(initial.system, n=5)
     initial_shapes = [np.asarray(bridge.C @ initial_modes.shapes[:, k]).ravel() for k in range(5)]
     labels = [f"mode {k + 1}" for k in range(5)]
-    undamaged = _paired_shapes(initial.system, bridge.C, initial_shapes, z24.PAPER_MEASURED_HZ["undamaged"], labels)
+    undamaged = [MeasuredMode(float(f), shape, label=label)
+                 for f, shape, label in zip(z24.PAPER_MEASURED_HZ["undamaged"], initial_shapes, labels)]
     if progress:
         progress("bridge, paper data P1: 5 frequencies, 4 unknowns (uniform E, uniform G, K_vp, K_ha), "
                  f"zero prior of weight {s.paper_tikhonov}")
@@ -476,7 +469,7 @@ def run_paper_update(settings: Z24StudySettings | None = None, *, params: z24.Br
     damaged = run_stage(bridge, reference.state, damaged_modes, update_soil=False, settings=s, name="paper P2",
                         shapes=False, tikhonov=s.paper_tikhonov, progress=progress)
     mirror = {}
-    mesh = np.linspace(0.0, sum(z24.SPANS), s.n_damage_elements + 1)
+    mesh = bridge.functions(s.n_damage_elements).nodes
     for pier in z24.PIER_X:
         index = int(np.argmin(np.abs(mesh - pier)))
         node = float(mesh[index])
@@ -506,96 +499,53 @@ def _parameter_rows(stage: StageResult, start: BridgeState) -> list[dict]:
 
 def _plot_distributions(study: SimulatedStudy, path: Path) -> Path:
     """Paper Fig 6: bending and torsional stiffness along the girder, and the damage factors."""
-    from frfdd.plot.detection import _pyplot
+    from frfdd.plot.bridge import plot_girder_fields
 
-    plt = _pyplot()
     x = z24.girder_element_centres()
-    grid = np.linspace(0.0, sum(z24.SPANS), 581)
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True, sharex=True)
-    for col, (prop, label) in enumerate((("E", "bending stiffness EI / EI₀"), ("G", "torsional stiffness GJ / GJ₀"))):
-        ax = axes[0, col]
-        ax.step(x, np.ones_like(x), where="mid", color="0.5", ls="-.", label="initial")
-        truth_ref = 1 - getattr(study.reference_truth, f"a_{prop}")
-        truth_dam = 1 - getattr(study.damaged_truth, f"a_{prop}")
-        ax.plot(x, truth_ref, color="C0", lw=1, alpha=0.6, label="as-built truth")
-        ax.plot(x, truth_dam, color="C3", lw=1, alpha=0.6, label="damaged truth")
-        ax.step(x, 1 - getattr(study.stage1.state, f"a_{prop}"), where="mid", color="C0", ls="--", label="updated, reference")
-        ax.step(x, 1 - getattr(study.stage2.state, f"a_{prop}"), where="mid", color="C3", label="updated, damaged")
-        ax.set_ylabel(label)
-        ax.legend(fontsize=7)
-        ax = axes[1, col]
-        n = study.stage2.functions.n_functions
-        p = study.stage2.result.p[:n] if prop == "E" else study.stage2.result.p[n:2 * n]
-        ax.plot(grid, study.stage2.functions.field(p, grid), color="C3", label="identified a (damage functions)")
+    steps = {"drawstyle": "steps-mid"}
+    ratios, losses = [], []
+    n = study.stage2.functions.n_functions
+    for k, (prop, label) in enumerate((("E", "bending stiffness EI / EI₀"), ("G", "torsional stiffness GJ / GJ₀"))):
+        reference, damaged = (1 - getattr(state, f"a_{prop}") for state in (study.reference_truth, study.damaged_truth))
+        ratios.append((label, {
+            "initial": (x, np.ones_like(x), {"color": "0.5", "ls": "-.", **steps}),
+            "as-built truth": (x, reference, {"color": "C0", "lw": 1, "alpha": 0.6}),
+            "damaged truth": (x, damaged, {"color": "C3", "lw": 1, "alpha": 0.6}),
+            "updated, reference": (x, 1 - getattr(study.stage1.state, f"a_{prop}"), {"color": "C0", "ls": "--", **steps}),
+            "updated, damaged": (x, 1 - getattr(study.stage2.state, f"a_{prop}"), {"color": "C3", **steps}),
+        }))
+        p = study.stage2.result.p[k * n:(k + 1) * n]
         nodes = study.stage2.functions.nodes
-        ax.plot(nodes, study.stage2.functions.field(p, nodes), "o", color="C3", ms=4)
-        truth = 1 - (1 - getattr(study.damaged_truth, f"a_{prop}")) / (1 - getattr(study.reference_truth, f"a_{prop}"))
-        ax.plot(x, truth, color="k", ls=":", label="true loss")
-        ax.axhline(0.0, color="0.7", lw=0.8)
-        ax.set_ylabel(f"a_{prop},dam")
-        ax.set_xlabel("x along the girder (m)")
-        ax.legend(fontsize=7)
-    for ax in axes.ravel():
-        for px in z24.PIER_X:
-            ax.axvline(px, color="0.85", lw=0.8, zorder=0)
-    fig.suptitle("Z24-type bridge, simulated: identified vs true stiffness (cf. paper Fig 6)")
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+        losses.append((f"a_{prop},dam", {
+            "identified a (damage functions)": (FIELD_GRID, study.stage2.functions.field(p, FIELD_GRID), {"color": "C3"}),
+            "damage-mesh nodes": (nodes, study.stage2.functions.field(p, nodes), {"color": "C3", "ls": "", "marker": "o", "ms": 4}),
+            "true loss": (x, 1 - damaged / reference, {"color": "k", "ls": ":"}),
+            "_zero": (FIELD_GRID, np.zeros_like(FIELD_GRID), {"color": "0.7", "lw": 0.8}),
+        }))
+    return plot_girder_fields(ratios + losses, path, columns=2, marks=z24.PIER_X,
+                              title="Z24-type bridge, simulated: identified vs true stiffness (cf. paper Fig 6)")
 
 
 def _plot_modal_bars(stages: Sequence[StageResult], path: Path, title: str) -> Path:
     """Paper Figs 8–9: frequency errors and MACs before and after updating, per stage."""
-    from frfdd.plot.detection import _pyplot
+    from frfdd.plot.bridge import plot_modal_comparison
 
-    plt = _pyplot()
-    fig, axes = plt.subplots(2, len(stages), figsize=(5 * len(stages), 6), constrained_layout=True, squeeze=False)
-    for col, stage in enumerate(stages):
-        labels = [row["mode"].replace("mode ", "") for row in stage.comparison]
-        x = np.arange(len(labels))
-        ax = axes[0, col]
-        ax.bar(x - 0.2, [100 * row["before_error"] for row in stage.comparison], 0.4, label="before", color="0.6")
-        ax.bar(x + 0.2, [100 * row["after_error"] for row in stage.comparison], 0.4, label="after", color="C0")
-        ax.axhline(0.0, color="k", lw=0.8)
-        ax.set_xticks(x, labels)
-        ax.set_ylabel("frequency error (%)")
-        ax.set_title(stage.name)
-        ax.legend(fontsize=8)
-        ax = axes[1, col]
-        ax.bar(x - 0.2, [row["mac_before"] for row in stage.comparison], 0.4, label="before", color="0.6")
-        ax.bar(x + 0.2, [row["mac_after"] for row in stage.comparison], 0.4, label="after", color="C0")
-        ax.set_ylim(min(0.5, min(row["mac_before"] for row in stage.comparison) - 0.05), 1.0)
-        ax.set_xticks(x, labels)
-        ax.set_xlabel("mode")
-        ax.set_ylabel("MAC")
-    fig.suptitle(title)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return plot_modal_comparison({stage.name: stage.comparison for stage in stages}, path, title)
 
 
 def _plot_paper_fields(paper: PaperUpdate, path: Path) -> Path:
-    from frfdd.plot.detection import _pyplot
+    """The damage fields of the frequency-only fits: the 14-function fit and the two single hats."""
+    from frfdd.plot.bridge import plot_girder_fields
 
-    plt = _pyplot()
-    grid = np.linspace(0.0, sum(z24.SPANS), 581)
-    fig, ax = plt.subplots(figsize=(8, 3.5), constrained_layout=True)
     stage = paper.damaged
     n = stage.functions.n_functions
-    ax.plot(grid, stage.functions.field(stage.result.p[:n], grid), label="a_E (7 functions, zero prior)")
-    ax.plot(grid, stage.functions.field(stage.result.p[n:2 * n], grid), label="a_G (7 functions, zero prior)")
+    curves = {"a_E (7 functions, zero prior)": (FIELD_GRID, stage.functions.field(stage.result.p[:n], FIELD_GRID)),
+              "a_G (7 functions, zero prior)": (FIELD_GRID, stage.functions.field(stage.result.p[n:2 * n], FIELD_GRID))}
     for node, mirrored in paper.mirror.items():
-        ax.plot(grid, mirrored.functions.field(mirrored.result.p[:1], grid), ls="--",
-                label=f"a_E, one hat at {node:g} m (cost {mirrored.result.cost:.4g})")
-    for px in z24.PIER_X:
-        ax.axvline(px, color="0.85", lw=0.8, zorder=0)
-    ax.set_xlabel("x along the girder (m)")
-    ax.set_ylabel("identified loss a")
-    ax.set_title("paper frequencies only: damage fields (the two piers fit equally)")
-    ax.legend(fontsize=7)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+        curves[f"a_E, one hat at {node:g} m (cost {mirrored.result.cost:.4g})"] = (
+            FIELD_GRID, mirrored.functions.field(mirrored.result.p[:1], FIELD_GRID), {"ls": "--"})
+    return plot_girder_fields([("identified loss a", curves)], path, marks=z24.PIER_X,
+                              title="paper frequencies only: damage fields (the two piers fit equally)")
 
 
 def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = None, *,
@@ -615,12 +565,12 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
     write_table(check, out / "z24_initial_check", "Initial model: mode types and frequencies vs the paper's")
     say("bridge: initial check " + ", ".join(f"{r['model_hz']:.2f} Hz {r['type']}{'' if r['ok'] else ' (FAILS)'}"
                                             for r in check))
-    simulated = run_simulated_study(s, progress=progress)
+    simulated = run_simulated_study(s, bridge=bridge, progress=progress)
     modal_rows = _stage_rows(simulated.stage1) + _stage_rows(simulated.stage2)
     write_table(modal_rows, out / "z24_simulated_modes", "Simulated study: frequencies and MACs before/after")
     parameter_rows = _parameter_rows(simulated.stage1, simulated.stage1.state) + \
         _parameter_rows(simulated.stage2, simulated.stage1.state)
-    soil_start = {"K_vp": bridge.params.K_vp, "K_ha": bridge.params.K_ha}
+    soil_start = bridge.initial_soil
     write_table(parameter_rows, out / "z24_simulated_parameters", "Simulated study: identified parameters")
     peaks = [{"quantity": key, "identified": simulated.peaks[key], "truth": simulated.true_peaks[key]}
              for key in simulated.peaks]
@@ -630,7 +580,7 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
     _plot_distributions(simulated, out / "z24_stiffness.png")
     _plot_modal_bars([simulated.stage1, simulated.stage2], out / "z24_simulated_modal.png",
                      "Simulated: frequency errors and MACs (cf. paper Figs 8-9)")
-    paper = run_paper_update(s, progress=progress)
+    paper = run_paper_update(s, bridge=bridge, progress=progress)
     paper_rows = _stage_rows(paper.reference) + _stage_rows(paper.damaged) + \
         [row for stage in paper.mirror.values() for row in _stage_rows(stage)]
     write_table(paper_rows, out / "z24_paper_modes", "Paper data (frequencies only): before/after")
@@ -657,8 +607,8 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
                       "stage2_iterations": simulated.stage2.result.iterations,
                       "K_vp": float(simulated.stage1.state.soil["K_vp"]),
                       "K_ha": float(simulated.stage1.state.soil["K_ha"])},
-        "paper": {"P1_max_frequency_error": max(abs(r["after_error"]) for r in _stage_rows(paper.reference)),
-                  "P2_max_frequency_error": max(abs(r["after_error"]) for r in _stage_rows(paper.damaged)),
+        "paper": {"P1_max_frequency_error": max(abs(r["after_error"]) for r in paper.reference.comparison),
+                  "P2_max_frequency_error": max(abs(r["after_error"]) for r in paper.damaged.comparison),
                   "mirror_costs": mirror_costs,
                   "P2_cost": paper.damaged.result.cost, "P2_mirrored_cost": paper.mirrored_cost,
                   "P1_converged": paper.reference.result.converged, "P2_converged": paper.damaged.result.converged,
@@ -667,7 +617,7 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
         "wall_time_s": time.perf_counter() - started,
     }
     _write_report(out, summary, check, modal_rows, peaks, paper_rows, paper_params)
-    (out / "z24_summary.json").write_text(__import__("json").dumps(summary, indent=2, default=float))
+    (out / "z24_summary.json").write_text(json.dumps(summary, indent=2, default=float))
     say(f"bridge study done in {summary['wall_time_s']:.1f} s; report in {out / 'z24_report.md'}")
     return summary
 

@@ -24,6 +24,7 @@ import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
 from frfdd.dynamics.mac import mac
+from frfdd.fe.model import stiffness_sum
 from frfdd.dynamics.modes import modes as compute_modes
 from frfdd.sensitivity import eigenvalue_sensitivities, mode_shape_sensitivities
 from frfdd.system import System
@@ -76,17 +77,8 @@ def correction_model(base: System, element_parts: Mapping[str, Sequence], functi
         if N.shape[0] != len(elements):
             raise UpdateError(f"property {prop!r}: {len(elements)} elements but damage functions for {N.shape[0]}")
         for j in range(N.shape[1]):
-            rows, cols, vals = [], [], []
-            for e, em in enumerate(elements):
-                if N[e, j] == 0.0:
-                    continue
-                r, c = np.meshgrid(em.dofs, em.dofs, indexing="ij")
-                rows.append(r.ravel())
-                cols.append(c.ravel())
-                vals.append((-N[e, j] * em.K).ravel())
             name = f"{prop}{j + 1}"
-            parts[name] = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                                        shape=(n, n))
+            parts[name] = stiffness_sum(elements, -N[:, j], n)
             names.append(name)
     for name, matrix in (extra_parts or {}).items():
         parts[name] = sp.csr_matrix(matrix)
