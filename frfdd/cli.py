@@ -6,7 +6,12 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-__all__ = ["main"]
+__all__ = ["main", "DEFAULT_THREADS"]
+
+#: BLAS threads of the main process.  Measured on 2 cores (README): the truss update and the
+#: full study are faster with 1 than with 2 (the matrices are small, and the test-set workers
+#: of the study would compete with a second BLAS thread), and results do not depend on it.
+DEFAULT_THREADS = 1
 
 
 def _version() -> str:
@@ -18,6 +23,9 @@ def _version() -> str:
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="frfdd", description="Structural damage detection from FRFs.")
     parser.add_argument("--version", action="version", version=f"frfdd {_version()}")
+    parser.add_argument("--threads", type=int, default=DEFAULT_THREADS, metavar="N",
+                        help="BLAS/OpenMP threads of this process (default %(default)s; worker processes "
+                             "always use 1). One thread was the fastest on the truss study: see the README.")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
     study = commands.add_parser("study", help="run an end-to-end study")
     studies = study.add_subparsers(dest="study", metavar="STUDY")
@@ -249,12 +257,26 @@ def _catalogue(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``frfdd`` console command; returns the exit status."""
+    """Entry point of the ``frfdd`` console command; returns the exit status.
+
+    The command runs under ``threadpool_limits(--threads)`` (threadpoolctl), so the BLAS of the
+    main process uses the stated number of threads whatever the environment says; worker
+    processes of catalogue builds and studies run single-threaded.
+    """
     parser = _build_parser()
     args = parser.parse_args(argv)
+    if args.threads < 1:
+        parser.error(f"--threads must be a positive integer (1, 2, …), got {args.threads}")
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=args.threads):
+        return _run(args, parser)
+
+
+def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.command in (None, "info"):
         print(f"frfdd {_version()}")
-        print("commands:")
+        print("commands (each takes --threads N before it: BLAS threads of this process, default 1):")
         print("  frfdd study fte [--quick] [--output DIR] [--sets N] [--n-jobs N] [--seed N] [--noise EPS]")
         print("        [--as-built NAME=VALUE ...]   the truss study: update, catalogue, detection (Tables 1-3)")
         print("  frfdd study fte-update [same options]   the truss updating study (Tables 1-2)")

@@ -21,6 +21,7 @@ __all__ = [
     "RigidBodyError",
     "DampingError",
     "FrequencyGridError",
+    "PairingError",
 ]
 
 
@@ -70,3 +71,7 @@ class DampingError(FrfddError, ValueError):
 
 class FrequencyGridError(FrfddError, ValueError):
     """Frequencies that are not finite, not increasing, or that do not match another grid."""
+
+
+class PairingError(FrfddError, ValueError):
+    """Inputs of a pairing (assignment) that are malformed: shapes, order, non-finite scores."""

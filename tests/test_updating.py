@@ -143,6 +143,14 @@ def test_bounds_are_respected():
     result = penalty_update(model, params, nat, zeros, parameter_weight_scale=1e-6, tol=1e-8, max_step=0.3)
     assert all(h["values"]["k1"] <= 900.0 for h in result.history)
     assert result.values["k1"] == pytest.approx(900.0)
+    # the result says so: a value set by the bound, not by the data
+    assert result.at_bounds() == {"k1": "upper"}
+    assert "k1 = 900" in result.bound_note() and "upper" in result.bound_note()
+    assert [row["at_bound"] for row in result.parameter_table()] == ["upper", "", ""]
+    assert "at a bound: k1" in result.summary()
+    free = penalty_update(model, [Parameter("k1", 700.0, std=0.3), *params[1:]], nat, zeros,
+                          parameter_weight_scale=1e-6, tol=1e-8, max_step=0.3)
+    assert free.at_bounds() == {} and free.bound_note() == "no parameter ends at a bound"
 
 
 def test_result_records_history_covariance_and_tables():

@@ -14,6 +14,8 @@ from sklearn.utils.extmath import randomized_svd
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from frfdd.ties import first_minimum
+
 __all__ = ["NearestRegionClassifier"]
 
 
@@ -97,5 +99,5 @@ class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
 
     def predict(self, X):
         """The class of least Mahalanobis distance for each row of ``X``."""
-        nearest = np.argmin(self._distances(X), axis=1)
+        nearest = first_minimum(self._distances(X), axis=1)  # ties to round-off: the class listed first
         return self.classes_[nearest]

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from frfdd.ties import MINIMUM_TIE, first_minimum
+
 __all__ = ["CurveFitMatcher", "Match"]
 
 
@@ -65,12 +67,19 @@ class CurveFitMatcher:
         cost = np.einsum("ij,ij->i", tests, tests)[:, None] + self._norms[None, :] - 2.0 * tests @ self.features.T
         return np.maximum(cost, 0.0)
 
+    def _scale(self, tests: np.ndarray) -> np.ndarray:
+        """Per test, ``‖t‖² + max ‖f‖²``: the size of the round-off in its expanded costs."""
+        tests = np.atleast_2d(np.asarray(tests, dtype=float))
+        return np.einsum("ij,ij->i", tests, tests) + self._norms.max(initial=0.0)
+
     def predict(self, tests: np.ndarray) -> np.ndarray:
-        """Best case label per test."""
-        return np.array(self.labels, dtype=object)[np.argmin(self.costs(tests), axis=1)]
+        """Best case label per test; costs equal to round-off go to the case listed first."""
+        best = first_minimum(self.costs(tests), axis=1, scale=self._scale(tests))
+        return np.array(self.labels, dtype=object)[best]
 
     def rank(self, tests: np.ndarray, top: int = 5) -> list[Match]:
-        """The ``top`` candidates per test with their costs."""
+        """The ``top`` candidates per test with their costs (costs tied to round-off in catalogue order)."""
         cost = self.costs(tests)
-        order = np.argsort(cost, axis=1)[:, :top]
+        grid = MINIMUM_TIE * self._scale(tests)[:, None]
+        order = np.argsort(np.round(cost / grid), axis=1, kind="stable")[:, :top]
         return [Match([self.labels[j] for j in row], cost[k, row]) for k, row in enumerate(order)]

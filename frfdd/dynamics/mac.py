@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
+
+from frfdd.ties import best_assignment
 
 __all__ = ["mac", "pair_modes", "ModePairing"]
 
@@ -76,8 +77,10 @@ class ModePairing:
 def pair_modes(a: np.ndarray, b: np.ndarray, threshold: float = 0.8) -> ModePairing:
     """Pair the columns of ``a`` with those of ``b`` one-to-one, maximising the total MAC.
 
-    Pairs whose MAC is below ``threshold`` are dropped and their modes reported as
-    unpaired.  The assignment is optimal (Hungarian algorithm), not greedy.
+    Only pairs with MAC ≥ ``threshold`` take part: the most such pairs, then the largest total
+    MAC (optimal, not greedy); MACs equal to within round-off are decided by the tie rule of
+    :func:`~frfdd.ties.best_assignment` (the pairing closest to the order of
+    the columns).
 
     >>> import numpy as np
     >>> a = np.eye(3)
@@ -86,9 +89,7 @@ def pair_modes(a: np.ndarray, b: np.ndarray, threshold: float = 0.8) -> ModePair
     ([(0, 1), (2, 0)], [1])
     """
     matrix = mac(a, b)
-    rows, cols = linear_sum_assignment(-matrix)
-    keep = matrix[rows, cols] >= threshold
-    pairs = sorted(zip(rows[keep].tolist(), cols[keep].tolist()))
+    pairs = best_assignment(matrix, matrix >= threshold)
     values = np.array([matrix[i, j] for i, j in pairs])
     paired_a = {i for i, _ in pairs}
     paired_b = {j for _, j in pairs}

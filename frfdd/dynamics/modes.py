@@ -11,8 +11,9 @@ import scipy.sparse.linalg as spla
 from frfdd.dofs import DofIndex, DofLike
 from frfdd.errors import MatrixError
 from frfdd.system import System
+from frfdd.ties import peak_index
 
-__all__ = ["Modes", "modes", "DENSE_LIMIT", "RIGID_BODY_RTOL"]
+__all__ = ["Modes", "modes", "degenerate_groups", "DENSE_LIMIT", "RIGID_BODY_RTOL", "DEGENERATE_RTOL"]
 
 #: Systems up to this many DOFs use the dense solver when ``method="auto"``.
 DENSE_LIMIT = 1500
@@ -20,6 +21,11 @@ DENSE_LIMIT = 1500
 #: A mode is rigid-body when ω² ≤ RIGID_BODY_RTOL · max(diag K)/max(diag M) (rad²/s²), ω² being
 #: the Rayleigh quotient of the computed shape (round-off leaves rigid modes near 1e-16 of that scale).
 RIGID_BODY_RTOL = 1e-14
+
+#: Eigenvalues closer than this (relative) are one repeated eigenvalue: their shapes get the
+#: canonical basis of :func:`degenerate_groups` / ``_canonical_basis``.  Gaps above it are
+#: resolved by the solver (a refined subset resolves gaps down to about 1e-12).
+DEGENERATE_RTOL = 1e-9
 
 TWO_PI = 2.0 * np.pi
 
@@ -34,7 +40,13 @@ class Modes:
         Eigenvalues ω², rad²/s², ascending (rigid-body ones set to exactly 0).
     shapes
         Mass-normalised shapes, ``(n_dof, n_modes)``: ``shapesᵀ M shapes = I``.  Each shape's
-        largest-magnitude entry is positive (a reproducible sign).
+        largest-magnitude entry is positive — the first in DOF order among entries equal to
+        within :data:`~frfdd.ties.PEAK_MARGIN` (mirror points of a symmetric shape), so the
+        sign does not depend on round-off.  A repeated eigenvalue (equal within
+        :data:`DEGENERATE_RTOL`, see :func:`degenerate_groups`; the rigid-body modes together)
+        gets a basis of its eigenspace that depends on the eigenspace alone, not the solver's
+        arbitrary one: pivot DOFs chosen greedily by amplitude, each vector 1 at its own pivot
+        and 0 at the others, M-orthonormalised in pivot order.
     dofs
         Labels of the rows of ``shapes``.
     rigid
@@ -98,6 +110,58 @@ def _rigid_threshold(system: System) -> float:
     return RIGID_BODY_RTOL * kd / md if md > 0 else 0.0
 
 
+def degenerate_groups(omega2: np.ndarray, rigid_threshold: float = 0.0,
+                      rtol: float | None = None) -> list[list[int]]:
+    """Runs of ascending eigenvalues equal to within ``rtol`` (relative), or all rigid.
+
+    Their eigenvectors are any basis of the common eigenspace; :func:`modes` gives each such
+    group a canonical one (see :class:`Modes`).
+
+    >>> degenerate_groups(np.array([0.0, 1e-20, 4.0, 4.0 * (1 + 1e-12), 9.0]), rigid_threshold=1e-12)
+    [[0, 1], [2, 3]]
+    """
+    rtol = DEGENERATE_RTOL if rtol is None else rtol
+    values = np.asarray(omega2, dtype=float)
+    groups: list[list[int]] = []
+    for i in range(1, values.size):
+        a, b = values[i - 1], values[i]
+        same = (a <= rigid_threshold and b <= rigid_threshold) or abs(b - a) <= rtol * max(abs(a), abs(b))
+        if not same:
+            continue
+        if groups and groups[-1][-1] == i - 1:
+            groups[-1].append(i)
+        else:
+            groups.append([i - 1, i])
+    return groups
+
+
+def _canonical_basis(shapes: np.ndarray, M) -> np.ndarray:
+    """A basis of ``span(shapes)`` that depends on the subspace alone (not on the solver's pick).
+
+    Pivot DOFs are chosen greedily — the DOF where the subspace has the largest amplitude (the
+    first in DOF order on ties, :func:`~frfdd.ties.peak_index`), then the largest
+    amplitude of what is left after projecting out the chosen rows, and so on; the basis is the
+    one that is 1 at its own pivot and 0 at the others, then M-orthonormalised in pivot order.
+    Decoupled families that share a frequency (a torsion and a bending mode of a symmetric
+    girder, say) come out pure: each pivot lies in one family.
+    """
+    rows_left = np.array(shapes, dtype=float)
+    pivots: list[int] = []
+    for _ in range(shapes.shape[1]):
+        norms = np.linalg.norm(rows_left, axis=1)
+        k = peak_index(norms)
+        pivots.append(k)
+        q = rows_left[k] / norms[k]
+        rows_left = rows_left - np.outer(rows_left @ q, q)
+        rows_left[k] = 0.0
+    basis = shapes @ np.linalg.inv(shapes[pivots, :])
+    out = np.empty_like(basis)
+    for j in range(basis.shape[1]):  # Gram–Schmidt in the M inner product, pivot order
+        v = basis[:, j] - out[:, :j] @ (out[:, :j].T @ (M @ basis[:, j]))
+        out[:, j] = v / np.sqrt(v @ (M @ v))
+    return out
+
+
 def _normalise(omega2: np.ndarray, shapes: np.ndarray, system: System, method: str) -> Modes:
     order = np.argsort(omega2, kind="stable")
     omega2, shapes = omega2[order], shapes[:, order]
@@ -106,10 +170,14 @@ def _normalise(omega2: np.ndarray, shapes: np.ndarray, system: System, method: s
     # The Rayleigh quotient of each computed shape is accurate mode by mode (the solver's
     # eigenvalues carry an error of order eps·λ_max, large for the low modes of fine meshes).
     omega2 = np.einsum("ij,ij->j", shapes, system.K @ shapes)
-    peak = np.argmax(np.abs(shapes), axis=0)
+    threshold = _rigid_threshold(system)
+    for group in degenerate_groups(omega2, threshold):
+        shapes[:, group] = _canonical_basis(shapes[:, group], system.M)
+        # one repeated value (the mean of the Rayleigh quotients), so the order stays the pivots'
+        omega2[group] = np.einsum("ij,ij->j", shapes[:, group], system.K @ shapes[:, group]).mean()
+    peak = peak_index(shapes, axis=0)  # the first of mirror points: sign independent of round-off
     signs = np.sign(shapes[peak, np.arange(shapes.shape[1])])
     shapes = shapes * np.where(signs == 0, 1.0, signs)
-    threshold = _rigid_threshold(system)
     if omega2.size and omega2.min() < -threshold:
         raise MatrixError(
             f"K is not positive semi-definite: eigenvalue ω² = {omega2.min():.4e} rad²/s² "
@@ -120,37 +188,80 @@ def _normalise(omega2: np.ndarray, shapes: np.ndarray, system: System, method: s
     return Modes(omega2=omega2, shapes=shapes, dofs=system.dofs, rigid=rigid, method=method)
 
 
+REFINE_BUFFER = 6
+"""Extra modes computed beyond a requested subset and dropped after :func:`_refine`."""
+
+
+def _shift(system: System) -> float:
+    """A shift just below zero: ``K − σM`` is positive definite even with rigid-body modes."""
+    scale = np.abs(system.K.diagonal()).max() / np.abs(system.M.diagonal()).max()
+    return -1e-6 * scale
+
+
+def _refine(system: System, shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One block inverse iteration ``X = (K − σM)⁻¹ M Φ`` and a Rayleigh–Ritz solve in ``span X``.
+
+    A subset of modes from a solver carries errors of order ``ε λ_max / (λ_j − λ_i)`` along the
+    neighbouring modes ``j``, and which combination depends on the LAPACK blocking (so on the
+    BLAS thread count).  The Rayleigh–Ritz solve removes the components along the other modes
+    of the block exactly, and the inverse iteration divides those along the modes beyond it by
+    ``(λ_j − σ)/(λ_i − σ)``; the sparse LU is the same on any thread count.
+    """
+    sigma = _shift(system)
+    lu = spla.splu((system.K - sigma * system.M).tocsc())
+    m_phi = np.asarray(system.M @ shapes)
+    X = lu.solve(m_phi)
+    scale = 1.0 / np.linalg.norm(X, axis=0)
+    # Xᵀ(K − σM)X = XᵀMΦ: no product with K, whose size (λ_max) would bring the error back
+    a_r = (X.T @ m_phi) * np.outer(scale, scale)
+    X = X * scale
+    m_r = X.T @ np.asarray(system.M @ X)
+    theta, vectors = scipy.linalg.eigh(0.5 * (a_r + a_r.T), 0.5 * (m_r + m_r.T))
+    return theta + sigma, X @ vectors
+
+
 def _dense(system: System, n: int | None, fmax: float | None) -> Modes:
     K, M = system.K.toarray(), system.M.toarray()
     size = system.n_dof
     if n is None and fmax is None:
         omega2, shapes = scipy.linalg.eigh(K, M, driver="gvd", check_finite=False)
-    elif fmax is not None and n is None:
+        return _normalise(omega2, shapes, system, "dense")
+    if fmax is not None and n is None:
         upper = (TWO_PI * fmax) ** 2
         omega2, shapes = scipy.linalg.eigh(K, M, subset_by_value=(-np.inf, upper), driver="gvx", check_finite=False)
+        count = omega2.size
     else:
         count = min(int(n), size)
-        omega2, shapes = scipy.linalg.eigh(K, M, subset_by_index=(0, count - 1), driver="gvx", check_finite=False)
-        if fmax is not None:
-            keep = omega2 <= (TWO_PI * fmax) ** 2
-            omega2, shapes = omega2[keep], shapes[:, keep]
+    # a subset: computed with a buffer of further modes, refined, and cut back
+    wanted = min(count + REFINE_BUFFER, size)
+    if wanted > 0:
+        omega2, shapes = scipy.linalg.eigh(K, M, subset_by_index=(0, wanted - 1), driver="gvx", check_finite=False)
+    if wanted < size:
+        omega2, shapes = _refine(system, shapes)
+    omega2, shapes = omega2[:count], shapes[:, :count]
+    if fmax is not None:
+        keep = omega2 <= (TWO_PI * fmax) ** 2
+        omega2, shapes = omega2[keep], shapes[:, keep]
     return _normalise(omega2, shapes, system, "dense")
 
 
 def _sparse(system: System, n: int | None, fmax: float | None, sigma: float | None) -> Modes:
     size = system.n_dof
     if sigma is None:
-        # A shift just below zero keeps K − σM factorisable with rigid-body modes present.
-        scale = np.abs(system.K.diagonal()).max() / np.abs(system.M.diagonal()).max()
-        sigma = -1e-6 * scale
+        sigma = _shift(system)
     K, M = system.K.tocsc(), system.M.tocsc()
     count = min(int(n) if n is not None else 20, size - 1)
+    # ARPACK's own start vector is random: a fixed one makes the result reproducible
+    start = np.asarray(M @ np.cos(np.arange(size) * 0.7 + 0.3)).ravel()
     while True:
-        omega2, shapes = spla.eigsh(K, k=count, M=M, sigma=sigma, which="LM", tol=0.0)
+        wanted = min(count + REFINE_BUFFER, size - 1)
+        omega2, shapes = spla.eigsh(K, k=wanted, M=M, sigma=sigma, which="LM", tol=0.0, v0=start)
         if fmax is None or n is not None or omega2.max() > (TWO_PI * fmax) ** 2 or count >= size - 1:
             break
         count = min(2 * count, size - 1)
-    result = _normalise(omega2, shapes, system, "sparse")
+    order = np.argsort(omega2, kind="stable")
+    omega2, shapes = _refine(system, shapes[:, order])
+    result = _normalise(omega2[:count], shapes[:, :count], system, "sparse")
     if fmax is not None:
         result = result.select(result.omega2 <= (TWO_PI * fmax) ** 2)
     return result

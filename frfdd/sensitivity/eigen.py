@@ -9,7 +9,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
 
-from frfdd.dynamics.modes import Modes
+from frfdd.dynamics.modes import DEGENERATE_RTOL, Modes, degenerate_groups
 from frfdd.system import System
 
 __all__ = ["MatrixDerivative", "eigenvalue_sensitivities", "mode_shape_sensitivity", "mode_shape_sensitivities",
@@ -63,29 +63,14 @@ def eigenvalue_sensitivities(modes: Modes, derivatives: Sequence[MatrixDerivativ
 
 
 def mode_shape_sensitivity(system: System, modes: Modes, mode: int, derivative: MatrixDerivative) -> np.ndarray:
-    """Derivative of one mass-normalised mode shape by Nelson's method (exact, all DOFs).
-
-    ``∂φ = v + c φ``: ``v`` solves ``(K − λM) v = −(∂K − λ∂M) φ + ∂λ M φ`` with its entry at
-    the largest component of ``φ`` held at zero, and ``c = −φᵀ M v − ½ φᵀ ∂M φ`` keeps
-    ``φᵀ M φ = 1``.  The eigenvalue must be distinct.
+    """Derivative of one mass-normalised mode shape (exact, all DOFs); see :func:`mode_shape_sensitivities`.
 
     Returns
     -------
     numpy.ndarray
         ``(n_dof,)``, per unit of the parameter.
     """
-    phi = modes.shapes[:, mode]
-    lam = modes.omega2[mode]
-    dK, dM = derivative.dK, derivative.dM
-    dlam = phi @ (dK @ phi) - lam * (phi @ (dM @ phi))
-    rhs = -(dK @ phi - lam * (dM @ phi)) + dlam * (system.M @ phi)
-    k = int(np.argmax(np.abs(phi)))
-    keep = np.delete(np.arange(system.n_dof), k)
-    a = (system.K - lam * system.M).toarray()[np.ix_(keep, keep)]
-    v = np.zeros(system.n_dof)
-    v[keep] = scipy.linalg.solve(a, rhs[keep], assume_a="sym")
-    c = -(phi @ (system.M @ v)) - 0.5 * (phi @ (dM @ phi))
-    return v + c * phi
+    return mode_shape_sensitivities(system, modes, mode, [derivative])[:, 0]
 
 
 def close_eigenvalue_groups(omega2: np.ndarray, rtol: float = 1e-3) -> list[list[int]]:
@@ -113,27 +98,42 @@ def close_eigenvalue_groups(omega2: np.ndarray, rtol: float = 1e-3) -> list[list
 
 def mode_shape_sensitivities(system: System, modes: Modes, mode: int,
                              derivatives: Sequence[MatrixDerivative]) -> np.ndarray:
-    """Nelson's derivative of one mode shape for several parameters, with one factorisation.
+    """Derivative of one mass-normalised mode shape for several parameters, with one factorisation.
+
+    ``∂φ = v − ½ (φᵀ ∂M φ) φ`` with ``v`` M-orthogonal to ``φ``, solving
+    ``(K − λM) v = −(∂K − λ∂M) φ + ∂λ M φ`` — Nelson's equation, solved here through the
+    deflated matrix ``K − λM + α (Mφ)(Mφ)ᵀ``, which is regular when λ is distinct and gives the
+    same ``∂φ`` as Nelson's method with a DOF held at zero.
+
+    For a repeated eigenvalue (the modes of ``modes`` that equal ``λ`` within
+    :data:`~frfdd.dynamics.modes.DEGENERATE_RTOL`, which :func:`~frfdd.dynamics.modes` gives a
+    canonical basis) all of them are deflated and the right-hand side is projected off their
+    span: ``v`` then holds no component along the partners, which first-order theory leaves
+    undetermined (they would need the second derivatives).  Nelson's singular solve would
+    instead return round-off divided by a zero gap.
 
     Returns
     -------
     numpy.ndarray
-        ``(n_dof, n_params)``; column j equals :func:`mode_shape_sensitivity` for parameter j.
+        ``(n_dof, n_params)``, per unit of each parameter.
     """
     phi = modes.shapes[:, mode]
     lam = modes.omega2[mode]
-    k = int(np.argmax(np.abs(phi)))
-    keep = np.delete(np.arange(system.n_dof), k)
-    a = (system.K - lam * system.M).toarray()[np.ix_(keep, keep)]
+    group = [mode]
+    for g in degenerate_groups(modes.omega2, rtol=DEGENERATE_RTOL):
+        if mode in g:
+            group = g
+    m_cluster = np.asarray(system.M @ modes.shapes[:, group])
+    alpha = max(abs(lam), float(np.abs(modes.omega2).max(initial=0.0)) * 1e-6, 1.0)
+    a = (system.K - lam * system.M).toarray() + alpha * (m_cluster @ m_cluster.T)
     lu = scipy.linalg.lu_factor(a, check_finite=False)
-    m_phi = system.M @ phi
+    cluster = modes.shapes[:, group]
     out = np.empty((system.n_dof, len(derivatives)))
     for j, d in enumerate(derivatives):
         dk_phi, dm_phi = d.dK @ phi, d.dM @ phi
         dlam = phi @ dk_phi - lam * (phi @ dm_phi)
-        rhs = -(dk_phi - lam * dm_phi) + dlam * m_phi
-        v = np.zeros(system.n_dof)
-        v[keep] = scipy.linalg.lu_solve(lu, rhs[keep], check_finite=False)
-        c = -(phi @ (system.M @ v)) - 0.5 * (phi @ dm_phi)
-        out[:, j] = v + c * phi
+        rhs = -(dk_phi - lam * dm_phi) + dlam * m_cluster[:, group.index(mode)]
+        rhs -= m_cluster @ (cluster.T @ rhs)  # no-op for a distinct λ (φᵀ rhs = 0)
+        v = scipy.linalg.lu_solve(lu, rhs, check_finite=False)
+        out[:, j] = v - 0.5 * (phi @ dm_phi) * phi
     return out

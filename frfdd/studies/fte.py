@@ -175,6 +175,7 @@ def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = No
         "## Updating (Tables 1–2; details in update_report.md)",
         f"AR update: {update['ar']['iterations']} iterations, {update['ar']['wall_time_s']:.1f} s; "
         f"non-AR update: {update['non_ar']['iterations']} iterations, {update['non_ar']['wall_time_s']:.1f} s.",
+        f"Bounds: AR update — {update['ar']['bound_note']}; non-AR update — {update['non_ar']['bound_note']}.",
         "",
         markdown_table(cost_rows, digits=2),
         "## Damage detection (Table 3; details in detection_report.md)",

@@ -197,7 +197,8 @@ def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | Non
     for name in fte.UPDATE_PARAMETERS:
         table1.append({"parameter": name, "unit": PARAMETER_UNITS[name], "initial": getattr(fte.INITIAL, name),
                        "non_AR": nar.values[name], "AR": ar.values[name], "AR_posterior_std": ar.std[name],
-                       "as_built_nominal": getattr(rig_settings.as_built, name)})
+                       "as_built_nominal": getattr(rig_settings.as_built, name),
+                       "at_bound": _bound_flags(name, ar, nar)})
     write_table(table1, out / "table1_parameters",
                 "Table 1: update parameters (the as-built values are nominal: the rig adds model-form error)")
     write_table(ar.pair_table(), out / "pairs_ar", "Antiresonant update: paired targets at the final iterate")
@@ -235,6 +236,8 @@ def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | Non
         markdown_table(table1, digits=5),
         f"AR update: {ar.summary()}.  Non-AR update: {nar.summary()}.",
         "",
+        f"Bounds (0.05–3 × initial): AR update — {ar.bound_note()}; non-AR update — {nar.bound_note()}.",
+        "",
         "## Table 2 — FRF cost (eq 10)",
         markdown_table(cost_rows, digits=2),
         "The input-2 column and the damaged configurations were not used in either update.",
@@ -252,7 +255,15 @@ def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | Non
     return UpdateOutcome(summary, measured, models["AR"], ModalDamping(zeta, default=mean))
 
 
+def _bound_flags(name: str, ar: UpdateResult, nar: UpdateResult) -> str:
+    """``"AR lower"``, ``"non-AR upper"``… for a parameter that ends at a bound in an update."""
+    flags = [f"{label} {result.at_bounds()[name]}" for label, result in (("AR", ar), ("non-AR", nar))
+             if name in result.at_bounds()]
+    return ", ".join(flags)
+
+
 def _result_summary(result: UpdateResult) -> dict:
     return {"values": result.values, "std": result.std, "iterations": result.iterations,
+            "at_bounds": result.at_bounds(), "bound_note": result.bound_note(),
             "converged": result.converged, "cost": result.cost, "wall_time_s": result.wall_time,
             "n_paired": len(result.pairs), "unpaired": result.unpaired}

@@ -29,7 +29,6 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linear_sum_assignment
 
 from frfdd.dynamics.mac import mac
 from frfdd.dynamics.modes import modes as compute_modes
@@ -38,6 +37,7 @@ from frfdd.fe.model import ElementMatrices, stiffness_sum
 from frfdd.structures import z24
 from frfdd.studies.tables import markdown_table, write_table
 from frfdd.system import System
+from frfdd.ties import best_assignment
 from frfdd.updating import (
     DamageFunctions,
     MeasuredMode,
@@ -405,8 +405,7 @@ def _paired_shapes(system: System, C, tracked: Sequence[np.ndarray], freqs: Sequ
     model_modes = compute_modes(system, n=len(tracked) + 6)
     observed = C @ model_modes.shapes
     macs = mac(np.column_stack(tracked), observed)
-    rows, cols = linear_sum_assignment(-macs)
-    partner = dict(zip(rows.tolist(), cols.tolist()))
+    partner = dict(best_assignment(macs))
     return [MeasuredMode(float(f), np.asarray(observed[:, partner[k]]).ravel(), label=label)
             for k, (f, label) in enumerate(zip(freqs, labels))]
 

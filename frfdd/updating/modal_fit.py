@@ -21,13 +21,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linear_sum_assignment
 
 from frfdd.dynamics.mac import mac
-from frfdd.fe.model import stiffness_sum
 from frfdd.dynamics.modes import modes as compute_modes
+from frfdd.fe.model import stiffness_sum
 from frfdd.sensitivity import eigenvalue_sensitivities, mode_shape_sensitivities
 from frfdd.system import System
+from frfdd.ties import best_assignment
 from frfdd.updating.damage_functions import DamageFunctions
 from frfdd.updating.parameters import LinearMatrixModel, UpdateError
 
@@ -142,8 +142,7 @@ class ModalFitProblem:
         modes = compute_modes(system, n=min(self.n_model_modes, system.n_dof))
         observed = self.C @ modes.shapes
         macs = mac(np.column_stack([m.shape for m in self.measured]), observed)
-        rows, cols = linear_sum_assignment(-macs)
-        partner = dict(zip(rows.tolist(), cols.tolist()))
+        partner = dict(best_assignment(macs))
         derivatives = self.model.derivatives(values, self.names)
         residuals, jacobian = [], []
         paired = []

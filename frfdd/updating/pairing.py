@@ -6,10 +6,11 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from frfdd.dynamics.mac import mac
 from frfdd.dynamics.modes import Modes
+from frfdd.errors import PairingError
+from frfdd.ties import best_assignment, order_preserving_pairs
 from frfdd.updating.targets import AntiresonanceTarget, FrequencyTarget
 
 __all__ = ["Pair", "pair_frequency_targets", "pair_antiresonance_targets", "track_pairs"]
@@ -88,14 +89,12 @@ def pair_frequency_targets(targets: Sequence[FrequencyTarget], modes: Modes, *, 
             matrix[a] = mac(target.shape, elastic.at(list(target.dofs))[:, free]).ravel()
             far = np.abs(freqs[free] / target.freq - 1.0) > rel_tol
             matrix[a, far] = 0.0  # a shape match far away in frequency is no pair
-        rows, cols = linear_sum_assignment(-matrix)
         done = set()
-        for a, b in zip(rows, cols):
-            if matrix[a, b] >= mac_threshold:
-                t, m = shaped[a], free[b]
-                pairs.append(Pair("natural", t, m, targets[t].freq, float(freqs[m]), "mac", float(matrix[a, b])))
-                taken.add(m)
-                done.add(a)
+        for a, b in best_assignment(matrix, matrix >= mac_threshold):
+            t, m = shaped[a], free[b]
+            pairs.append(Pair("natural", t, m, targets[t].freq, float(freqs[m]), "mac", float(matrix[a, b])))
+            taken.add(m)
+            done.add(a)
         mac_failed = [shaped[a] for a in range(len(shaped)) if a not in done]
     else:
         mac_failed = []
@@ -117,9 +116,16 @@ def pair_antiresonance_targets(targets: Sequence[AntiresonanceTarget], model_zer
                                *, rel_tol: float = 0.15, rule: str = "nearest") -> tuple[list[Pair], list[int]]:
     """Pair antiresonance targets with model zeros of the same FRF.
 
-    ``rule="nearest"`` pairs one-to-one by least total ``|log(f_model/f_target)|`` within
-    ``rel_tol``; ``rule="order"`` pairs the k-th measured zero of an FRF with the k-th model
-    zero (refusing pairs outside ``rel_tol``).
+    ``rule="nearest"`` pairs one-to-one within ``rel_tol``: the most pairs, then the least total
+    ``|log(f_model/f_target)|``, among order-preserving assignments (the k-th lowest paired target
+    of an FRF meets the k-th lowest paired zero).  Order preservation is the tie rule: with this
+    cost a crossed assignment is never better than the non-crossed one, and when all targets of a
+    group lie on one side of all zeros the two totals are exactly equal, so without the rule
+    round-off would pick (see :func:`~frfdd.ties.order_preserving_pairs`; exact
+    ties among non-crossed choices go to the lower frequency).  A target outside ``rel_tol`` of
+    every zero takes no part, so it cannot take a zero from a target that has one in reach.
+    ``rule="order"`` pairs the k-th measured zero of an FRF with the k-th model zero (refusing
+    pairs outside ``rel_tol``).
 
     Parameters
     ----------
@@ -127,31 +133,27 @@ def pair_antiresonance_targets(targets: Sequence[AntiresonanceTarget], model_zer
         ``(output, input)`` → model antiresonances of that FRF, Hz ascending.
     """
     if rule not in ("nearest", "order"):
-        raise ValueError(f"rule must be 'nearest' or 'order', got {rule!r}")
+        raise PairingError(f"rule must be 'nearest' or 'order', got {rule!r}")
     pairs: list[Pair] = []
     unpaired: list[int] = []
     by_frf: dict[tuple[str, str], list[int]] = {}
     for t, target in enumerate(targets):
         by_frf.setdefault(target.frf, []).append(t)
     for key, indices in by_frf.items():
-        zeros = np.asarray(model_zeros.get(key, np.zeros(0)))
-        indices = sorted(indices, key=lambda t: targets[t].freq)
+        zeros = np.asarray(model_zeros.get(key, np.zeros(0)), dtype=float)
+        indices = sorted(indices, key=lambda t: (targets[t].freq, t))
         if zeros.size == 0:
             unpaired += indices
             continue
         measured = np.array([targets[t].freq for t in indices])
+        within = np.abs(zeros[None, :] / measured[:, None] - 1.0) <= rel_tol
         if rule == "order":
-            chosen = [(a, a) for a in range(min(len(indices), zeros.size))]
+            chosen = [(a, a) for a in range(min(len(indices), zeros.size)) if within[a, a]]
         else:
-            distance = np.abs(np.log(zeros[None, :] / measured[:, None]))
-            rows, cols = linear_sum_assignment(distance)
-            chosen = list(zip(rows.tolist(), cols.tolist()))
-        done = set()
+            chosen = order_preserving_pairs(measured, zeros, within)
         for a, b in chosen:
-            if abs(zeros[b] / measured[a] - 1.0) <= rel_tol:
-                t = indices[a]
-                pairs.append(Pair("antiresonance", t, int(b), float(measured[a]), float(zeros[b]), rule, frf=key))
-                done.add(a)
+            pairs.append(Pair("antiresonance", indices[a], int(b), float(measured[a]), float(zeros[b]), rule, frf=key))
+        done = {a for a, _ in chosen}
         unpaired += [indices[a] for a in range(len(indices)) if a not in done]
     pairs.sort(key=lambda p: p.target)
     return pairs, sorted(unpaired)
@@ -178,17 +180,14 @@ def track_pairs(previous: Mapping[int, np.ndarray], vectors: np.ndarray, freqs: 
     -------
     dict
         Target index → (candidate index, MAC) for the targets that could be followed; the
-        assignment is one-to-one and maximises the total MAC.
+        assignment is one-to-one: the most pairs above ``threshold`` and within ``rel_tol``,
+        then the largest total MAC, ties decided by
+        :func:`~frfdd.ties.best_assignment`'s rule.
     """
     targets = list(previous)
     if not targets or vectors.shape[1] == 0:
         return {}
     old = np.column_stack([previous[t] for t in targets])
     matrix = mac(old, vectors)
-    rows, cols = linear_sum_assignment(-matrix)
-    out = {}
-    for a, b in zip(rows, cols):
-        t = targets[a]
-        if matrix[a, b] >= threshold and abs(freqs[b] / target_freqs[t] - 1.0) <= rel_tol:
-            out[t] = (int(b), float(matrix[a, b]))
-    return out
+    near = np.abs(np.asarray(freqs)[None, :] / np.array([target_freqs[t] for t in targets])[:, None] - 1.0) <= rel_tol
+    return {targets[a]: (b, float(matrix[a, b])) for a, b in best_assignment(matrix, (matrix >= threshold) & near)}

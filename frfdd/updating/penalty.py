@@ -85,11 +85,36 @@ class UpdateResult:
         """Posterior standard deviations, parameter units."""
         return {p.name: float(np.sqrt(self.covariance[i, i])) for i, p in enumerate(self.parameters)}
 
+    def at_bounds(self, rtol: float = 1e-9) -> dict[str, str]:
+        """Parameters whose final value lies on a bound (within ``rtol``): name → ``"lower"``/``"upper"``.
+
+        A value at a bound is set by the bound, not by the data: its posterior std means little.
+        """
+        out = {}
+        for p in self.parameters:
+            value = self.values[p.name]
+            for side, bound in (("lower", p.lower), ("upper", p.upper)):
+                if np.isfinite(bound) and abs(value - bound) <= rtol * max(abs(bound), abs(p.initial)):
+                    out[p.name] = side
+        return out
+
+    def bound_note(self) -> str:
+        """One sentence naming the parameters that end at a bound (or saying none does)."""
+        ends = self.at_bounds()
+        if not ends:
+            return "no parameter ends at a bound"
+        by_name = {p.name: p for p in self.parameters}
+        return "at a bound (set by the bound, not by the data): " + ", ".join(
+            f"{name} = {self.values[name]:.4g} {by_name[name].unit} ({side})".replace("  ", " ")
+            for name, side in ends.items())
+
     def parameter_table(self) -> list[dict]:
-        """Name, unit, initial, final, change (%), posterior std."""
+        """Name, unit, initial, final, change (%), posterior std, and the bound it ends at (if any)."""
         std = self.std
+        ends = self.at_bounds()
         return [{"parameter": p.name, "unit": p.unit, "initial": p.initial, "final": self.values[p.name],
-                 "change_pct": 100.0 * (self.values[p.name] / p.initial - 1.0), "posterior_std": std[p.name]}
+                 "change_pct": 100.0 * (self.values[p.name] / p.initial - 1.0), "posterior_std": std[p.name],
+                 "at_bound": ends.get(p.name, "")}
                 for p in self.parameters]
 
     def pair_table(self) -> list[dict]:
@@ -101,8 +126,10 @@ class UpdateResult:
     def summary(self) -> str:
         """One line: converged or not, iterations, cost, pairs, time."""
         state = "converged" if self.converged else "NOT converged"
+        ends = self.at_bounds()
+        bound = f", at a bound: {', '.join(ends)}" if ends else ""
         return (f"{state} in {self.iterations} iterations, cost {self.cost:.4g}, {len(self.pairs)} targets paired, "
-                f"{len(self.unpaired)} unpaired, {self.wall_time:.2f} s")
+                f"{len(self.unpaired)} unpaired{bound}, {self.wall_time:.2f} s")
 
 
 @dataclass

@@ -155,7 +155,9 @@ def trust_region_gauss_newton(fun: Callable[[np.ndarray], tuple[np.ndarray, np.n
             converged, message = True, "projected gradient below tolerance"
             break
         z, held = _bounded(J, r, p, radius, lo, hi)
-        predicted = cost - 0.5 * float(np.sum((r + J @ z) ** 2))
+        Jz = J @ z
+        # ½‖r‖² − ½‖r + Jz‖², written without the difference of two nearly equal costs
+        predicted = -float(r @ Jz) - 0.5 * float(Jz @ Jz)
         step_norm = float(np.linalg.norm(z))
         if step_norm == 0.0 or predicted <= 0.0:
             converged, message = True, "no descent step left within the bounds"
@@ -165,7 +167,8 @@ def trust_region_gauss_newton(fun: Callable[[np.ndarray], tuple[np.ndarray, np.n
             break
         r_new, J_new = fun(p + z)
         cost_new = 0.5 * float(r_new @ r_new)
-        rho = (cost - cost_new) / predicted
+        actual = 0.5 * float((r - r_new) @ (r + r_new))  # = cost − cost_new, without the cancellation
+        rho = actual / predicted
         accepted = rho > eta
         old_radius = radius
         if rho < 0.25:
@@ -173,9 +176,10 @@ def trust_region_gauss_newton(fun: Callable[[np.ndarray], tuple[np.ndarray, np.n
         elif rho > 0.75 and step_norm >= 0.99 * old_radius:
             radius = min(2.0 * old_radius, max_radius)
         if accepted:
-            decrease = cost - cost_new
+            decrease = actual
             p, r, J, cost = p + z, r_new, J_new, cost_new
         history.append({"iteration": iteration, "radius": old_radius, "rho": float(rho), "cost": cost,
+                        "predicted": predicted,
                         "step_norm": step_norm, "accepted": bool(accepted), "held": held})
         if progress:
             progress(f"iteration {iteration}: cost {cost:.6g}, ρ {rho:.3f}, Δ {old_radius:.3g}, "
