@@ -172,6 +172,7 @@ def test_a_subset_of_modes_is_the_same_on_one_and_two_threads():
 @pytest.fixture(scope="module")
 def truss_updates():
     from frfdd.structures import fte
+    from frfdd.structures.fte_parametric import FteParametricModel
     from frfdd.structures.fte_rig import VirtualRig
     from frfdd.studies.fte_update import PARAMETER_UNITS, UpdateStudySettings, identified_targets
     from frfdd.updating import Parameter, penalty_update
@@ -187,19 +188,19 @@ def truss_updates():
             _, naturals, zeros, _ = identified_targets(measured, natural_std=settings.natural_std,
                                                        antiresonance_std=settings.antiresonance_std,
                                                        fmin=settings.rig.fmin, fmax=settings.rig.fmax)
-            results[threads] = penalty_update(lambda values: fte.build(values).assemble(), parameters, naturals,
+            results[threads] = penalty_update(FteParametricModel(), parameters, naturals,
                                               zeros, tol=settings.tol, max_iter=settings.max_iter)
     return results
 
 
 def test_truss_antiresonant_update_is_the_same_on_one_and_two_threads(truss_updates):
-    """Identical pairings, iteration counts and active sets; values to 1e-5.
+    """Identical pairings, iteration counts and active sets; values to 1e-9 (measured 1e-11).
 
-    Measured: 4.0e-7 relative at most (d_B).  The matrices' derivatives are central finite
-    differences of the whole model (step 1e-4 θ), whose round-off makes the sensitivities change
-    by ~3e-8 when θ changes by 1e-11; the normal matrix (condition 5.7e3) carries that into the
-    step, so iterates that differ by round-off (2.7e-11 after one step) differ by 8e-7 after the
-    next.  The decisions are not affected; exact derivatives (issue 16) would remove the noise.
+    With central differences of the whole model for the matrix derivatives (step 1e-4 θ) the
+    two thread counts differed by 4e-7: their round-off changed the sensitivities by ~3e-8 when
+    θ moved by 1e-11, and the normal matrix (condition 5.7e3) carried that into the steps.  The
+    exact derivatives of :class:`~frfdd.structures.fte_parametric.FteParametricModel` carry no
+    such noise.
     """
     a, b = truss_updates[1], truss_updates[2]
     assert a.converged and b.converged
@@ -209,8 +210,8 @@ def test_truss_antiresonant_update_is_the_same_on_one_and_two_threads(truss_upda
     key = lambda p: (p.kind, p.target, p.model, p.rule, p.frf)  # noqa: E731
     assert [key(p) for p in a.pairs] == [key(p) for p in b.pairs]
     for name in a.values:
-        assert a.values[name] == pytest.approx(b.values[name], rel=1e-5)
-    assert a.cost == pytest.approx(b.cost, rel=1e-7)
+        assert a.values[name] == pytest.approx(b.values[name], rel=1e-9)
+    assert a.cost == pytest.approx(b.cost, rel=1e-9)
 
 
 # ------------------------------------------------------------------ the bridge

@@ -11,7 +11,7 @@ import hashlib
 import itertools
 import json
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -206,6 +206,7 @@ class FteCatalogue:
                                                       + [Change(n, 1.0, 1.0, "half-area") for n in s.half_area]))
                       for s in self.states]
         self._by_label = {s.label: s for s in self.states}
+        self._half_section = fte.diagonal_section(half_area=True)
 
     def baseline(self) -> System:
         """The undamaged truss of these parameters."""
@@ -230,11 +231,11 @@ class FteCatalogue:
                 except ValueError:
                     continue  # base ends of level-1 diagonals carry no mass
                 blocks.append((base.element_matrices(eid), -1.0, -1.0))
-        if damage.half_area:
-            damaged = fte.build(self.params, fte.Damage(half_area=damage.half_area, label="half"), n_bays=self.n_bays)
-            for name in damage.half_area:
-                blocks.append((base.element_matrices(base.element_id(name)), -1.0, -1.0))
-                blocks.append((damaged.element_matrices(damaged.element_id(name)), 1.0, 1.0))
+        for name in damage.half_area:  # the same member with the half-area tube: no rebuild of the truss
+            eid = base.element_id(name)
+            thinner = replace(base.elements[eid], section=self._half_section)
+            blocks.append((base.element_matrices(eid), -1.0, -1.0))
+            blocks.append((base.element_part(eid, *thinner.matrices(base.coordinates)), 1.0, 1.0))
         return _combine(blocks)
 
     def fingerprint(self) -> dict:

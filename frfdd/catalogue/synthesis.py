@@ -89,18 +89,39 @@ class Baseline:
         denom = self.modes.omega2[None, :] - omega[:, None] ** 2 + 2j * zeta * self.modes.omega * omega[:, None]
         self._phi = self.modes.shapes[self.rows]
         self._inverse = 1.0 / denom
+        self._inverse_parts = np.concatenate([self._inverse.real, self._inverse.imag])  # (2 n_freq, n_modes)
         if store not in ("full", "modal"):
             raise ValueError(f"store must be 'modal' or 'full', got {store!r}")
         self.store = store
         # Receptance among all rows that matter: (n_freq, n_rows, n_rows), when it fits.
         self.H = self._synthesise(np.arange(self.rows.size), np.arange(self.rows.size)) if store == "full" else None
         self._flex = None
+        self._at_sensors: np.ndarray | None = None
         self.n_rigid = self.modes.n_rigid
 
     def _synthesise(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         # Σ_m φ_am φ_bm / d_m(ω): the products φ_am φ_bm (real, a·b × m) times 1/d (lines × m)
         pairs = (self._phi[a][:, None, :] * self._phi[b][None, :, :]).reshape(-1, self._phi.shape[1])
         return (self._inverse @ pairs.T).reshape(self.freqs.size, a.size, b.size)
+
+    def _synthesise_symmetric(self, a: np.ndarray) -> np.ndarray:
+        """``_synthesise(a, a)`` from its upper triangle (the receptance is symmetric)."""
+        i, j = np.triu_indices(a.size)
+        pairs = self._phi[a[i]] * self._phi[a[j]]
+        # one real product for the real and imaginary parts (a complex one would cost twice)
+        both = self._inverse_parts @ pairs.T
+        upper = both[:self.freqs.size] + 1j * both[self.freqs.size:]
+        out = np.empty((self.freqs.size, a.size, a.size), dtype=upper.dtype)
+        out[:, i, j] = upper
+        out[:, j, i] = upper
+        return out
+
+    def _measured_rows(self) -> np.ndarray:
+        """``H[O ∪ I, all rows]`` ``(n_freq, n_out + n_in, n_rows)``, synthesised once and kept."""
+        if self._at_sensors is None:
+            sensors = np.concatenate([self._out, self._in])
+            self._at_sensors = self._block(sensors, np.arange(self.rows.size))
+        return self._at_sensors
 
     def _block(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Baseline receptance ``(n_freq, len(a), len(b))`` between local rows ``a`` and ``b``."""
@@ -142,21 +163,21 @@ class Baseline:
 
     def woodbury(self, delta: CaseDelta) -> np.ndarray:
         """FRFs of a variant, ``(n_freq, n_out, n_in)``, by the Woodbury identity."""
-        base = self._block(self._out, self._in)
+        # the sensors' rows against every row are kept; only H[U, U] is the case's own synthesis
+        sensors = self._measured_rows()
+        no = self._out.size
+        base = sensors[:, :no][:, :, self._in]
         if delta.dofs.size == 0:
             return base * self.factor[:, None, None]
         u = self._local(delta.dofs)
         omega2 = (TWO_PI * self.freqs) ** 2
-        D = delta.dK[None, :, :] - omega2[:, None, None] * delta.dM[None, :, :]
-        rows = np.concatenate([u, self._out, self._in])
-        block = self._block(rows, rows)  # one synthesis of every row the case needs
-        nu, no = u.size, self._out.size
-        h_uu = block[:, :nu, :nu]
-        h_ui = block[:, :nu, nu + no:]
-        h_ou = block[:, nu:nu + no, :nu]
-        base = block[:, nu:nu + no, nu + no:]
-        capacitance = np.eye(u.size)[None] + h_uu @ D
-        correction = h_ou @ (D @ np.linalg.solve(capacitance, h_ui))
+        h_ou = sensors[:, :no][:, :, u]
+        h_ui = sensors[:, no:][:, :, u].transpose(0, 2, 1)  # H[U, I] = H[I, U]ᵀ (symmetric receptance)
+        h_uu = self.H[:, u][:, :, u] if self.H is not None else self._synthesise_symmetric(u)
+        # D(ω) = ΔK − ω² ΔM: products with D as two products with the fixed real ΔK and ΔM
+        capacitance = np.eye(u.size)[None] + h_uu @ delta.dK - omega2[:, None, None] * (h_uu @ delta.dM)
+        x = np.linalg.solve(capacitance, h_ui)
+        correction = h_ou @ (delta.dK @ x - omega2[:, None, None] * (delta.dM @ x))
         return (base - correction) * self.factor[:, None, None]
 
     def resolve(self, system: System) -> np.ndarray:

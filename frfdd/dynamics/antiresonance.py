@@ -175,13 +175,51 @@ def antiresonances(system: System, output: DofLike, input: DofLike, fmin: float 
 
 
 def antiresonance_modes(system: System, output: DofLike, input: DofLike, fmin: float = 0.0,
-                        fmax: float = np.inf) -> AntiresonanceModes:
-    """Like :func:`antiresonances`, with the reduced pencil's right and left eigenvectors."""
-    return _solve(system, output, input, fmin, fmax, vectors=True)
+                        fmax: float = np.inf, *, poles: np.ndarray | None = None) -> AntiresonanceModes:
+    """Like :func:`antiresonances`, with the reduced pencil's right and left eigenvectors.
+
+    The eigenvalues come from the pencil alone (no QZ or LAPACK eigenvectors); the vectors of
+    the kept zeros are its null vectors, found by two steps of inverse iteration on
+    ``K_pq − λ M_pq`` (one LU each), so their cost grows with the zeros in the band only.
+
+    Parameters
+    ----------
+    poles
+        All eigenvalues ω² of ``system`` (rad²/s², e.g. ``modes(system).omega2`` from a dense
+        solve), for the pole–zero check; computed here when not given or when the FRF's DOFs
+        couple to only part of the system.
+    """
+    return _solve(system, output, input, fmin, fmax, vectors=True, poles=poles)
+
+
+def _null_vectors(kr: np.ndarray, mr: np.ndarray, lam: np.ndarray, symmetric: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Right and left null vectors of ``kr − λ mr`` for each λ (inverse iteration, fixed start)."""
+    n = kr.shape[0]
+    start = np.cos(0.7 * np.arange(n) + 0.3)
+    right = np.empty((n, lam.size))
+    left = np.empty((n, lam.size))
+    for k, value in enumerate(lam):
+        # a shift of 1e-10 λ keeps the factor regular (an exact zero pivot would give inf) and
+        # costs an error of ~1e-10 λ / gap in the vector
+        a = kr - value * (1.0 + 1e-10) * mr
+        lu = scipy.linalg.lu_factor(a, check_finite=False)
+        for out, trans in ((right, 0), (left, 1)):
+            if symmetric and trans:
+                out[:, k] = right[:, k]
+                continue
+            v = start
+            for _ in range(2):
+                v = scipy.linalg.lu_solve(lu, v, trans=trans, check_finite=False)
+                v = v / np.linalg.norm(v)
+            if not np.all(np.isfinite(v)):  # singular to working precision: the SVD's null vector
+                u, _, vt = np.linalg.svd(kr - value * mr)
+                v = u[:, -1] if trans else vt[-1]
+            out[:, k] = v
+    return right, left
 
 
 def _solve(system: System, output: DofLike, input: DofLike, fmin: float, fmax: float,
-           vectors: bool) -> AntiresonanceModes:
+           vectors: bool, poles: np.ndarray | None = None) -> AntiresonanceModes:
     p, q = parse_dof(output), parse_dof(input)
     ip, iq = system.index(p), system.index(q)
     if not (fmin >= 0 and fmax > fmin):
@@ -208,33 +246,24 @@ def _solve(system: System, output: DofLike, input: DofLike, fmin: float, fmax: f
     n_complex = n_infinite = 0
     if ip == iq:
         kind = "driving point"
-        if vectors:
-            lam, right = scipy.linalg.eigh(kr, mr, driver="gvd", check_finite=False)
-        else:
-            lam = scipy.linalg.eigh(kr, mr, eigvals_only=True, driver="gvd", check_finite=False)
-            right = np.zeros((n - 1, lam.size))
-        left = right
+        lam = scipy.linalg.eigh(kr, mr, eigvals_only=True, driver="gvd", check_finite=False)
     else:
         kind = "transfer"
-        if vectors:
-            (alpha, beta), left, right = scipy.linalg.eig(kr, mr, left=True, right=True, homogeneous_eigvals=True,
-                                                          check_finite=False)
-        else:
-            alpha, beta = scipy.linalg.eig(kr, mr, right=False, homogeneous_eigvals=True, check_finite=False)
-            left = right = np.zeros((n - 1, alpha.size))
+        alpha, beta = scipy.linalg.eig(kr, mr, right=False, homogeneous_eigvals=True, check_finite=False)
         finite = np.abs(beta) > 1e-12 * np.abs(alpha).max(initial=1.0) / scale
         n_infinite = int(np.count_nonzero(~finite))
         lam_c = np.where(finite, alpha / np.where(finite, beta, 1.0), np.inf)
         real = finite & (np.abs(lam_c.imag) <= REAL_RTOL * np.maximum(np.abs(lam_c), zero_tol))
         n_complex = int(np.count_nonzero(finite & ~real))
-        order = np.argsort(lam_c[real].real)
-        lam = lam_c[real].real[order]
-        right = right[:, real][:, order].real
-        left = left[:, real][:, order].real
+        lam = np.sort(lam_c[real].real, kind="stable")
     rigid = np.abs(lam) <= zero_tol
     negative = lam < -zero_tol
     positive = ~rigid & ~negative
-    poles = compute_modes(System(M=M, K=K, dofs=[system.dofs[i] for i in part]), method="dense").omega2
+    if poles is None or part.size != system.n_dof:
+        poles = compute_modes(System(M=M, K=K, dofs=[system.dofs[i] for i in part]), method="dense").omega2
+    elif np.size(poles) != system.n_dof:
+        raise ValueError(f"antiresonances: poles must hold all {system.n_dof} eigenvalues of the system, "
+                         f"got {np.size(poles)}")
     near = np.zeros(lam.size, dtype=bool)
     near[positive] = [np.min(np.abs(poles - z)) <= COINCIDENCE_RTOL * z for z in lam[positive]]
     zeros_hz = np.sqrt(np.where(positive, lam, 0.0)) / TWO_PI
@@ -253,5 +282,11 @@ def _solve(system: System, output: DofLike, input: DofLike, fmin: float, fmax: f
         n_outside=int(np.count_nonzero(positive & ~near & ~kept)),
         n_reduced=n - 1,
     )
-    return AntiresonanceModes(zeros=summary, omega2=lam[kept], right=right[:, kept], left=left[:, kept],
-                              rows=rows, cols=cols)
+    if vectors:
+        right, left = _null_vectors(kr, mr, lam[kept], symmetric=ip == iq)
+        if ip == iq:  # mass-normalised, xᵀ M_pp x = 1
+            right = right / np.sqrt(np.einsum("ik,ik->k", right, mr @ right))
+            left = right
+    else:
+        right = left = np.zeros((n - 1, int(np.count_nonzero(kept))))
+    return AntiresonanceModes(zeros=summary, omega2=lam[kept], right=right, left=left, rows=rows, cols=cols)

@@ -15,11 +15,13 @@ import numpy as np
 
 from frfdd.errors import GeometryError, PropertyError
 from frfdd.fe.geometry import local_frame, rigid_offset
+from frfdd.fe.geometry import skew as _skew
 from frfdd.fe.properties import Material, Section
 
 __all__ = [
     "beam_local_stiffness",
     "beam_local_mass",
+    "local_length_derivatives",
     "Beam",
     "Rod",
     "Spring",
@@ -31,6 +33,10 @@ __all__ = [
 _XY_BENDING = [1, 5, 7, 11]  # v1 θz1 v2 θz2
 _XZ_BENDING = [2, 4, 8, 10]  # w1 θy1 w2 θy2
 _XZ_SIGNS = np.outer([1.0, -1.0, 1.0, -1.0], [1.0, -1.0, 1.0, -1.0])  # θy = −dw/dx
+_AXIAL, _TWIST = np.ix_([0, 6], [0, 6]), np.ix_([3, 9], [3, 9])
+_XY, _XZ = np.ix_(_XY_BENDING, _XY_BENDING), np.ix_(_XZ_BENDING, _XZ_BENDING)
+_PAIR_K = np.array([[1.0, -1.0], [-1.0, 1.0]])
+_PAIR_M = np.array([[2.0, 1.0], [1.0, 2.0]]) / 6.0
 
 
 def _hermite_stiffness(L: float) -> np.ndarray:
@@ -50,12 +56,11 @@ def beam_local_stiffness(E: float, G: float, A: float, Iy: float, Iz: float, J: 
     plane (``v``, ``θz``), ``Iy`` in the x–z plane (``w``, ``θy = −dw/dx``).
     """
     k = np.zeros((12, 12))
-    ea, gj = E * A / L, G * J / L
-    k[np.ix_([0, 6], [0, 6])] = ea * np.array([[1.0, -1.0], [-1.0, 1.0]])
-    k[np.ix_([3, 9], [3, 9])] = gj * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    k[_AXIAL] = (E * A / L) * _PAIR_K
+    k[_TWIST] = (G * J / L) * _PAIR_K
     bending = _hermite_stiffness(L)
-    k[np.ix_(_XY_BENDING, _XY_BENDING)] = E * Iz * bending
-    k[np.ix_(_XZ_BENDING, _XZ_BENDING)] = E * Iy * bending * _XZ_SIGNS
+    k[_XY] = E * Iz * bending
+    k[_XZ] = E * Iy * bending * _XZ_SIGNS
     return k
 
 
@@ -74,13 +79,35 @@ def beam_local_mass(rho: float, A: float, Ip: float, L: float, lumped: bool = Fa
             m[i, i] = mass / 2.0
         m[3, 3] = m[9, 9] = rho * Ip * L / 2.0
         return m
-    pair = np.array([[2.0, 1.0], [1.0, 2.0]]) / 6.0
-    m[np.ix_([0, 6], [0, 6])] = mass * pair
-    m[np.ix_([3, 9], [3, 9])] = rho * Ip * L * pair
+    m[_AXIAL] = mass * _PAIR_M
+    m[_TWIST] = rho * Ip * L * _PAIR_M
     bending = mass * _hermite_mass(L)
-    m[np.ix_(_XY_BENDING, _XY_BENDING)] = bending
-    m[np.ix_(_XZ_BENDING, _XZ_BENDING)] = bending * _XZ_SIGNS
+    m[_XY] = bending
+    m[_XZ] = bending * _XZ_SIGNS
     return m
+
+
+# Powers of the flexible length L in each entry of the local matrices (entry = c · L^power):
+# their L-derivatives are entry · power / L.
+_STIFFNESS_POWER = np.zeros((12, 12))
+_STIFFNESS_POWER[np.ix_([0, 6], [0, 6])] = -1.0
+_STIFFNESS_POWER[np.ix_([3, 9], [3, 9])] = -1.0
+_HERMITE_STIFFNESS_POWER = np.array([[-3.0, -2.0, -3.0, -2.0], [-2.0, -1.0, -2.0, -1.0]] * 2)
+_STIFFNESS_POWER[np.ix_(_XY_BENDING, _XY_BENDING)] = _HERMITE_STIFFNESS_POWER
+_STIFFNESS_POWER[np.ix_(_XZ_BENDING, _XZ_BENDING)] = _HERMITE_STIFFNESS_POWER
+_MASS_POWER = np.ones((12, 12))
+_HERMITE_MASS_POWER = np.array([[1.0, 2.0, 1.0, 2.0], [2.0, 3.0, 2.0, 3.0]] * 2)
+_MASS_POWER[np.ix_(_XY_BENDING, _XY_BENDING)] = _HERMITE_MASS_POWER
+_MASS_POWER[np.ix_(_XZ_BENDING, _XZ_BENDING)] = _HERMITE_MASS_POWER
+
+
+def local_length_derivatives(k_local: np.ndarray, m_local: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray]:
+    """``∂k/∂L`` and ``∂m/∂L`` of :func:`beam_local_stiffness` / :func:`beam_local_mass` (exact).
+
+    Every entry is a monomial ``c Lᵖ`` (``EA/L``, ``12EI/L³``, ``ρAL·22L/420``…), so its
+    derivative is ``p · entry / L``.
+    """
+    return k_local * _STIFFNESS_POWER / L, m_local * _MASS_POWER / L
 
 
 def _block_rotation(frame: np.ndarray, blocks: int) -> np.ndarray:
@@ -178,14 +205,40 @@ class Beam(_Base):
         arms[6:, 6:] = rigid_offset(-self.arms[1] * e)
         return _block_rotation(frame, 4) @ arms
 
-    def matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Stiffness and mass (12×12, global axes, on the two nodes' DOFs through the arms)."""
+    def local_matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Stiffness and mass of the flexible part in local axes (12×12)."""
         _, _, flexible = self.geometry(coords)
         mat, sec = self.material, self.section
-        k_local = beam_local_stiffness(mat.E, mat.G, sec.A, sec.Iy, sec.Iz, sec.J, flexible)
-        m_local = beam_local_mass(mat.rho, sec.A, sec.Ip, flexible, self.lumped)
+        return (beam_local_stiffness(mat.E, mat.G, sec.A, sec.Iy, sec.Iz, sec.J, flexible),
+                beam_local_mass(mat.rho, sec.A, sec.Ip, flexible, self.lumped))
+
+    def matrices(self, coords: Mapping[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Stiffness and mass (12×12, global axes, on the two nodes' DOFs through the arms)."""
+        k_local, m_local = self.local_matrices(coords)
         t = self.transformation(coords)
         return t.T @ k_local @ t, t.T @ m_local @ t
+
+    def arm_derivatives(self, coords: Mapping[int, np.ndarray]) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        """``(∂K/∂d1, ∂M/∂d1), (∂K/∂d2, ∂M/∂d2)``: exact derivatives by the arm lengths (per m).
+
+        ``K = Tᵀ k(L) T`` with ``L = ℓ − d1 − d2`` and ``T`` linear in the arms
+        (``u_end = u_node + θ_node × d e``), so
+        ``∂K/∂d = ∂Tᵀ k T + Tᵀ k ∂T − Tᵀ (∂k/∂L) T``, and the same for M.
+        """
+        e, _, flexible = self.geometry(coords)
+        k_local, m_local = self.local_matrices(coords)
+        dk_local, dm_local = local_length_derivatives(k_local, m_local, flexible)
+        frame = local_frame(e, None if self.reference is None else np.asarray(self.reference, float), self.label)
+        rotation = _block_rotation(frame, 4)
+        t = self.transformation(coords)
+        out = []
+        for end, sign in ((0, 1.0), (1, -1.0)):
+            d_arms = np.zeros((12, 12))
+            d_arms[6 * end:6 * end + 3, 6 * end + 3:6 * end + 6] = -sign * _skew(e)
+            dt = rotation @ d_arms
+            out.append(tuple(dt.T @ a @ t + t.T @ a @ dt - t.T @ da @ t
+                             for a, da in ((k_local, dk_local), (m_local, dm_local))))
+        return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -338,12 +391,17 @@ class PointMass(_Base):
         if not (np.isfinite(self.mass) and self.mass > 0.0):
             raise PropertyError(f"{self.label} at node {self.node}: mass must be positive, got {self.mass!r} kg")
         inertia = np.asarray(self.inertia, dtype=float)
-        if inertia.shape == (3,):
+        if inertia.shape == (3,):  # principal values: finite and non-negative is all there is to check
+            if not np.all(np.isfinite(inertia)):
+                raise PropertyError(f"{self.label} at node {self.node}: inertia must be 3 values or a symmetric 3×3")
+            if inertia.min() < 0.0:
+                raise PropertyError(f"{self.label} at node {self.node}: inertia must be positive semi-definite")
             inertia = np.diag(inertia)
-        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)) or not np.allclose(inertia, inertia.T):
-            raise PropertyError(f"{self.label} at node {self.node}: inertia must be 3 values or a symmetric 3×3")
-        if np.linalg.eigvalsh(inertia).min() < 0.0:
-            raise PropertyError(f"{self.label} at node {self.node}: inertia must be positive semi-definite")
+        else:
+            if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)) or not np.allclose(inertia, inertia.T):
+                raise PropertyError(f"{self.label} at node {self.node}: inertia must be 3 values or a symmetric 3×3")
+            if np.linalg.eigvalsh(inertia).min() < 0.0:
+                raise PropertyError(f"{self.label} at node {self.node}: inertia must be positive semi-definite")
         offset = np.asarray(self.offset, dtype=float)
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
             raise PropertyError(f"{self.label} at node {self.node}: offset must be three finite numbers (m)")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 import scipy.sparse as sp
@@ -107,6 +108,7 @@ class Model:
         self._fixed: dict[int, set[str]] = {}
         self._next_id = 0
         self._constraint_cache: tuple | None = None  # reset by every change of nodes, links or supports
+        self._beam_matrices: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # formed when the beam is added
 
     # ------------------------------------------------------------------ nodes
     def add_node(self, node: int, xyz: Sequence[float]) -> int:
@@ -119,6 +121,7 @@ class Model:
         xyz_arr = np.asarray(xyz, dtype=float)
         if xyz_arr.shape != (3,) or not np.all(np.isfinite(xyz_arr)):
             raise GeometryError(f"node {node}: coordinates must be three finite numbers (m), got {xyz!r}")
+        xyz_arr.setflags(write=False)  # positions are fixed once given (element matrices are cached)
         self._coords[node] = xyz_arr
         self._constraint_cache = None
         return node
@@ -145,9 +148,13 @@ class Model:
         if element.name:
             if element.name in self._names:
                 raise ModelError(f"element name {element.name!r} is already used by element {self._names[element.name]}")
-        # Geometry checks (zero length, arms, reference vector) happen now, not at assembly time.
-        element.check(self._coords)
+        # Geometry checks (zero length, arms, reference vector) happen now, not at assembly time;
+        # a beam's check is the forming of its matrices, which are kept for assembly.
         eid = self._next_id
+        if isinstance(element, Beam):
+            self._beam_matrices[eid] = element.matrices(self._coords)
+        else:
+            element.check(self._coords)
         self._next_id += 1
         self._elements[eid] = element
         if element.name:
@@ -321,21 +328,37 @@ class Model:
         for eid in list(removed_set) + list(stiffness_factors or {}) + list(mass_factors or {}):
             if eid not in self._elements:
                 raise ModelError(f"element id {eid!r} does not exist in the model")
+        factors_k, factors_m = stiffness_factors or {}, mass_factors or {}
+        parts = []
+        for eid, element in self._elements.items():
+            if eid not in removed_set:
+                k, m = self._element_km(eid)
+                parts.append((eid, k * factors_k.get(eid, 1.0), m * factors_m.get(eid, 1.0)))
+        K, M = self.assemble_parts(parts)
+        return System(M=M, K=K, dofs=self.constraint_map()[1], name=self.name if name is None else name)
+
+    def assemble_parts(self, parts: Iterable[tuple[int, np.ndarray, np.ndarray]]) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """Sum element-level matrices into system DOFs: ``Σ Tᵀ k_e T``, ``Σ Tᵀ m_e T`` (sparse, symmetrised).
+
+        Parameters
+        ----------
+        parts
+            ``(element id, k, m)`` with ``k``, ``m`` on the element's node DOFs (6 per node, the
+            element's node order): its matrices, or their derivatives by a parameter.
+        """
         t_map, dofs, node_row = self.constraint_map()
         k_rows, k_cols, k_vals, m_vals = [], [], [], []
-        for eid, element in self._elements.items():
-            if eid in removed_set:
-                continue
-            k, m = element.matrices(self._coords)
-            k = k * (stiffness_factors or {}).get(eid, 1.0)
-            m = m * (mass_factors or {}).get(eid, 1.0)
-            idx = self._element_rows(element, node_row)
+        for eid, k, m in parts:
+            idx = self._element_rows(self._elements[eid], node_row)
             r, c = np.meshgrid(idx, idx, indexing="ij")
             k_rows.append(r.ravel())
             k_cols.append(c.ravel())
-            k_vals.append(k.ravel())
-            m_vals.append(m.ravel())
+            k_vals.append(np.asarray(k).ravel())
+            m_vals.append(np.asarray(m).ravel())
         n_all = 6 * len(self.nodes)
+        if not k_vals:
+            empty = sp.csr_matrix((len(dofs), len(dofs)))
+            return empty, empty.copy()
         rows, cols = np.concatenate(k_rows), np.concatenate(k_cols)
         k_all = sp.csr_matrix((np.concatenate(k_vals), (rows, cols)), shape=(n_all, n_all))
         m_all = sp.csr_matrix((np.concatenate(m_vals), (rows, cols)), shape=(n_all, n_all))
@@ -343,17 +366,29 @@ class Model:
         K = t_t @ k_all @ t_map
         M = t_t @ m_all @ t_map
         # Symmetrise away round-off of the products (exact symmetry is part of the contract).
-        K = ((K + K.T) * 0.5).tocsr()
-        M = ((M + M.T) * 0.5).tocsr()
-        return System(M=M, K=K, dofs=dofs, name=self.name if name is None else name)
+        return ((K + K.T) * 0.5).tocsr(), ((M + M.T) * 0.5).tocsr()
+
+    @property
+    def coordinates(self) -> Mapping[int, np.ndarray]:
+        """Node id → position (m), read-only: what element ``matrices(coords)`` methods take."""
+        return MappingProxyType(self._coords)
 
     def element_matrices(self, element_id: int) -> ElementMatrices:
         """One element's stiffness and mass in system DOFs (for low-rank updates and sensitivities)."""
         if element_id not in self._elements:
             raise ModelError(f"element id {element_id!r} does not exist in the model")
+        return self.element_part(element_id, *self._element_km(element_id))
+
+    def _element_km(self, element_id: int) -> tuple[np.ndarray, np.ndarray]:
+        cached = self._beam_matrices.get(element_id)
+        return cached if cached is not None else self._elements[element_id].matrices(self._coords)
+
+    def element_part(self, element_id: int, k: np.ndarray, m: np.ndarray) -> ElementMatrices:
+        """Any pair of matrices on an element's node DOFs (e.g. its derivatives) in system DOFs."""
+        if element_id not in self._elements:
+            raise ModelError(f"element id {element_id!r} does not exist in the model")
         t_map, _, node_row = self.constraint_map()
         element = self._elements[element_id]
-        k, m = element.matrices(self._coords)
         t_e = t_map[self._element_rows(element, node_row), :].toarray()
         used = np.flatnonzero(np.any(t_e != 0.0, axis=0))
         t_e = t_e[:, used]

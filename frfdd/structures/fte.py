@@ -36,6 +36,8 @@ __all__ = [
     "node_id",
     "diagonal_names",
     "diagonal_ends",
+    "diagonal_section",
+    "arm_parameters",
     "damage_states",
     "INPUTS",
     "OUTPUTS",
@@ -202,17 +204,36 @@ def joint_type(level: int, corner: int, n_bays: int = N_BAYS) -> str:
     return "vertical-plate" if takes_diagonals else "regular"
 
 
-def _batten_arm(p: Parameters, joint: str) -> float:
-    return {"vertical-plate": p.d_B, "regular": p.d_RB, "mid-plate": p.d_MP, "top-plate": p.d_TP}[joint]
+_BATTEN_ARM = {"vertical-plate": "d_B", "regular": "d_RB", "mid-plate": "d_MP", "top-plate": "d_TP"}
+_DIAGONAL_ARM = {"vertical-plate": "d_K", "base": "d_K", "mid-plate": "d_MP", "top-plate": "d_TP"}
 
 
-def _diagonal_arm(p: Parameters, joint: str) -> float:
-    return {"vertical-plate": p.d_K, "base": p.d_K, "mid-plate": p.d_MP, "top-plate": p.d_TP}[joint]
+def arm_parameters(member: str, n_bays: int = N_BAYS) -> tuple[str, str]:
+    """Names of the :class:`Parameters` that set the two end arms of a member (its element name).
+
+    >>> arm_parameters("L1C0"), arm_parameters("B4C1"), arm_parameters("D1F0")
+    (('d_L', 'd_L'), ('d_MP', 'd_MP'), ('d_K', 'd_K'))
+    """
+    kind, level = member[0], int(re.match(r"[LBD](\d+)", member).group(1))
+    if kind == "L":
+        return ("d_L", "d_L")
+    if kind == "B":
+        c = int(member[member.index("C") + 1:])
+        return tuple(_BATTEN_ARM[joint_type(level, corner, n_bays)] for corner in (c, (c + 1) % 4))
+    ends = [divmod(node - 1, 10) for node in diagonal_ends(member)]
+    return tuple(_DIAGONAL_ARM[joint_type(lv, corner, n_bays)] for lv, corner in ends)
 
 
 def half_area_diameter(outer: float = DIAGONAL_OD, inner: float = DIAGONAL_ID) -> float:
     """Inner diameter of a tube with half the area at the same outer diameter, m (16.1855 mm)."""
     return math.sqrt(outer**2 - 0.5 * (outer**2 - inner**2))
+
+
+def diagonal_section(half_area: bool = False) -> Section:
+    """The diagonals' tube, or the half-area one (same outer diameter) of a 50 % case."""
+    if half_area:
+        return Section.round_tube(DIAGONAL_OD, half_area_diameter(), name="diagonal 50%")
+    return Section.round_tube(DIAGONAL_OD, DIAGONAL_ID, name="diagonal")
 
 
 def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage | None = None, *,
@@ -267,17 +288,16 @@ def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage
     batten_material = Material(E=70e9 * modulus_factor, name="batten aluminium", **ALUMINIUM)
     longeron = Section(**LONGERON_SECTION, name="longeron")
     batten = Section(A=BATTEN_AREA, Iy=p.I_batt, Iz=p.I_batt, J=BATTEN_J, name="batten")
-    full_diagonal = Section.round_tube(DIAGONAL_OD, DIAGONAL_ID, name="diagonal")
-    half_diagonal = Section.round_tube(DIAGONAL_OD, half_area_diameter(), name="diagonal 50%")
+    full_diagonal, half_diagonal = diagonal_section(), diagonal_section(half_area=True)
 
     for level in range(1, n_bays + 1):
         for c in range(4):
             model.add_beam(node_id(level - 1, c), node_id(level, c), aluminium, longeron,
-                           arms=(p.d_L, p.d_L), name=f"L{level}C{c}", tags=("longeron", f"bay{level}"))
+                           arms=tuple(getattr(p, arm) for arm in arm_parameters(f"L{level}C{c}", n_bays)), name=f"L{level}C{c}", tags=("longeron", f"bay{level}"))
     for level in range(1, n_bays + 1):
         for c in range(4):
             c2 = (c + 1) % 4
-            arms = (_batten_arm(p, joint_type(level, c, n_bays)), _batten_arm(p, joint_type(level, c2, n_bays)))
+            arms = tuple(getattr(p, arm) for arm in arm_parameters(f"B{level}C{c}", n_bays))
             model.add_beam(node_id(level, c), node_id(level, c2), batten_material, batten, arms=arms,
                            name=f"B{level}C{c}", tags=("batten", f"level{level}"))
     for name in diagonal_names(n_bays):
@@ -285,9 +305,8 @@ def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage
             continue
         bay = int(name[1:name.index("F")])
         lower, upper = diagonal_ends(name)
-        l_level, l_corner = divmod(lower - 1, 10)
-        u_level, u_corner = divmod(upper - 1, 10)
-        arms = (_diagonal_arm(p, joint_type(l_level, l_corner, n_bays)), _diagonal_arm(p, joint_type(u_level, u_corner, n_bays)))
+        l_level = (lower - 1) // 10
+        arms = tuple(getattr(p, arm) for arm in arm_parameters(name, n_bays))
         material = Material(E=POLYCARBONATE["E"] * factors.get(name, 1.0) * modulus_factor,
                             nu=POLYCARBONATE["nu"], rho=POLYCARBONATE["rho"], name="polycarbonate")
         section = half_diagonal if name in damage.half_area else full_diagonal

@@ -21,6 +21,7 @@ from frfdd.dynamics import FRF, ModalDamping, frf, modes
 from frfdd.measure import identify_antiresonances, identify_modes
 from frfdd.studies.tables import markdown_table, write_table
 from frfdd.structures import fte
+from frfdd.structures.fte_parametric import FteParametricModel
 from frfdd.structures.fte_rig import RigSettings, VirtualRig
 from frfdd.updating import (
     AntiresonanceTarget,
@@ -160,7 +161,7 @@ def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | Non
                             lower=0.05 * getattr(fte.INITIAL, name), upper=3.0 * getattr(fte.INITIAL, name),
                             unit=PARAMETER_UNITS[name])
                   for name in fte.UPDATE_PARAMETERS]
-    analyst = lambda values: fte.build(values).assemble()  # noqa: E731  (the clamped analyst's model)
+    analyst = FteParametricModel()  # the clamped analyst's model, with exact matrix derivatives
     say(f"[update 3/5] antiresonant update: {len(naturals)} naturals + {len(zeros)} antiresonances")
     ar = penalty_update(analyst, parameters, naturals, zeros, tol=settings.tol, max_iter=settings.max_iter,
                         progress=lambda m: say("  AR " + m))

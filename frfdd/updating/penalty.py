@@ -178,7 +178,8 @@ def _evaluate(model, values, parameters, freq_targets, zero_targets, options, pr
     nat_unpaired = sorted(set(range(len(freq_targets))) - {p.target for p in nat_pairs})
     zero_modes = {}
     for key in sorted({t.frf for t in zero_targets}):
-        zero_modes[key] = antiresonance_modes(system, key[0], key[1], 0.0, top * (1.0 + options["pair_tol"]) * 1.5)
+        zero_modes[key] = antiresonance_modes(system, key[0], key[1], 0.0, top * (1.0 + options["pair_tol"]) * 1.5,
+                                              poles=modes.omega2 if modes.n_modes == system.n_dof else None)
     zero_pairs, _ = pair_antiresonance_targets(
         zero_targets, {k: v.zeros.freqs for k, v in zero_modes.items()}, rel_tol=options["pair_tol"],
         rule=options["antiresonance_pairing"])

@@ -1,0 +1,120 @@
+"""The truss as a parametric model with exact matrix derivatives, for updating.
+
+``FteParametricModel(values) → System`` is ``fte.build(values).assemble()``; its
+:meth:`~FteParametricModel.derivatives` gives ``∂K/∂θ`` and ``∂M/∂θ`` without finite differences:
+
+* ``E_L`` — the longerons' stiffness is proportional to their modulus (``G = E / 2(1 + ν)``):
+  ``∂K/∂E_L = K_longerons / E_L``;
+* ``I_batt`` — the battens' bending stiffness (``Iy = Iz = I``) and torsional mass
+  (``Ip = Iy + Iz``) are linear in it;
+* the arm lengths ``d_*`` — each member end whose arm a parameter sets contributes the exact
+  arm derivative of its beam (:meth:`frfdd.fe.Beam.arm_derivatives`).
+
+Only the members a parameter touches are formed again, and the derivatives carry no
+finite-difference noise (a central difference of the whole model, step 1e-4 θ, changed the
+sensitivities by ~3e-8 when θ moved by round-off).
+
+K is linear in ``E_L``, so one derivative spans any change of it exactly:
+
+>>> model = FteParametricModel()
+>>> (d_E,) = model.derivatives({"E_L": 70e9}, ["E_L"])
+>>> K_half, K = model({"E_L": 35e9}).K, model({"E_L": 70e9}).K
+>>> bool(abs(K - K_half - 35e9 * d_E.dK).max() <= 1e-12 * abs(K).max())
+True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from frfdd.fe import Model
+from frfdd.fe.elements import Beam, beam_local_mass, beam_local_stiffness
+from frfdd.sensitivity import MatrixDerivative
+from frfdd.structures import fte
+from frfdd.system import System
+from frfdd.updating.parameters import UpdateError, matrix_derivatives
+
+__all__ = ["FteParametricModel", "ANALYTIC_PARAMETERS"]
+
+#: Parameters with exact derivatives (the rest, ``d_M``, by central differences of the model).
+ANALYTIC_PARAMETERS: tuple[str, ...] = ("E_L", "I_batt", "d_K", "d_B", "d_RB", "d_TP", "d_MP", "d_L")
+
+
+class FteParametricModel:
+    """``{name: value} → System`` of the analyst's truss, with exact ``derivatives``.
+
+    Parameters
+    ----------
+    fixed
+        Values of the parameters not given in a call (default the initial model).
+    damage, base
+        As :func:`frfdd.structures.fte.build` (default: undamaged, clamped).
+    """
+
+    def __init__(self, fixed: fte.Parameters = fte.INITIAL, damage: fte.Damage | None = None,
+                 base: fte.FlexibleBase | None = None):
+        self.fixed = fixed
+        self.damage = damage
+        self.base = base
+
+    def parameters(self, values: Mapping[str, float]) -> fte.Parameters:
+        """The full :class:`~frfdd.structures.fte.Parameters` for ``values``."""
+        return self.fixed.with_values(**dict(values))
+
+    def model(self, values: Mapping[str, float]) -> Model:
+        """The finite-element model at ``values``."""
+        return fte.build(self.parameters(values), self.damage, base=self.base)
+
+    def __call__(self, values: Mapping[str, float]) -> System:
+        return self.model(values).assemble()
+
+    def derivatives(self, values: Mapping[str, float], names: Sequence[str]) -> list[MatrixDerivative]:
+        """``∂K/∂θ``, ``∂M/∂θ`` at ``values`` for each name (exact for :data:`ANALYTIC_PARAMETERS`)."""
+        unknown = [n for n in names if n not in fte.Parameters.__dataclass_fields__]
+        if unknown:
+            raise UpdateError(f"FteParametricModel: {unknown} are not truss parameters "
+                              f"({', '.join(fte.Parameters.__dataclass_fields__)})")
+        params = self.parameters(values)
+        model = fte.build(params, self.damage, base=self.base)
+        coords = model.coordinates
+        parts: dict[str, list[tuple[int, np.ndarray, np.ndarray]]] = {n: [] for n in names}
+        for eid, element in model.elements.items():
+            if not isinstance(element, Beam):
+                continue
+            member = element.name
+            if "longeron" in element.tags and "E_L" in parts:
+                k, _ = element.matrices(coords)
+                parts["E_L"].append((eid, k / params.E_L, np.zeros_like(k)))
+            if "batten" in element.tags and "I_batt" in parts:
+                parts["I_batt"].append((eid, *self._batten_inertia_part(element, coords)))
+            arm_names = fte.arm_parameters(member)
+            if any(a in parts for a in arm_names):
+                by_end = element.arm_derivatives(coords)
+                for arm, (dk, dm) in zip(arm_names, by_end):
+                    if arm in parts:
+                        parts[arm].append((eid, dk, dm))
+        out = []
+        numeric = [n for n in names if n not in ANALYTIC_PARAMETERS]
+        numeric_parts = {}
+        if numeric:  # central differences of the whole model (a plain callable: no recursion)
+            at = {**dict(values), **{n: getattr(params, n) for n in numeric}}
+            numeric_parts = dict(zip(numeric, matrix_derivatives(self.__call__, at, numeric)))
+        for name in names:
+            if name in numeric_parts:
+                out.append(numeric_parts[name])
+                continue
+            dK, dM = model.assemble_parts(parts[name])
+            out.append(MatrixDerivative(dK, dM, name))
+        return out
+
+    @staticmethod
+    def _batten_inertia_part(element: Beam, coords) -> tuple[np.ndarray, np.ndarray]:
+        """``∂(k, m)/∂I`` of a batten with ``Iy = Iz = I`` and ``Ip = Iy + Iz``."""
+        _, _, flexible = element.geometry(coords)
+        mat = element.material
+        dk = beam_local_stiffness(mat.E, mat.G, 0.0, 1.0, 1.0, 0.0, flexible)
+        dm = beam_local_mass(mat.rho, 0.0, 2.0, flexible, element.lumped)
+        t = element.transformation(coords)
+        return t.T @ dk @ t, t.T @ dm @ t
