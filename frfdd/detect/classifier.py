@@ -75,15 +75,19 @@ class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
         covariance = within.T @ within / dof
         scale = np.trace(covariance) / k if np.trace(covariance) > 0 else 1.0
         covariance = (1.0 - self.shrinkage) * covariance + self.shrinkage * scale * np.eye(k)
-        self.precision_ = np.linalg.pinv(covariance)
+        precision = np.linalg.pinv(covariance)
+        self.precision_ = 0.5 * (precision + precision.T)  # symmetric, as the expanded distance assumes
         return self
 
     def _distances(self, X) -> np.ndarray:
         check_is_fitted(self, "centroids_")
         X = validate_data(self, X, reset=False)
         Z = (X - self.mean_) @ self.components_.T
-        diff = Z[:, None, :] - self.centroids_[None, :, :]
-        return np.einsum("nck,kl,ncl->nc", diff, self.precision_, diff)
+        # (z − μ)ᵀ P (z − μ) expanded: two matrix products instead of a three-operand einsum
+        zp = Z @ self.precision_
+        centroid_terms = np.einsum("ck,ck->c", self.centroids_ @ self.precision_, self.centroids_)
+        d = np.einsum("nk,nk->n", zp, Z)[:, None] - 2.0 * zp @ self.centroids_.T + centroid_terms[None, :]
+        return np.maximum(d, 0.0)
 
     def decision_function(self, X):
         """``−d²/2`` per class (binary problems: the second class's minus the first's)."""

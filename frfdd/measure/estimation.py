@@ -85,8 +85,10 @@ def h1_estimate_sampled(H: np.ndarray, n_avg: int, noise_std: np.ndarray, rng: n
     * the noise's component in the span of the forces, ``a_c ~ CN(0, σ_c² I)``, gives
       ``S_nF = A Lᴴ``; the rest of ``|n_c|²`` is ``σ_c² Gamma(n_avg − n_in)``.
 
-    Then ``H1 = H + S_nF S_FF⁻¹`` and the coherence follows from ``S_yy``.  About ten times
-    fewer random draws than simulating the blocks.
+    Then ``H1 = H + S_nF S_FF⁻¹ = H + A L⁻¹``, and with ``B = H L + A`` the output's spectrum is
+    ``S_yy = ‖B‖² + σ_c² Gamma(n_avg − n_in)`` and the explained part ``H1 S_FF H1ᴴ = ‖B‖²``, so
+    the coherence is ``‖B‖² / S_yy`` — no solve and no product of spectral matrices.  About ten
+    times fewer random draws than simulating the blocks.
     """
     n_freq, n_out, n_in = H.shape
     if n_avg < n_in:
@@ -97,15 +99,15 @@ def h1_estimate_sampled(H: np.ndarray, n_avg: int, noise_std: np.ndarray, rng: n
         L[:, j, j] = np.sqrt(rng.gamma(n_avg - j, 1.0, n_freq))
         for k in range(j):
             L[:, j, k] = complex_normal(rng, n_freq)
-    s_ff = L @ L.conj().transpose(0, 2, 1)
     A = complex_normal(rng, (n_freq, n_out, n_in)) * sigma[None, :, None]
-    s_nf = A @ L.conj().transpose(0, 2, 1)
     rest = sigma[None, :] ** 2 * rng.gamma(n_avg - n_in, 1.0, (n_freq, n_out))
-    s_nn = np.sum(np.abs(A) ** 2, axis=2) + rest
-    H1 = H + np.linalg.solve(s_ff.transpose(0, 2, 1), s_nf.transpose(0, 2, 1)).transpose(0, 2, 1)
-    hs = H @ s_ff
-    s_yy = (np.einsum("foi,foi->fo", hs, H.conj()).real + 2.0 * np.einsum("foi,foi->fo", H, s_nf.conj()).real
-            + s_nn)
-    explained = np.einsum("foi,foi->fo", H1 @ s_ff, H1.conj()).real
-    coherence = np.where(s_yy > 0, explained / s_yy, 0.0)
+    B = H @ L + A
+    explained = np.einsum("foi,foi->fo", B, B.conj()).real
+    s_yy = explained + rest
+    coherence = np.where(s_yy > 0, explained / np.where(s_yy > 0, s_yy, 1.0), 0.0)
+    # H1 = B L⁻¹: back substitution X L = B over the (few) inputs, L lower triangular
+    H1 = np.empty_like(B)
+    for j in range(n_in - 1, -1, -1):
+        column = B[:, :, j] - np.einsum("fok,fk->fo", H1[:, :, j + 1:], L[:, j + 1:, j])
+        H1[:, :, j] = column / L[:, None, j, j]
     return H1, coherence

@@ -236,7 +236,8 @@ class VirtualRig:
             wr = np.sqrt(np.maximum(omega2, 0.0))
             phi_out, phi_in = reduced["phi_out"] @ rotation, reduced["phi_in"] @ rotation
             denom = omega2[None, :] - omega[:, None] ** 2 + 2j * zeta * wr * omega[:, None]
-            receptance = (phi_out[None, :, :] * (1.0 / denom)[:, None, :]) @ phi_in.T
+            pairs = (phi_out[:, None, :] * phi_in[None, :, :]).reshape(-1, omega2.size)  # φ_o φ_i per mode
+            receptance = ((1.0 / denom) @ pairs.T).reshape(omega.size, phi_out.shape[0], phi_in.shape[0])
             # the higher modes: 1/(ω_t² − ω²) ≈ 1/ω_t² + ω²/ω_t⁴, their stiffness scaled by 1 + δ
             receptance += (reduced["residual"][None] / (1.0 + delta)
                            + (omega**2)[:, None, None] * reduced["residual2"][None] / (1.0 + delta) ** 2)
