@@ -11,6 +11,10 @@ Sections (ratios measured in one run; medians of repeated runs where cheap):
 5. Scale: the N-bay truss (N = 8, 32, 128) with every double-damage case within a bay:
    cases/s and peak memory against N.
 
+Every section runs with one BLAS thread (threadpoolctl) and is also reported in *eigh-times*:
+multiples of one dense ``scipy.linalg.eigh(K, M)`` of the 192-DOF truss, measured in the same run
+(the yardstick; the median of 21, before and after the sections).
+
 Writes ``bench.json``, ``bench.md`` and ``bench_scale.png`` into ``--out``.
 """
 
@@ -41,6 +45,15 @@ def median_time(function, repeats: int = 5) -> float:
         function()
         times.append(time.perf_counter() - t0)
     return float(np.median(times))
+
+
+def yardstick() -> float:
+    """Seconds of one dense generalized ``eigh`` of the truss (192 DOFs): the unit of every ratio."""
+    import scipy.linalg
+
+    system = fte.build().assemble()
+    K, M = system.K.toarray(), system.M.toarray()
+    return median_time(lambda: scipy.linalg.eigh(K, M), 21)
 
 
 def bench_frf(repeats: int) -> dict:
@@ -130,10 +143,19 @@ def bench_update() -> dict:
     _, naturals, zeros, _ = identified_targets(measured, natural_std=0.005, antiresonance_std=0.01, fmin=2, fmax=56)
     params = [Parameter(n, getattr(fte.INITIAL, n), fte.PARAMETER_STD[n], lower=0.05 * getattr(fte.INITIAL, n),
                         upper=3 * getattr(fte.INITIAL, n)) for n in fte.UPDATE_PARAMETERS]
+    from frfdd.structures.fte_parametric import FteParametricModel
+
     t0 = time.perf_counter()
-    result = penalty_update(lambda v: fte.build(v).assemble(), params, naturals, zeros, tol=1e-3)
-    return {"seconds": time.perf_counter() - t0, "iterations": result.iterations, "converged": result.converged,
-            "targets": len(naturals) + len(zeros), "paired": len(result.pairs)}
+    result = penalty_update(FteParametricModel(), params, naturals, zeros, tol=1e-3)
+    seconds = time.perf_counter() - t0
+    t0 = time.perf_counter()  # the reference path: central differences of the whole model
+    reference = penalty_update(lambda v: fte.build(v).assemble(), params, naturals, zeros, tol=1e-3)
+    seconds_fd = time.perf_counter() - t0
+    difference = max(abs(result.values[k] / reference.values[k] - 1) for k in result.values)
+    return {"seconds": seconds, "iterations": result.iterations, "converged": result.converged,
+            "targets": len(naturals) + len(zeros), "paired": len(result.pairs),
+            "seconds_finite_differences": seconds_fd, "iterations_finite_differences": reference.iterations,
+            "max_rel_difference_vs_finite_differences": difference}
 
 
 def bench_matching(n_tests: int) -> dict:
@@ -176,13 +198,20 @@ def bench_scale(bays: tuple[int, ...], lines: np.ndarray) -> dict:
 
 def write_outputs(results: dict, out: Path) -> None:
     (out / "bench.json").write_text(json.dumps(results, indent=2))
-    lines = ["# frfdd benchmarks", "", "## FRF synthesis (truss, 192 DOFs, 400 lines, 8 × 2)", "",
-             "| path | seconds (median) | ratio to frfdd modal |", "|---|---|---|"]
+    eigh = results.get("eigh_s")
+
+    def times(seconds: float) -> str:
+        return f"{seconds / eigh:.1f}" if eigh else "–"
+
+    lines = ["# frfdd benchmarks", "", "One BLAS thread. Yardstick: one dense `eigh(K, M)` of the 192-DOF truss = "
+             + (f"{eigh * 1e3:.2f} ms (\"eigh-times\" below)." if eigh else "not measured."), "",
+             "## FRF synthesis (truss, 192 DOFs, 400 lines, 8 × 2)", "",
+             "| path | seconds (median) | ratio to frfdd modal | eigh-times |", "|---|---|---|---|"]
     frf = results["frf"]["seconds"]
     base = frf["frfdd modal (modes given)"]
     for name, value in frf.items():
         if value is not None:
-            lines.append(f"| {name} | {value:.4f} | {value / base:.1f} |")
+            lines.append(f"| {name} | {value:.4f} | {value / base:.1f} | {times(value)} |")
     lines += ["", "Accuracy against frfdd's direct solve (max relative difference): " + ", ".join(
         f"{k} {v:.1e}" for k, v in results["frf"].get("max_rel_difference_vs_frfdd_direct", {}).items()), ""]
     cat = results["catalogue"]
@@ -190,11 +219,18 @@ def write_outputs(results: dict, out: Path) -> None:
               f"| re-solve | {cat['resolve_cases_per_s']:.2f} | 1 |",
               f"| Woodbury | {cat['woodbury_cases_per_s']:.1f} | {cat['speedup']:.0f} |", ""]
     for n_jobs, b in cat["builds"].items():
-        lines.append(f"- full build on {n_jobs} worker(s): {b['seconds']:.2f} s, {b['cases_per_s']:.1f} cases/s, "
-                     f"{b['file_mb']:.1f} MB")
+        lines.append(f"- full build on {n_jobs} worker(s): {b['seconds']:.2f} s ({times(b['seconds'])} eigh-times), "
+                     f"{b['cases_per_s']:.1f} cases/s, {b['file_mb']:.1f} MB")
     up = results["update"]
-    lines += ["", "## Updating", "", f"Truss antiresonant update: {up['seconds']:.1f} s, {up['iterations']} iterations, "
-              f"{up['paired']}/{up['targets']} targets paired (paper: 5 iterations, 19.5 min on a 166-MHz PC).", "",
+    lines += ["", "## Updating", "", f"Truss antiresonant update: {up['seconds']:.2f} s ({times(up['seconds'])} "
+              f"eigh-times), {up['iterations']} iterations, {up['paired']}/{up['targets']} targets paired "
+              "(paper: 5 iterations, 19.5 min on a 166-MHz PC)."]
+    if "seconds_finite_differences" in up:
+        lines.append(f"With central differences of the whole model instead of exact derivatives: "
+                     f"{up['seconds_finite_differences']:.2f} s ({times(up['seconds_finite_differences'])} eigh-times), "
+                     f"{up['iterations_finite_differences']} iterations, values within "
+                     f"{up['max_rel_difference_vs_finite_differences']:.1e}.")
+    lines += ["",
               "## Matching (test sets per second, 113 cases)", "", "| FRFs | curve fit | classifier |", "|---|---|---|"]
     for name, m in results["matching"].items():
         lines.append(f"| {name} | {m['curve_fit_sets_per_s']:.0f} | {m['classifier_sets_per_s']:.0f} |")
@@ -230,7 +266,19 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     repeats = 3 if args.quick else 7
+    with threadpool_limits(limits=1):
+        results = run(args, repeats)
+    results["total_seconds"] = time.perf_counter() - started
+    write_outputs(results, out)
+    print((out / "bench.md").read_text())
+    print(f"total {results['total_seconds']:.0f} s")
+
+
+def run(args: argparse.Namespace, repeats: int) -> dict:
+    """Every section, between two measurements of the yardstick."""
     results = {}
+    print("[0/5] yardstick: dense eigh of the truss", flush=True)
+    first = yardstick()
     print("[1/5] FRF synthesis", flush=True)
     results["frf"] = bench_frf(repeats)
     print("[2/5] catalogue", flush=True)
@@ -242,10 +290,10 @@ def main() -> None:
     print("[5/5] scale", flush=True)
     bays = (8, 16) if args.quick else (8, 32, 128)
     results["scale"] = bench_scale(bays, fte.frequency_lines(400))
-    results["total_seconds"] = time.perf_counter() - started
-    write_outputs(results, out)
-    print((out / "bench.md").read_text())
-    print(f"total {results['total_seconds']:.0f} s")
+    last = yardstick()
+    results["eigh_s"] = 0.5 * (first + last)
+    results["eigh_s_before_after"] = [first, last]
+    return results
 
 
 if __name__ == "__main__":

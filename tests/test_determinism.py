@@ -216,8 +216,10 @@ def test_truss_antiresonant_update_is_the_same_on_one_and_two_threads(truss_upda
 
 # ------------------------------------------------------------------ the bridge
 def test_bridge_crack_zone_stages_are_the_same_on_one_and_two_threads():
-    """The simulated two-stage bridge update: the same trust-region decisions and values to 1e-7
-    (measured: 4.6e-9 absolute in the multipliers, 1e-9 relative in the damage peaks)."""
+    """The simulated two-stage bridge update: the same trust-region decisions and values to 2e-8
+    (measured: 4.6e-9 absolute in the multipliers, 1e-9 relative in the damage peaks).  The floor
+    is the eigenvectors' round-off after refinement (~1e-10 for the modes at 13.5 Hz), which the
+    Gauss–Newton steps carry into the multipliers."""
     from frfdd.studies.z24 import BridgeSetup, run_simulated_study
 
     bridge = BridgeSetup()
@@ -231,11 +233,11 @@ def test_bridge_crack_zone_stages_are_the_same_on_one_and_two_threads():
         assert ra.iterations == rb.iterations and ra.message == rb.message
         assert [h["accepted"] for h in ra.history] == [h["accepted"] for h in rb.history]
         assert [h["held"] for h in ra.history] == [h["held"] for h in rb.history]
-        np.testing.assert_allclose(ra.p, rb.p, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(ra.p, rb.p, rtol=0, atol=2e-8)  # measured 4.6e-9
         pa, pb = getattr(a, stage).comparison, getattr(b, stage).comparison
         assert [round(r["after_hz"], 6) for r in pa] == [round(r["after_hz"], 6) for r in pb]
     for key, value in a.peaks.items():
-        assert value == pytest.approx(b.peaks[key], rel=1e-7)
+        assert value == pytest.approx(b.peaks[key], rel=2e-8)
 
 
 # ------------------------------------------------------------------ argmin choices
@@ -270,3 +272,25 @@ def test_catalogue_content_does_not_depend_on_batch_size_or_threads(tmp_path):
     with threadpool_limits(1):
         build_catalogue(small_fte_spec(10, 40), tmp_path / "seven.h5", batch_size=7, progress=None)
     same_content(tmp_path / "three.h5", tmp_path / "seven.h5")
+
+
+# ------------------------------------------------------------------ the detection study
+def test_detection_study_is_the_same_on_one_and_two_workers(tmp_path):
+    """Table 3 of a small detection study (2 sets per configuration) with the test sets in-process
+    and on two loky workers with another chunking: every detector's predictions agree."""
+    from dataclasses import replace
+
+    from frfdd.structures import fte
+    from frfdd.structures.fte_rig import RigSettings, VirtualRig
+    from frfdd.studies.fte_detect import DetectionSettings, run_detection_study
+
+    rig_settings = RigSettings()
+    baseline_set = VirtualRig(rig_settings).measure(fte.UNDAMAGED, 1, seed=1)[0]
+    settings = DetectionSettings(sets_per_configuration=2, training_per_case=4, n_jobs=1)
+    one = run_detection_study(tmp_path / "one", rig_settings, fte.INITIAL, fd.ModalDamping(0.01), baseline_set,
+                              settings)
+    two = run_detection_study(tmp_path / "two", rig_settings, fte.INITIAL, fd.ModalDamping(0.01), baseline_set,
+                              replace(settings, n_jobs=2, configurations_per_task=5))
+    assert one["accuracy"] == two["accuracy"]
+    assert one["configurations_correct"] == two["configurations_correct"]
+    assert (tmp_path / "one" / "confusions.csv").read_text() == (tmp_path / "two" / "confusions.csv").read_text()

@@ -26,6 +26,8 @@ from frfdd.system import System
 __all__ = ["Baseline", "CaseResult", "MECHANISM_RTOL"]
 
 TWO_PI = 2.0 * np.pi
+#: The sensors' columns of every row are synthesised in one product when they take at most this.
+SENSOR_CACHE_BYTES = 64 * 2**20
 #: A variant is a mechanism when the static map I + F_UU ΔK loses rank to this relative level.
 MECHANISM_RTOL = 1e-9
 
@@ -96,13 +98,15 @@ class Baseline:
         # Receptance among all rows that matter: (n_freq, n_rows, n_rows), when it fits.
         self.H = self._synthesise(np.arange(self.rows.size), np.arange(self.rows.size)) if store == "full" else None
         self._flex = None
-        self._at_sensors: np.ndarray | None = None
+        self._at_sensors: dict[int, np.ndarray] = {}  # local row → H[O ∪ I, row] (n_freq, n_out + n_in)
         self.n_rigid = self.modes.n_rigid
 
     def _synthesise(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        # Σ_m φ_am φ_bm / d_m(ω): the products φ_am φ_bm (real, a·b × m) times 1/d (lines × m)
+        """``Σ_m φ_am φ_bm / d_m(ω)``, ``(n_freq, len(a), len(b))``: the real products ``φ_am φ_bm``
+        against the real and imaginary parts of ``1/d`` in one real matrix product."""
         pairs = (self._phi[a][:, None, :] * self._phi[b][None, :, :]).reshape(-1, self._phi.shape[1])
-        return (self._inverse @ pairs.T).reshape(self.freqs.size, a.size, b.size)
+        both = self._inverse_parts @ pairs.T
+        return (both[:self.freqs.size] + 1j * both[self.freqs.size:]).reshape(self.freqs.size, a.size, b.size)
 
     def _synthesise_symmetric(self, a: np.ndarray) -> np.ndarray:
         """``_synthesise(a, a)`` from its upper triangle (the receptance is symmetric)."""
@@ -116,18 +120,23 @@ class Baseline:
         out[:, j, i] = upper
         return out
 
-    def _measured_rows(self) -> np.ndarray:
-        """``H[O ∪ I, all rows]`` ``(n_freq, n_out + n_in, n_rows)``, synthesised once and kept."""
-        if self._at_sensors is None:
-            sensors = np.concatenate([self._out, self._in])
-            self._at_sensors = self._block(sensors, np.arange(self.rows.size))
-        return self._at_sensors
+    def _sensor_columns(self, u: np.ndarray) -> np.ndarray:
+        """``H[O ∪ I, u]`` ``(n_freq, n_out + n_in, len(u))``; each row's column is synthesised once.
 
-    def _block(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Baseline receptance ``(n_freq, len(a), len(b))`` between local rows ``a`` and ``b``."""
-        if self.H is not None:
-            return self.H[:, a][:, :, b]
-        return self._synthesise(a, b)
+        Cases share their rows (the ends of neighbouring members), so a row's column against the
+        sensors is kept after its first case: the per-case synthesis is ``H[U, U]`` alone.
+        """
+        missing = [r for r in dict.fromkeys(u.tolist()) if r not in self._at_sensors]
+        n_sensors = self._out.size + self._in.size
+        if missing and 16 * self.freqs.size * n_sensors * self.rows.size <= SENSOR_CACHE_BYTES:
+            missing = [r for r in range(self.rows.size) if r not in self._at_sensors]  # all at once: one product
+        if missing:
+            sensors = np.concatenate([self._out, self._in])
+            columns = np.array(missing)
+            block = self.H[:, sensors][:, :, columns] if self.H is not None else self._synthesise(sensors, columns)
+            for k, r in enumerate(missing):
+                self._at_sensors[r] = block[:, :, k]
+        return np.stack([self._at_sensors[r] for r in u.tolist()], axis=-1)
 
     @property
     def nbytes(self) -> int:
@@ -135,7 +144,7 @@ class Baseline:
 
     def baseline_frf(self) -> np.ndarray:
         """Baseline FRFs ``(n_freq, n_out, n_in)`` in the catalogue's quantity."""
-        return self._block(self._out, self._in) * self.factor[:, None, None]
+        return self._sensor_columns(self._in)[:, :self._out.size] * self.factor[:, None, None]
 
     def _local(self, dofs: np.ndarray) -> np.ndarray:
         try:
@@ -163,16 +172,16 @@ class Baseline:
 
     def woodbury(self, delta: CaseDelta) -> np.ndarray:
         """FRFs of a variant, ``(n_freq, n_out, n_in)``, by the Woodbury identity."""
-        # the sensors' rows against every row are kept; only H[U, U] is the case's own synthesis
-        sensors = self._measured_rows()
+        # the sensors' columns are kept per row; only H[U, U] is the case's own synthesis
         no = self._out.size
-        base = sensors[:, :no][:, :, self._in]
+        base = self._sensor_columns(self._in)[:, :no]
         if delta.dofs.size == 0:
             return base * self.factor[:, None, None]
         u = self._local(delta.dofs)
         omega2 = (TWO_PI * self.freqs) ** 2
-        h_ou = sensors[:, :no][:, :, u]
-        h_ui = sensors[:, no:][:, :, u].transpose(0, 2, 1)  # H[U, I] = H[I, U]ᵀ (symmetric receptance)
+        sensors = self._sensor_columns(u)
+        h_ou = sensors[:, :no]
+        h_ui = sensors[:, no:].transpose(0, 2, 1)  # H[U, I] = H[I, U]ᵀ (symmetric receptance)
         h_uu = self.H[:, u][:, :, u] if self.H is not None else self._synthesise_symmetric(u)
         # D(ω) = ΔK − ω² ΔM: products with D as two products with the fixed real ΔK and ΔM
         capacitance = np.eye(u.size)[None] + h_uu @ delta.dK - omega2[:, None, None] * (h_uu @ delta.dM)

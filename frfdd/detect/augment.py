@@ -51,14 +51,16 @@ def augment_log_magnitudes(data: np.ndarray, freqs: np.ndarray, n_per_case: int,
     rms = np.sqrt(np.mean(np.sum(magnitude[undamaged_index] ** 2, axis=2), axis=0))  # (n_out,)
     out = np.empty((n_case, n_per_case, n_freq, n_out, n_in))
     flat = logs.reshape(n_case, n_freq, -1)
+    cases = np.arange(n_case)[:, None]
+    line_index = np.arange(n_freq, dtype=float)
     for k in range(n_per_case):
         delta = modulus_std * rng.standard_normal(n_case)
-        for c in range(n_case):
-            # one stretch for all FRFs of the set: linear interpolation weights shared by the columns
-            position = np.interp(freqs / np.sqrt(1.0 + delta[c]), freqs, np.arange(n_freq, dtype=float))
-            left = np.minimum(position.astype(int), n_freq - 2)
-            weight = (position - left)[:, None]
-            out[c, k] = ((1.0 - weight) * flat[c, left] + weight * flat[c, left + 1]).reshape(n_freq, n_out, n_in)
+        # one stretch per case for all its FRFs: linear interpolation weights shared by the columns
+        position = np.interp(freqs[None, :] / np.sqrt(1.0 + delta[:, None]), freqs, line_index)
+        left = np.minimum(position.astype(int), n_freq - 2)
+        weight = (position - left)[:, :, None]
+        stretched = (1.0 - weight) * flat[cases, left] + weight * flat[cases, left + 1]
+        out[:, k] = stretched.reshape(n_case, n_freq, n_out, n_in)
         sigma = noise * rms[None, None, :, None] / (np.sqrt(n_avg) * 10.0 ** out[:, k])
         out[:, k] += np.log10(np.abs(1.0 + sigma * (rng.standard_normal(sigma.shape)
                                                      + 1j * rng.standard_normal(sigma.shape)) / np.sqrt(2.0)))
