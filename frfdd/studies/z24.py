@@ -23,19 +23,19 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse as sp
 
 from frfdd.dynamics.mac import mac
 from frfdd.dynamics.modes import modes as compute_modes
 from frfdd.errors import ModelError
-from frfdd.fe.model import ElementMatrices, stiffness_sum
+from frfdd.fe.model import ElementMatrices
 from frfdd.structures import z24
-from frfdd.studies.tables import markdown_table, write_table
+from frfdd.structures.z24_states import BridgeSetup, BridgeState, bridge_state
+from frfdd.studies.tables import write_table
 from frfdd.system import System
 from frfdd.ties import best_assignment
 from frfdd.updating import (
@@ -43,6 +43,7 @@ from frfdd.updating import (
     MeasuredMode,
     ModalFitProblem,
     TrustRegionResult,
+    UniformFunction,
     correction_model,
     trust_region_gauss_newton,
 )
@@ -148,88 +149,6 @@ def crack_pattern(x: Sequence[float], settings: Z24StudySettings | None = None) 
     return s.bending_loss * taper, s.torsion_loss * taper
 
 
-@dataclass(frozen=True, eq=False)
-class BridgeState:
-    """A girder state: the assembled system and its girder correction factors and soil values.
-
-    ``a_E``, ``a_G`` are relative to the initial model (``X = X₀ (1 − a)``), per girder element;
-    ``soil`` holds ``K_vp`` and ``K_ha`` in N/m³.
-    """
-
-    system: System
-    a_E: np.ndarray
-    a_G: np.ndarray
-    soil: dict
-
-
-class BridgeSetup:
-    """The initial bridge model's pieces a study re-uses.
-
-    Attributes
-    ----------
-    params, model, system
-        The bridge's parameters, model and assembled initial system.
-    parts
-        ``"E"`` / ``"G"`` → per girder element, the stiffness part proportional to that modulus.
-    soil
-        ``"K_vp"`` / ``"K_ha"`` → stiffness of the spring group the soil parameter scales.
-    C, labels
-        The measurement grid's observation matrix and labels (148 quantities).
-    centres
-        Girder element centres, m.
-    """
-
-    def __init__(self, params: z24.BridgeParameters | None = None):
-        self.params = params or z24.BridgeParameters()
-        self.model = z24.build(self.params)
-        self.system = self.model.assemble()
-        self.parts = z24.girder_stiffness_parts(self.params)
-        self.soil = {name: z24.soil_stiffness(self.model, self.system, tag) for name, tag in z24.SOIL_PARAMETERS.items()}
-        self.C, self.labels = z24.measurement_grid(self.system)
-        self.centres = z24.girder_element_centres()
-
-    @property
-    def initial_soil(self) -> dict[str, float]:
-        """The initial model's values of the updated soil parameters, N/m³."""
-        return {key: getattr(self.params, key) for key in z24.SOIL_PARAMETERS}
-
-    def initial_state(self) -> BridgeState:
-        """The initial model as a state (no corrections, initial soil)."""
-        n = self.centres.size
-        return self.state(np.zeros(n), np.zeros(n), self.initial_soil, name="initial")
-
-    def state(self, a_E: np.ndarray, a_G: np.ndarray, soil: Mapping[str, float], name: str = "") -> BridgeState:
-        """The state with girder corrections ``a_E``, ``a_G`` (relative to the initial model) and soil values (N/m³)."""
-        initial = self.initial_soil
-        n = self.centres.size
-        for label, values in (("a_E", a_E), ("a_G", a_G)):
-            if np.shape(values) != (n,):
-                raise ModelError(f"{label} needs one correction factor per girder element ({n}), got shape "
-                                 f"{np.shape(values)}")
-            if not np.all(np.isfinite(values)) or np.any(np.asarray(values) >= 1.0):
-                raise ModelError(f"{label}: correction factors must be finite and below 1 (X = X₀ (1 − a) > 0)")
-        if set(soil) != set(initial):
-            raise ModelError(f"soil values needed for exactly {sorted(initial)} (N/m³), got {sorted(soil)}")
-        n_dof = self.system.n_dof
-        K = self.system.K - stiffness_sum(self.parts["E"], a_E, n_dof) - stiffness_sum(self.parts["G"], a_G, n_dof)
-        for key, value in soil.items():
-            K = K + (value / initial[key] - 1.0) * self.soil[key]
-        system = System(M=self.system.M, K=sp.csr_matrix(K), dofs=self.system.dofs, name=name)
-        return BridgeState(system, np.asarray(a_E, dtype=float), np.asarray(a_G, dtype=float), dict(soil))
-
-    def functions(self, n_damage_elements: int) -> DamageFunctions:
-        """Hat functions on ``n_damage_elements`` equal damage elements, outer nodes held at zero."""
-        return DamageFunctions(self.centres, np.linspace(0.0, sum(z24.SPANS), n_damage_elements + 1), held_zero=(0, -1))
-
-
-def bridge_state(a_E: Sequence[float], a_G: Sequence[float], soil: Mapping[str, float] | None = None,
-                 params: z24.BridgeParameters | None = None) -> BridgeState:
-    """The bridge with girder correction factors ``a_E``, ``a_G`` (82 each) and soil values (N/m³)."""
-    bridge = BridgeSetup(params)
-    soil = soil or bridge.initial_soil
-    return bridge.state(np.asarray(a_E, dtype=float), np.asarray(a_G, dtype=float), soil)
-
-
 def simulated_modes(system: System, C, count_or_index, *, freq_noise: float, shape_noise: float,
                     rng: np.random.Generator) -> list[MeasuredMode]:
     """Noisy "measured" modes of ``system`` on the grid ``C``: modes by index (or the first n)."""
@@ -317,32 +236,6 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
         return 0.5 * float(r @ r)
 
     return StageResult(name, result, names, state, comparison, functions, cost_function)
-
-
-@dataclass(frozen=True)
-class UniformFunction:
-    """One constant correction over all girder elements (``a_e = p``), with the interface of
-    :class:`~frfdd.updating.DamageFunctions` that the study uses."""
-
-    n_elements: int
-
-    @property
-    def n_functions(self) -> int:
-        """Always 1."""
-        return 1
-
-    @property
-    def matrix(self) -> np.ndarray:
-        """``N`` = a column of ones."""
-        return np.ones((self.n_elements, 1))
-
-    def corrections(self, p: Sequence[float]) -> np.ndarray:
-        """Element correction factors (all ``p[0]``)."""
-        return np.full(self.n_elements, float(np.asarray(p, dtype=float).reshape(-1)[0]))
-
-    def field(self, p: Sequence[float], x: Sequence[float]) -> np.ndarray:
-        """The constant correction at coordinates ``x``."""
-        return np.full(np.shape(x), float(np.asarray(p, dtype=float).reshape(-1)[0]))
 
 
 def _damage_peak(functions, p: np.ndarray, grid: np.ndarray) -> dict:
@@ -480,79 +373,14 @@ def run_paper_update(settings: Z24StudySettings | None = None, *, bridge: Bridge
     return PaperUpdate(reference, damaged, mirror, damaged.cost_function(mirrored))
 
 
-def _stage_rows(stage: StageResult) -> list[dict]:
-    return [{"stage": stage.name, **row} for row in stage.comparison]
-
-
-def _parameter_rows(stage: StageResult, start: BridgeState) -> list[dict]:
-    rows = []
-    for k, name in enumerate(stage.names):
-        row = {"stage": stage.name, "parameter": name, "value": float(stage.result.p[k])}
-        if name in start.soil:
-            row["meaning"] = f"{name} = {start.soil[name] * (1 + stage.result.p[k]):.4g} N/m³"
-        else:
-            row["meaning"] = "correction-factor multiplier (X = X_start (1 − N p))"
-        rows.append(row)
-    return rows
-
-
-def _plot_distributions(study: SimulatedStudy, path: Path) -> Path:
-    """Paper Fig 6: bending and torsional stiffness along the girder, and the damage factors."""
-    from frfdd.plot.bridge import plot_girder_fields
-
-    x = z24.girder_element_centres()
-    steps = {"drawstyle": "steps-mid"}
-    ratios, losses = [], []
-    n = study.stage2.functions.n_functions
-    for k, (prop, label) in enumerate((("E", "bending stiffness EI / EI₀"), ("G", "torsional stiffness GJ / GJ₀"))):
-        reference, damaged = (1 - getattr(state, f"a_{prop}") for state in (study.reference_truth, study.damaged_truth))
-        ratios.append((label, {
-            "initial": (x, np.ones_like(x), {"color": "0.5", "ls": "-.", **steps}),
-            "as-built truth": (x, reference, {"color": "C0", "lw": 1, "alpha": 0.6}),
-            "damaged truth": (x, damaged, {"color": "C3", "lw": 1, "alpha": 0.6}),
-            "updated, reference": (x, 1 - getattr(study.stage1.state, f"a_{prop}"), {"color": "C0", "ls": "--", **steps}),
-            "updated, damaged": (x, 1 - getattr(study.stage2.state, f"a_{prop}"), {"color": "C3", **steps}),
-        }))
-        p = study.stage2.result.p[k * n:(k + 1) * n]
-        nodes = study.stage2.functions.nodes
-        losses.append((f"a_{prop},dam", {
-            "identified a (damage functions)": (FIELD_GRID, study.stage2.functions.field(p, FIELD_GRID), {"color": "C3"}),
-            "damage-mesh nodes": (nodes, study.stage2.functions.field(p, nodes), {"color": "C3", "ls": "", "marker": "o", "ms": 4}),
-            "true loss": (x, 1 - damaged / reference, {"color": "k", "ls": ":"}),
-            "_zero": (FIELD_GRID, np.zeros_like(FIELD_GRID), {"color": "0.7", "lw": 0.8}),
-        }))
-    return plot_girder_fields(ratios + losses, path, columns=2, marks=z24.PIER_X,
-                              title="Z24-type bridge, simulated: identified vs true stiffness (cf. paper Fig 6)")
-
-
-def _plot_modal_bars(stages: Sequence[StageResult], path: Path, title: str) -> Path:
-    """Paper Figs 8–9: frequency errors and MACs before and after updating, per stage."""
-    from frfdd.plot.bridge import plot_modal_comparison
-
-    return plot_modal_comparison({stage.name: stage.comparison for stage in stages}, path, title)
-
-
-def _plot_paper_fields(paper: PaperUpdate, path: Path) -> Path:
-    """The damage fields of the frequency-only fits: the 14-function fit and the two single hats."""
-    from frfdd.plot.bridge import plot_girder_fields
-
-    stage = paper.damaged
-    n = stage.functions.n_functions
-    curves = {"a_E (7 functions, zero prior)": (FIELD_GRID, stage.functions.field(stage.result.p[:n], FIELD_GRID)),
-              "a_G (7 functions, zero prior)": (FIELD_GRID, stage.functions.field(stage.result.p[n:2 * n], FIELD_GRID))}
-    for node, mirrored in paper.mirror.items():
-        curves[f"a_E, one hat at {node:g} m (cost {mirrored.result.cost:.4g})"] = (
-            FIELD_GRID, mirrored.functions.field(mirrored.result.p[:1], FIELD_GRID), {"ls": "--"})
-    return plot_girder_fields([("identified loss a", curves)], path, marks=z24.PIER_X,
-                              title="paper frequencies only: damage fields (the two piers fit equally)")
-
-
 def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = None, *,
                   progress: Callable[[str], None] | None = None) -> dict:
     """``frfdd study z24``: the initial-model check, the simulated two-stage study and the
     frequency-only update on the paper's data; writes tables (Markdown, CSV), plots and
     ``z24_report.md`` into ``output_dir``; returns a summary dict.
     """
+    from frfdd.studies import z24_report as report
+
     s = settings or Z24StudySettings()
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -565,10 +393,10 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
     say("bridge: initial check " + ", ".join(f"{r['model_hz']:.2f} Hz {r['type']}{'' if r['ok'] else ' (FAILS)'}"
                                             for r in check))
     simulated = run_simulated_study(s, bridge=bridge, progress=progress)
-    modal_rows = _stage_rows(simulated.stage1) + _stage_rows(simulated.stage2)
+    modal_rows = report.stage_rows(simulated.stage1) + report.stage_rows(simulated.stage2)
     write_table(modal_rows, out / "z24_simulated_modes", "Simulated study: frequencies and MACs before/after")
-    parameter_rows = _parameter_rows(simulated.stage1, simulated.stage1.state) + \
-        _parameter_rows(simulated.stage2, simulated.stage1.state)
+    parameter_rows = report.parameter_rows(simulated.stage1, simulated.stage1.state) + \
+        report.parameter_rows(simulated.stage2, simulated.stage1.state)
     soil_start = bridge.initial_soil
     write_table(parameter_rows, out / "z24_simulated_parameters", "Simulated study: identified parameters")
     peaks = [{"quantity": key, "identified": simulated.peaks[key], "truth": simulated.true_peaks[key]}
@@ -576,24 +404,24 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
     peaks += [{"quantity": f"{key} (stage 1)", "identified": float(simulated.stage1.state.soil[key]),
                "truth": float(simulated.reference_truth.soil[key])} for key in soil_start]
     write_table(peaks, out / "z24_simulated_damage", "Simulated study: identified damage vs truth")
-    _plot_distributions(simulated, out / "z24_stiffness.png")
-    _plot_modal_bars([simulated.stage1, simulated.stage2], out / "z24_simulated_modal.png",
+    report.plot_distributions(simulated, out / "z24_stiffness.png")
+    report.plot_modal_bars([simulated.stage1, simulated.stage2], out / "z24_simulated_modal.png",
                      "Simulated: frequency errors and MACs (cf. paper Figs 8-9)")
     paper = run_paper_update(s, bridge=bridge, progress=progress)
-    paper_rows = _stage_rows(paper.reference) + _stage_rows(paper.damaged) + \
-        [row for stage in paper.mirror.values() for row in _stage_rows(stage)]
+    paper_rows = report.stage_rows(paper.reference) + report.stage_rows(paper.damaged) + \
+        [row for stage in paper.mirror.values() for row in report.stage_rows(stage)]
     write_table(paper_rows, out / "z24_paper_modes", "Paper data (frequencies only): before/after")
-    paper_params = _parameter_rows(paper.reference, paper.reference.state)
+    paper_params = report.parameter_rows(paper.reference, paper.reference.state)
     for row in paper_params:
         if row["parameter"] not in soil_start:
             row["meaning"] = f"uniform: {row['parameter'][0]} × {1 - row['value']:.4f}"
-    paper_params += _parameter_rows(paper.damaged, paper.reference.state)
+    paper_params += report.parameter_rows(paper.damaged, paper.reference.state)
     paper_params += [{"stage": stage.name, "parameter": name, "value": float(value),
                       "meaning": f"cost {stage.result.cost:.6g}"}
                      for stage in paper.mirror.values() for name, value in zip(stage.names, stage.result.p)]
     write_table(paper_params, out / "z24_paper_parameters", "Paper data: identified parameters")
-    _plot_paper_fields(paper, out / "z24_paper_damage.png")
-    _plot_modal_bars([paper.reference, paper.damaged], out / "z24_paper_modal.png",
+    report.plot_paper_fields(paper, out / "z24_paper_damage.png")
+    report.plot_modal_bars([paper.reference, paper.damaged], out / "z24_paper_modal.png",
                      "Paper frequencies: errors before/after (MAC against the tracked model shapes)")
     mirror_costs = [stage.result.cost for stage in paper.mirror.values()]
     summary = {
@@ -615,55 +443,7 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
         "settings": asdict(s),
         "wall_time_s": time.perf_counter() - started,
     }
-    _write_report(out, summary, check, modal_rows, peaks, paper_rows, paper_params)
+    report.write_report(out, summary, check, modal_rows, peaks, paper_rows, paper_params)
     (out / "z24_summary.json").write_text(json.dumps(summary, indent=2, default=float))
     say(f"bridge study done in {summary['wall_time_s']:.1f} s; report in {out / 'z24_report.md'}")
     return summary
-
-
-def _write_report(out: Path, summary: dict, check, modal_rows, peaks, paper_rows, paper_params) -> None:
-    sim = summary["simulated"]
-    paper = summary["paper"]
-    lines = [
-        "# Z24-type bridge: damage functions and trust-region Gauss–Newton",
-        "",
-        "## Initial model check (spec: mode order and ±10 % of the paper's initial model)",
-        "",
-        markdown_table(check, 3),
-        "## Simulated study",
-        "",
-        f"Bending loss peak {100 * sim['bending_peak']:.1f} % at {sim['bending_peak_x']:.1f} m, torsional "
-        f"{100 * sim['torsion_peak']:.1f} % at {sim['torsion_peak_x']:.1f} m (truth: "
-        f"{100 * summary['settings']['bending_loss']:.0f} % and {100 * summary['settings']['torsion_loss']:.0f} % at "
-        f"{summary['settings']['crack_centre']:g} m). "
-        f"Largest frequency error after updating {100 * sim['max_frequency_error_after']:.2f} %, smallest MAC "
-        f"{sim['min_mac_after']:.4f}.",
-        "",
-        markdown_table(peaks, 4),
-        markdown_table(modal_rows, 4),
-        "![stiffness](z24_stiffness.png)",
-        "",
-        "![modal](z24_simulated_modal.png)",
-        "",
-        "## Paper data (frequencies only)",
-        "",
-        "Five undamaged frequencies fix four global unknowns (uniform E and G factors, K_v,p, K_h,a) "
-        "only with a prior; four damaged frequencies cannot localise damage. The bridge is symmetric under a "
-        "half-turn about the vertical axis through mid-span (both piers skewed alike), so a crack over either "
-        "pier gives the same frequencies: the single-hat fits over the two piers reach costs "
-        f"{paper['mirror_costs'][0]:.6g} and {paper['mirror_costs'][-1]:.6g} "
-        f"(relative difference {paper['mirror_relative_difference']:.1e}). "
-        "The 14-function fit (zero prior) has two mirror-image minima: its solution reversed about "
-        f"mid-span costs {paper['P2_mirrored_cost']:.8g} against {paper['P2_cost']:.8g}, so the pier it "
-        "picks is decided by round-off.",
-        "",
-        markdown_table(paper_rows, 4),
-        markdown_table(paper_params, 4),
-        "![paper damage](z24_paper_damage.png)",
-        "",
-        "![paper modal](z24_paper_modal.png)",
-        "",
-        f"Wall time {summary['wall_time_s']:.1f} s.",
-        "",
-    ]
-    (out / "z24_report.md").write_text("\n".join(lines))

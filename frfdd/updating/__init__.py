@@ -3,7 +3,7 @@
 Knows nothing of element types: a model is any callable ``{name: value} → System``.
 """
 
-from frfdd.updating.damage_functions import DamageFunctions
+from frfdd.updating.damage_functions import DamageFunctions, UniformFunction
 from frfdd.updating.modal_fit import MeasuredMode, ModalFitProblem, correction_model
 from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets, track_pairs
 from frfdd.updating.parameters import LinearMatrixModel, Parameter, ParametricModel, UpdateError, matrix_derivatives
@@ -29,6 +29,7 @@ __all__ = [
     "UpdateResult",
     "CloseEigenvalueWarning",
     "DamageFunctions",
+    "UniformFunction",
     "MeasuredMode",
     "ModalFitProblem",
     "correction_model",

@@ -15,7 +15,7 @@ import numpy as np
 
 from frfdd.updating.parameters import UpdateError
 
-__all__ = ["DamageFunctions"]
+__all__ = ["DamageFunctions", "UniformFunction"]
 
 
 @dataclass(frozen=True)
@@ -85,3 +85,33 @@ class DamageFunctions:
         values = np.zeros(self.nodes.size)
         values[self.free_nodes] = np.asarray(p, dtype=float)
         return np.interp(np.asarray(x, dtype=float), self.nodes, values)
+
+
+@dataclass(frozen=True)
+class UniformFunction:
+    """One constant correction over all elements (``a_e = p``), with the interface of
+    :class:`DamageFunctions` (the coarsest mesh: one function, no element held).
+
+    >>> UniformFunction(3).corrections([0.2]).tolist()
+    [0.2, 0.2, 0.2]
+    """
+
+    n_elements: int
+
+    @property
+    def n_functions(self) -> int:
+        """Always 1."""
+        return 1
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """``N`` = a column of ones."""
+        return np.ones((self.n_elements, 1))
+
+    def corrections(self, p: Sequence[float]) -> np.ndarray:
+        """Element correction factors (all ``p[0]``)."""
+        return np.full(self.n_elements, float(np.asarray(p, dtype=float).reshape(-1)[0]))
+
+    def field(self, p: Sequence[float], x: Sequence[float]) -> np.ndarray:
+        """The constant correction at coordinates ``x``."""
+        return np.full(np.shape(x), float(np.asarray(p, dtype=float).reshape(-1)[0]))
