@@ -3,15 +3,105 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
-__all__ = ["main", "DEFAULT_THREADS"]
+from frfdd.errors import FrfddError
 
-#: BLAS threads of the main process.  Measured on 2 cores (README): the truss update and the
-#: full study are faster with 1 than with 2 (the matrices are small, and the test-set workers
-#: of the study would compete with a second BLAS thread), and results do not depend on it.
+__all__ = ["main", "DEFAULT_THREADS", "UsageExit"]
+
+#: BLAS threads of the main process.  Measured on 2 cores (README): the full study takes 28 s
+#: with 1 and 35 s with 2 (its test-set workers compete with a second BLAS thread); the truss
+#: update alone gains little from 2.  Results do not depend on it.
 DEFAULT_THREADS = 1
+
+
+class UsageExit(SystemExit):
+    """A command line that is refused: exit status 2, with the reason as the exception's text.
+
+    :func:`main` prints it as one line ``frfdd: <reason>`` on stderr and re-raises it, as
+    argparse does for its own usage errors.
+
+    Parameters
+    ----------
+    message
+        What is wrong and what is valid.
+    """
+
+    def __init__(self, message: str) -> None:
+        super().__init__(2)
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (a :class:`UsageExit`), not usage + message."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageExit(f"{message} (see '{self.prog} --help')")
+
+
+def _integer_at_least(minimum: int) -> Callable[[str], int]:
+    """An argparse ``type=``: an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
+        return value
+
+    parse.__name__ = f"integer >= {minimum}"
+    return parse
+
+
+def _number_at_least(minimum: float) -> Callable[[str], float]:
+    """An argparse ``type=``: a finite number >= ``minimum``."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a finite number >= {minimum:g}, got {text!r}") from None
+        if not math.isfinite(value) or value < minimum:
+            raise argparse.ArgumentTypeError(f"must be a finite number >= {minimum:g}, got {text!r}")
+        return value
+
+    parse.__name__ = f"number >= {minimum:g}"
+    return parse
+
+
+def _as_built_item(text: str) -> tuple[str, float]:
+    """An argparse ``type=`` for ``--as-built NAME=VALUE``: a truss parameter and a positive finite value."""
+    from dataclasses import fields
+
+    from frfdd.structures import fte
+
+    valid = [f.name for f in fields(fte.Parameters)]
+    name, sep, value = text.partition("=")
+    name = name.strip()
+    if not sep:
+        raise argparse.ArgumentTypeError(f"takes NAME=VALUE with NAME one of {', '.join(valid)}; got {text!r}")
+    if name not in valid:
+        raise argparse.ArgumentTypeError(f"unknown parameter {name!r}; valid names: {', '.join(valid)}")
+    try:
+        number = float(value)
+    except ValueError:
+        number = math.nan
+    if not (math.isfinite(number) and number > 0):
+        raise argparse.ArgumentTypeError(f"{name}: the value must be a finite number > 0 (SI units), "
+                                         f"got {value.strip()!r}")
+    return name, number
+
+
+_POSITIVE_INT = _integer_at_least(1)
+_SEED = _integer_at_least(0)
+_NON_NEGATIVE = _number_at_least(0.0)
 
 
 def _version() -> str:
@@ -21,9 +111,9 @@ def _version() -> str:
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="frfdd", description="Structural damage detection from FRFs.")
+    parser = _Parser(prog="frfdd", description="Structural damage detection from FRFs.")
     parser.add_argument("--version", action="version", version=f"frfdd {_version()}")
-    parser.add_argument("--threads", type=int, default=DEFAULT_THREADS, metavar="N",
+    parser.add_argument("--threads", type=_POSITIVE_INT, default=DEFAULT_THREADS, metavar="N",
                         help="BLAS/OpenMP threads of this process (default %(default)s; worker processes "
                              "always use 1). One thread was the fastest on the truss study: see the README.")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -32,9 +122,10 @@ def _build_parser() -> argparse.ArgumentParser:
     fte = studies.add_parser("fte", help="the 6-m truss study: update, catalogue, detection (Tables 1-3)")
     fte.add_argument("--output", "-o", default="frfdd-output/fte", help="output folder (default: %(default)s)")
     fte.add_argument("--quick", action="store_true", help="a reduced run for CI (3 test sets per configuration)")
-    fte.add_argument("--sets", type=int, default=None, help="test sets per configuration (default 100)")
-    fte.add_argument("--n-jobs", type=int, default=None, help="worker processes for the test sets (default 2)")
-    fte.add_argument("--test-seed", type=int, default=None, help="seed of the test sets (default 1000)")
+    fte.add_argument("--sets", type=_POSITIVE_INT, default=None, help="test sets per configuration (default 100)")
+    fte.add_argument("--n-jobs", type=_POSITIVE_INT, default=None,
+                     help="worker processes for the test sets (default 2)")
+    fte.add_argument("--test-seed", type=_SEED, default=None, help="seed of the test sets (default 1000)")
     fte.add_argument("--set", action="append", default=[], metavar="SECTION.NAME=VALUE", dest="overrides",
                      help="any setting, e.g. detection.training_per_case=20, update.antiresonance_std=0.02, "
                           "rig.temperature_std=0.005 (repeatable; see frfdd.studies.fte)")
@@ -45,7 +136,7 @@ def _build_parser() -> argparse.ArgumentParser:
     bridge = studies.add_parser("z24", help="the bridge study: damage functions, trust-region Gauss-Newton "
                                              "(simulated two-stage update and the paper's frequencies)")
     bridge.add_argument("--output", "-o", default="frfdd-output/z24", help="output folder (default: %(default)s)")
-    bridge.add_argument("--seed", type=int, default=None, help="seed of the simulated noise (default 1)")
+    bridge.add_argument("--seed", type=_SEED, default=None, help="seed of the simulated noise (default 1)")
     bridge.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
                         help="any setting of frfdd.studies.z24.Z24StudySettings, e.g. shape_weight=0.2 (repeatable)")
     catalogue = commands.add_parser("catalogue", help="build, inspect and verify damage catalogues (HDF5)")
@@ -53,8 +144,9 @@ def _build_parser() -> argparse.ArgumentParser:
     build = catalogue_commands.add_parser("build", help="build or resume a catalogue from a TOML specification")
     build.add_argument("spec", help="catalogue specification (TOML), e.g. catalogues/fte.toml")
     build.add_argument("--output", "-o", default=None, help="catalogue file (default: the spec's [catalogue] output)")
-    build.add_argument("--n-jobs", type=int, default=None, help="worker processes (default: the spec's n_jobs)")
-    build.add_argument("--batch-size", type=int, default=None, help="cases per task")
+    build.add_argument("--n-jobs", type=_POSITIVE_INT, default=None,
+                       help="worker processes (default: the spec's n_jobs)")
+    build.add_argument("--batch-size", type=_POSITIVE_INT, default=None, help="cases per task")
     build.add_argument("--method", choices=("woodbury", "resolve"), default=None, help="synthesis path")
     build.add_argument("--backend", choices=("loky", "dask"), default=None, help="parallel backend")
     build.add_argument("--scheduler", default=None, help="dask scheduler address (with --backend dask)")
@@ -67,7 +159,7 @@ def _build_parser() -> argparse.ArgumentParser:
     detect.add_argument("--frfs", default="common",
                         help="'common' (every FRF in both, default), 'driving' (driving points), or "
                              "'OUT/IN,OUT/IN' such as 81:ux/81:ux,82:uy/82:uy")
-    detect.add_argument("--top", type=int, default=5, help="ranked cases to print (default 5)")
+    detect.add_argument("--top", type=_POSITIVE_INT, default=5, help="ranked cases to print (default 5)")
     detect.add_argument("--resample", action="store_true",
                         help="interpolate the measured FRFs onto the catalogue's lines when the grids differ")
     detect.add_argument("--csv", default=None, help="also write the full ranking to this CSV file")
@@ -76,10 +168,10 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _add_rig_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--seed", type=int, default=None, help="seed of the measured set (default 1)")
-    parser.add_argument("--noise", type=float, default=None, help="sensor noise ratio ε (default 0.01)")
-    parser.add_argument("--n-avg", type=int, default=None, help="blocks per H1 estimate (default 20)")
-    parser.add_argument("--as-built", action="append", default=[], metavar="NAME=VALUE",
+    parser.add_argument("--seed", type=_SEED, default=None, help="seed of the measured set (default 1)")
+    parser.add_argument("--noise", type=_NON_NEGATIVE, default=None, help="sensor noise ratio ε (default 0.01)")
+    parser.add_argument("--n-avg", type=_POSITIVE_INT, default=None, help="blocks per H1 estimate (default 20)")
+    parser.add_argument("--as-built", action="append", default=[], metavar="NAME=VALUE", type=_as_built_item,
                         help="an as-built (truth) parameter in SI units, e.g. E_L=55e9 (repeatable)")
     parser.add_argument("--clamped-base", action="store_true", help="no flexible base in the as-built structure")
 
@@ -108,20 +200,20 @@ def _apply_overrides(settings, overrides: list[str]):
         key, sep, text = item.partition("=")
         section, dot, name = key.strip().partition(".")
         if not sep or not dot:
-            raise SystemExit(f"frfdd: --set takes SECTION.NAME=VALUE, got {item!r}")
+            raise UsageExit(f"--set takes SECTION.NAME=VALUE, got {item!r}")
         if section == "rig":
             target = settings.update.rig
         elif section in ("update", "detection"):
             target = getattr(settings, section)
         else:
-            raise SystemExit(f"frfdd: --set {key}: section must be rig, update or detection")
+            raise UsageExit(f"--set {key}: section must be rig, update or detection")
         known = {f.name for f in fields(target)}
         if name not in known:
-            raise SystemExit(f"frfdd: --set {key}: no setting {name!r} in {section} (known: {', '.join(sorted(known))})")
+            raise UsageExit(f"--set {key}: no setting {name!r} in {section} (known: {', '.join(sorted(known))})")
         try:
             value = _coerce(text.strip(), getattr(target, name))
         except ValueError as error:
-            raise SystemExit(f"frfdd: --set {key}: {error}") from None
+            raise UsageExit(f"--set {key}: {error}") from None
         changed = replace(target, **{name: value})
         if section == "rig":
             settings = replace(settings, update=replace(settings.update, rig=changed))
@@ -142,20 +234,9 @@ def _update_settings(args: argparse.Namespace):
         changes["n_avg"] = args.n_avg
     if args.clamped_base:
         changes["base"] = None
-    values = {}
-    for item in args.as_built:
-        name, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"frfdd: --as-built takes NAME=VALUE, got {item!r}")
-        try:
-            values[name.strip()] = float(value)
-        except ValueError:
-            raise SystemExit(f"frfdd: --as-built {name}: {value!r} is not a number") from None
+    values = dict(args.as_built)  # (name, value) pairs checked by _as_built_item
     if values:
-        try:
-            changes["as_built"] = fte.AS_BUILT.with_values(**values)
-        except ValueError as error:
-            raise SystemExit(f"frfdd: --as-built: {error}") from None
+        changes["as_built"] = fte.AS_BUILT.with_values(**values)
     settings = UpdateStudySettings(rig=rig.with_values(**changes))
     if args.seed is not None:
         settings = settings.with_values(seed=args.seed)
@@ -168,7 +249,6 @@ def _detect(args: argparse.Namespace) -> int:
     from frfdd.catalogue import Catalogue, CatalogueError
     from frfdd.detect import CurveFitMatcher, log_magnitude_features, pair_indices
     from frfdd.dofs import format_dof
-    from frfdd.errors import FrfddError
     from frfdd.dynamics import FRF
     from frfdd.io import read_uff, resample
     from frfdd.io.uff import same_lines
@@ -206,7 +286,7 @@ def _detect(args: argparse.Namespace) -> int:
         test = log_magnitude_features(measured.data, pair_indices(measured.outputs, measured.inputs, pairs))
         ranked = matcher.rank(test, top=len(labels))[0]
     except (FrfddError, CatalogueError) as error:
-        print(f"frfdd: {error}", file=sys.stderr)
+        print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
         return 1
     category = {c.label: c.category for c in catalogue.cases}
     print(f"{len(pairs)} FRFs × {catalogue.freqs.size} lines against {len(labels)} cases of {args.catalogue}")
@@ -224,6 +304,7 @@ def _detect(args: argparse.Namespace) -> int:
 
 def _catalogue(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from dataclasses import replace
+    from pathlib import Path
 
     from frfdd.catalogue import Catalogue, CatalogueError, build_catalogue, load_spec
 
@@ -236,6 +317,11 @@ def _catalogue(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
                 value = getattr(args, key)
                 if value is not None:
                     options[key] = value
+            if options["scheduler"] is not None and options["backend"] != "dask":
+                raise UsageExit(f"--scheduler {options['scheduler']!r} is only used with --backend dask "
+                                f"(backend is {options['backend']!r})")
+            if args.output is not None and Path(args.output).is_dir():
+                raise UsageExit(f"--output {args.output!r} is a folder; it must name the catalogue file")
             report = build_catalogue(spec, args.output or output, **options)
             size = report.path.stat().st_size / 1e6
             print(f"{report.path}: {report.n_cases} cases ({report.n_resumed} resumed, {report.n_computed} computed, "
@@ -250,7 +336,7 @@ def _catalogue(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
                 print(f"verified: {result['cases']} cases, {result['failed']} failed, sha256 {result['frf_sha256'][:16]}…")
             return 0
     except CatalogueError as error:
-        print(f"frfdd: {error}", file=sys.stderr)
+        print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
         return 1
     parser.parse_args(["catalogue", "--help"])
     return 2
@@ -262,15 +348,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     The command runs under ``threadpool_limits(--threads)`` (threadpoolctl), so the BLAS of the
     main process uses the stated number of threads whatever the environment says; worker
     processes of catalogue builds and studies run single-threaded.
+
+    Every bad input is refused before any work is done, with one line ``frfdd: <reason>`` on
+    stderr and no traceback:
+
+    * a bad command line (an unknown command or option, an option value out of its range,
+      a bad ``--as-built`` or ``--set``) raises :class:`UsageExit` (a ``SystemExit`` with
+      status 2, as argparse does);
+    * any other :class:`~frfdd.errors.FrfddError` that a command raises returns 2;
+    * ``frfdd catalogue`` and ``frfdd detect`` return 1 when they refuse a file (a catalogue
+      specification, a catalogue or a measured set).
     """
     parser = _build_parser()
-    args = parser.parse_args(argv)
-    if args.threads < 1:
-        parser.error(f"--threads must be a positive integer (1, 2, …), got {args.threads}")
-    from threadpoolctl import threadpool_limits
+    try:
+        args = parser.parse_args(argv)
+        from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(limits=args.threads):
-        return _run(args, parser)
+        with threadpool_limits(limits=args.threads):
+            return _run(args, parser)
+    except UsageExit as refused:
+        print(f"frfdd: {_one_line(str(refused))}", file=sys.stderr)
+        raise
+    except FrfddError as error:
+        print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
+        return 2
+
+
+def _one_line(message: str) -> str:
+    """A message on one line (TOML and numpy errors may hold line breaks)."""
+    return " ".join(part.strip() for part in message.splitlines() if part.strip())
 
 
 def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
@@ -323,12 +429,13 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 name, sep, text = item.partition("=")
                 name = name.strip()
                 if not sep or name not in known:
-                    raise SystemExit(f"frfdd: --set takes NAME=VALUE with NAME one of {', '.join(sorted(known))}; "
-                                     f"got {item!r}")
+                    raise UsageExit(f"--set takes NAME=VALUE with NAME one of {', '.join(sorted(known))}; "
+                                    f"got {item!r}")
                 try:
-                    settings = settings.with_values(**{name: _coerce(text.strip(), known[name])})
+                    value = _coerce(text.strip(), known[name])
                 except ValueError as error:
-                    raise SystemExit(f"frfdd: --set {name}: {error}") from None
+                    raise UsageExit(f"--set {name}: {error}") from None
+                settings = settings.with_values(**{name: value})
             run_z24_study(args.output, settings, progress=say)
             print(f"report in {args.output}/z24_report.md")
             return 0

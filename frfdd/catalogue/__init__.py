@@ -16,7 +16,7 @@ from frfdd.catalogue.scenarios import (
     system_hash,
 )
 from frfdd.catalogue.spec import load_spec
-from frfdd.catalogue.store import SCHEMA_VERSION, Catalogue, CatalogueWriter, partial_path
+from frfdd.catalogue.store import SCHEMA_VERSION, Catalogue, CatalogueWriter, check_seal, lock_path, partial_path
 from frfdd.catalogue.synthesis import Baseline, CaseResult
 
 __all__ = [
@@ -39,5 +39,7 @@ __all__ = [
     "CatalogueWriter",
     "SCHEMA_VERSION",
     "partial_path",
+    "lock_path",
+    "check_seal",
     "load_spec",
 ]

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -13,12 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from frfdd.catalogue.scenarios import CatalogueError
-from frfdd.catalogue.store import CatalogueWriter
+from frfdd.catalogue.store import CatalogueWriter, lock_path
 from frfdd.catalogue.synthesis import Baseline
 from frfdd.dofs import format_dof
 from frfdd.dynamics import ModalDamping
 
-__all__ = ["CatalogueSpec", "build_catalogue", "BuildReport"]
+__all__ = ["CatalogueSpec", "build_catalogue", "BuildReport", "watch_parent"]
 
 
 @dataclass(eq=False)
@@ -148,6 +150,20 @@ def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int = 1, b
         Called with ``(done, total, cases per second)`` after each batch (default: a text bar on stderr).
     on_batch
         Called with the number of cases done after each batch is safely written.
+
+    Raises
+    ------
+    CatalogueError
+        For a bad specification, an unfinished file of another specification, or when another
+        build of the same ``path`` is running: a build holds an exclusive lock on ``path + ".lock"``
+        (an OS-level lock through :mod:`filelock`, released by the OS if the build dies; the file
+        itself may stay and does not block), and a second build refuses at once without touching
+        the first one's files.
+
+    Notes
+    -----
+    Loky workers run a watchdog thread that ends them within a fraction of a second once the
+    building process is gone (killed, crashed), so no worker outlives its build.
     """
     path = Path(path)
     cases = spec.cases
@@ -162,6 +178,40 @@ def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int = 1, b
     header = {"spec_hash": spec.spec_hash(), "model_hash": spec.model.fingerprint()["model"],
               "quantity": spec.quantity, "method": spec.method, "damping": spec.damping_json(),
               "created_by": f"frfdd {__version__}", "name": spec.name}
+    with _exclusive(path):
+        return _build_locked(spec, path, header, n_jobs, batch_size, backend, scheduler, progress, on_batch)
+
+
+class _exclusive:
+    """Hold the build lock of ``path`` (non-blocking: :class:`CatalogueError` if another build holds it)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.lock_file = lock_path(path)
+
+    def __enter__(self) -> "_exclusive":
+        from filelock import FileLock, Timeout
+
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.lock = FileLock(self.lock_file, timeout=0)
+            self.lock.acquire()
+        except Timeout:
+            raise CatalogueError(f"another build of {self.path} is running (it holds the lock {self.lock_file}); "
+                                 f"wait for it to finish, or build to another output path (-o); "
+                                 f"nothing was changed") from None
+        except OSError as error:
+            raise CatalogueError(f"cannot lock {self.lock_file} for building {self.path}: {error}") from None
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.lock.release()
+
+
+def _build_locked(spec: CatalogueSpec, path: Path, header: dict, n_jobs: int, batch_size: int, backend: str,
+                  scheduler: str | None, progress: Callable[[int, int, float], None] | None,
+                  on_batch: Callable[[int], None] | None) -> BuildReport:
+    cases = spec.cases
     writer = CatalogueWriter(path, header, spec.freqs, [format_dof(d) for d in spec.outputs],
                              [format_dof(d) for d in spec.inputs], cases, chunk_cases=batch_size)
     started = time.perf_counter()
@@ -194,6 +244,52 @@ def _failed_mask(path: Path) -> np.ndarray:
     return Catalogue.open(path).failed
 
 
+_WATCHDOG_PERIOD_S = 0.2
+
+
+def watch_parent(parent: int, period: float = _WATCHDOG_PERIOD_S) -> None:
+    """Initializer of build workers: end this process soon after the building process ``parent`` dies.
+
+    Loky workers do not watch their parent: one whose parent was killed waits for its next task
+    until its idle timeout (300 s by default) and keeps computing meanwhile.  This starts a daemon
+    thread that polls, every ``period`` seconds, whether this process was re-parented (on POSIX a
+    dead parent's children are adopted by init or a subreaper, so ``os.getppid()`` changes) and,
+    if the worker was not started by ``parent`` directly, whether ``parent`` still exists; when
+    the parent is gone it ends the process at once with :func:`os._exit` (workers hold no files of
+    the catalogue: the parent alone writes).  No-op on Windows, where ``os.getppid`` does not change.
+
+    Parameters
+    ----------
+    parent
+        PID of the building process.
+    period
+        Polling period, seconds.
+    """
+    if os.name == "nt":
+        return
+    first = os.getppid()
+
+    def parent_gone() -> bool:
+        if os.getppid() != first:
+            return True
+        if first == parent:
+            return False
+        try:
+            os.kill(parent, 0)
+        except ProcessLookupError:
+            return True
+        except PermissionError:
+            return False
+        return False
+
+    def watch() -> None:
+        while not parent_gone():
+            time.sleep(period)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="frfdd-parent-watchdog", daemon=True).start()
+
+
 def _results(spec: CatalogueSpec, batches: list[list[int]], n_jobs: int, backend: str, scheduler: str | None):
     if not batches:
         return
@@ -205,7 +301,8 @@ def _results(spec: CatalogueSpec, batches: list[list[int]], n_jobs: int, backend
 
     tasks = (delayed(run_batch)(spec, batch) for batch in batches)
     if backend == "loky":
-        yield from Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")(tasks)
+        yield from Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered",
+                            initializer=watch_parent, initargs=(os.getpid(),))(tasks)
         return
     try:
         from dask.distributed import Client, LocalCluster

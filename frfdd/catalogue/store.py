@@ -8,15 +8,22 @@ Layout (schema version 1)::
     /done, /failed (n_case,) bool    /failure (n_case,) text
     attributes: schema_version, spec_hash, model_hash, quantity, method, damping (JSON),
                 created_by, created, complete, frf_sha256 (set when complete)
+    /seal (group, set when complete): attributes ``sha256`` and ``manifest``
 
-A build writes ``NAME.partial`` and renames it to ``NAME`` when every case is done.
+A build writes ``NAME.partial`` and renames it to ``NAME`` when every case is done.  Just before
+the rename it *seals* the file: ``/seal`` records, for every object outside ``/seal`` (groups,
+datasets, links, and the attributes of each), its kind, dtype, shape and the SHA-256 of its bytes
+(the manifest), and the SHA-256 of that manifest in canonical JSON (the seal).  Readers refuse a
+file whose seal is missing or does not match its content, naming what changed.  The seal lives
+in its own group rather than among the root attributes so that two builds of the same
+specification keep identical root attributes (creation time aside), as before.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -24,9 +31,11 @@ import h5py
 import numpy as np
 
 from frfdd.catalogue.scenarios import Case, CatalogueError
+from frfdd.catalogue.seal import SEAL_GROUP, _rebuild_hint, _text, check_seal, seal_file
 from frfdd.dynamics.response import FRF
 
-__all__ = ["SCHEMA_VERSION", "CatalogueWriter", "Catalogue", "partial_path"]
+__all__ = ["SCHEMA_VERSION", "SEAL_GROUP", "CatalogueWriter", "Catalogue", "partial_path", "lock_path", "seal_file",
+           "check_seal"]
 
 SCHEMA_VERSION = 1
 _TEXT = h5py.string_dtype()
@@ -40,8 +49,10 @@ def partial_path(path: str | Path) -> Path:
     return path.with_name(path.name + ".partial")
 
 
-def _text(values) -> list[str]:
-    return [v.decode() if isinstance(v, bytes) else str(v) for v in values]
+def lock_path(path: str | Path) -> Path:
+    """The lock file that keeps a second build of ``path`` out while one runs."""
+    path = Path(path)
+    return path.with_name(path.name + ".lock")
 
 
 def frf_digest(dataset, n_case: int, batch: int = 16) -> str:
@@ -50,6 +61,12 @@ def frf_digest(dataset, n_case: int, batch: int = 16) -> str:
     for start in range(0, n_case, batch):
         digest.update(np.ascontiguousarray(dataset[start:start + batch]).tobytes())
     return digest.hexdigest()
+
+
+def _fingerprint(path: Path) -> tuple:
+    """What changes whenever a file is written or replaced (ctime cannot be set by a user)."""
+    st = path.stat()
+    return st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns
 
 
 class CatalogueWriter:
@@ -122,13 +139,21 @@ class CatalogueWriter:
             f["done"][index] = True
         f.flush()
 
+    @property
+    def failed(self) -> np.ndarray:
+        return self.file["failed"][:]
+
     def finish(self) -> Path:
-        """Seal a complete build (content hash, ``complete``) and move it into place atomically."""
+        """Seal a complete build (content hash, ``complete``, ``/seal``) and move it into place atomically.
+
+        Safe to repeat on a partial file that was killed while finishing (the seal is rewritten).
+        """
         f = self.file
         if not np.all(f["done"][:]):
             raise CatalogueError(f"{np.count_nonzero(~f['done'][:])} cases are not done; cannot finish {self.path}")
         f.attrs["frf_sha256"] = frf_digest(f["frf"], self.n_case)
         f.attrs["complete"] = True
+        seal_file(f, self.partial)
         f.close()
         os.replace(self.partial, self.path)
         return self.path
@@ -155,16 +180,28 @@ class Catalogue:
     done: np.ndarray
     failed: np.ndarray
     failure: list[str]
+    seal: str = ""
+    _checked: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def open(cls, path: str | Path) -> "Catalogue":
-        """Open and check a catalogue file; :class:`CatalogueError` for a foreign, old or corrupt one."""
+        """Open and check a catalogue file.
+
+        The whole file is read once to check its seal (and every fletcher32 checksum).
+
+        Raises
+        ------
+        CatalogueError
+            For a missing, foreign, old-schema, unfinished, unsealed, corrupt or altered file; the
+            message names the file, what is wrong, and what to do.
+        """
         path = Path(path)
         if not path.exists():
             hint = f" (an unfinished build is at {partial_path(path)}; run the build again to resume)" \
                 if partial_path(path).exists() else ""
             raise CatalogueError(f"catalogue file {path} does not exist{hint}")
         try:
+            before = _fingerprint(path)
             f = h5py.File(path, "r")
         except OSError as error:
             raise CatalogueError(f"{path} is not a readable HDF5 catalogue (corrupt or another format: {error})") from None
@@ -177,15 +214,30 @@ class Catalogue:
                                      f"{SCHEMA_VERSION} (rebuild it with this version)")
             missing = [name for name in _REQUIRED if name not in f]
             if missing:
-                raise CatalogueError(f"{path} is corrupt: missing datasets {missing}")
+                raise CatalogueError(f"{path} is corrupt: missing datasets {missing}; {_rebuild_hint(path)}")
+            if not bool(f.attrs.get("complete", False)):
+                done = f["done"][:] if isinstance(f.get("done"), h5py.Dataset) else np.zeros(0, bool)
+                raise CatalogueError(f"{path} is an unfinished build ({int(np.count_nonzero(done))}/{done.size} cases "
+                                     f"done, not marked complete); finish it by running the build again "
+                                     f"(`frfdd catalogue build SPEC.toml`), or {_rebuild_hint(path)}")
+            seal, _, problems = check_seal(f, path)
+            if seal is None:
+                raise CatalogueError(f"{path} cannot be trusted: {problems[0]}; {_rebuild_hint(path)}")
+            if problems:
+                raise CatalogueError(f"{path} was altered or damaged after it was built: {'; '.join(problems)}; "
+                                     f"{_rebuild_hint(path)}")
             try:
                 attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
                 cases = [Case.from_json(s) for s in _text(f["cases/spec"][:])]
-                return cls(path=path, attrs=attrs, freqs=f["freqs"][:], outputs=_text(f["outputs"][:]),
-                           inputs=_text(f["inputs"][:]), cases=cases, done=f["done"][:], failed=f["failed"][:],
-                           failure=_text(f["failure"][:]))
+                catalogue = cls(path=path, attrs=attrs, freqs=f["freqs"][:], outputs=_text(f["outputs"][:]),
+                                inputs=_text(f["inputs"][:]), cases=cases, done=f["done"][:], failed=f["failed"][:],
+                                failure=_text(f["failure"][:]), seal=seal)
             except (OSError, KeyError, ValueError) as error:
-                raise CatalogueError(f"{path} is corrupt: {error}") from None
+                raise CatalogueError(f"{path} is corrupt: {error}; {_rebuild_hint(path)}") from None
+        if _fingerprint(path) != before:
+            raise CatalogueError(f"{path} changed while it was being checked; open it again")
+        catalogue._checked["fingerprint"] = before
+        return catalogue
 
     @property
     def labels(self) -> list[str]:
@@ -195,7 +247,35 @@ class Catalogue:
     def complete(self) -> bool:
         return bool(self.attrs.get("complete")) and bool(np.all(self.done))
 
+    def _still_sealed(self) -> bool:
+        """Whether the file is unchanged since its seal was last checked (cheap: one ``stat``)."""
+        try:
+            return self._checked.get("fingerprint") == _fingerprint(self.path)
+        except OSError:
+            return False
+
+    def _recheck(self) -> list[str]:
+        """Check the seal again (the file changed on disk since it was opened); the problems found."""
+        try:
+            before = _fingerprint(self.path)
+            with h5py.File(self.path, "r") as f:
+                seal, _, problems = check_seal(f, self.path)
+        except OSError as error:
+            return [f"it cannot be read any more ({error})"]
+        except CatalogueError as error:
+            return [str(error)]
+        if seal != self.seal and not problems:
+            problems = ["it was replaced by another catalogue"]
+        if not problems:
+            self._checked["fingerprint"] = before
+        return problems
+
     def _read(self, selection) -> np.ndarray:
+        if not self._still_sealed():
+            problems = self._recheck()
+            if problems:
+                raise CatalogueError(f"{self.path} changed on disk since it was opened: {'; '.join(problems)}; "
+                                     f"{_rebuild_hint(self.path)}")
         try:
             with h5py.File(self.path, "r") as f:
                 return f["frf"][selection]
@@ -210,27 +290,58 @@ class Catalogue:
         return FRF(self.freqs, self._read(index), self.outputs, self.inputs, self.attrs.get("quantity", "accelerance"))
 
     def load(self) -> np.ndarray:
-        """All FRFs ``(n_case, n_freq, n_out, n_in)`` (NaN for failed cases)."""
-        return self._read(slice(None))
+        """All FRFs ``(n_case, n_freq, n_out, n_in)`` (NaN for failed cases), checked against the seal."""
+        data = self._read(slice(None))
+        digest = hashlib.sha256(np.ascontiguousarray(data).tobytes()).hexdigest()
+        if digest != self.attrs.get("frf_sha256"):
+            raise CatalogueError(f"{self.path} is corrupt: the FRFs read differ from the sealed ones; "
+                                 f"{_rebuild_hint(self.path)}")
+        return data
 
     def verify(self) -> dict:
-        """Read every chunk (fletcher32), recompute the content hash, check the done mask.
+        """Read every chunk (fletcher32), recompute the content hash and the seal, check the done mask.
 
-        Returns a report dict; raises :class:`CatalogueError` on any inconsistency.
+        Returns
+        -------
+        dict
+            ``path``, ``cases``, ``failed``, ``frf_sha256``, ``seal``, ``schema_version``.
+
+        Raises
+        ------
+        CatalogueError
+            Naming every inconsistency found (what changed, where the seal can tell).
         """
+        problems = []
         if not self.attrs.get("complete"):
-            raise CatalogueError(f"{self.path} is not complete ({int(np.count_nonzero(self.done))}/{len(self.cases)} done)")
+            problems.append(f"it is not complete ({int(np.count_nonzero(self.done))}/{len(self.cases)} done)")
         try:
             with h5py.File(self.path, "r") as f:
-                digest = frf_digest(f["frf"], len(self.cases))
+                seal, manifest, seal_problems = check_seal(f, self.path)
+                digest = manifest["/frf"]["sha256"] if "/frf" in manifest else frf_digest(f["frf"], len(self.cases))
+                done = f["done"][:]
         except OSError as error:
-            raise CatalogueError(f"{self.path} is corrupt: a checksum failed while reading /frf ({error})") from None
+            raise CatalogueError(f"{self.path} is corrupt: a checksum failed while reading it ({error}); "
+                                 f"{_rebuild_hint(self.path)}") from None
         if digest != self.attrs.get("frf_sha256"):
-            raise CatalogueError(f"{self.path} is corrupt: /frf content hash differs from the one recorded at build time")
-        if not np.all(self.done):
-            raise CatalogueError(f"{self.path} is marked complete but {np.count_nonzero(~self.done)} cases are not done")
+            problems.append("/frf content hash differs from the one recorded at build time")
+        if not np.all(done):
+            problems.append(f"it is marked complete but {np.count_nonzero(~done)} cases are not done")
+        if seal is not None and seal != self.seal and not seal_problems:
+            seal_problems = ["it was replaced by another catalogue since it was opened"]
+        problems += seal_problems
+        if problems:
+            raise CatalogueError(f"{self.path} is corrupt: {'; '.join(problems)}; {_rebuild_hint(self.path)}")
         return {"path": str(self.path), "cases": len(self.cases), "failed": int(np.count_nonzero(self.failed)),
-                "frf_sha256": digest, "schema_version": SCHEMA_VERSION}
+                "frf_sha256": digest, "seal": seal, "schema_version": SCHEMA_VERSION}
+
+    def seal_status(self) -> str:
+        """``"sealed, intact"`` (checked at open and unchanged since, or checked again now) or what is wrong."""
+        if self._still_sealed():
+            return f"sealed, intact (seal {self.seal[:16]}…, checked when opened; file unchanged since)"
+        problems = self._recheck()
+        if problems:
+            return f"NOT INTACT: {'; '.join(problems)}"
+        return f"sealed, intact (seal {self.seal[:16]}…, checked again: the file was touched since it was opened)"
 
     def info(self) -> str:
         """A human-readable summary."""
@@ -246,6 +357,7 @@ class Catalogue:
             f"{self.freqs.size} lines {self.freqs[0]:g}–{self.freqs[-1]:g} Hz; {len(self.outputs)} outputs × "
             f"{len(self.inputs)} inputs; quantity {self.attrs.get('quantity')}; method {self.attrs.get('method')}",
             f"spec hash {str(self.attrs.get('spec_hash'))[:16]}…, model hash {str(self.attrs.get('model_hash'))[:16]}…",
+            self.seal_status(),
         ]
         for label, reason in zip(self.labels, self.failure):
             if reason:

@@ -1,4 +1,5 @@
-"""Measured data: containers, the simulated test (H1 with noise), and extraction of modes and antiresonances.
+"""Measured data: containers, the simulated test (H1 with noise), H1 from raw time histories, and extraction of
+modes and antiresonances.
 
 Knows nothing of updating or catalogues.
 """
@@ -12,6 +13,7 @@ from frfdd.measure.extraction import (
     identify_antiresonances,
     identify_modes,
 )
+from frfdd.measure.time_data import ExcitationError, TimeDataError, h1_from_time, random_error
 
 __all__ = [
     "MeasuredFRF",
@@ -24,4 +26,8 @@ __all__ = [
     "identify_modes",
     "identify_antiresonances",
     "cmif_peaks",
+    "h1_from_time",
+    "random_error",
+    "TimeDataError",
+    "ExcitationError",
 ]

@@ -257,7 +257,7 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
         row["paper configs (u/50/100/double)"] = " ".join(PAPER_TABLE3[name][c] for c in CATEGORIES) \
             if name in PAPER_TABLE3 else ""
         table.append(row)
-    write_table(table, out / "table3", f"Table 3: detection accuracy, {n_sets} test sets per configuration")
+    write_table(table, out / "table3", f"Table 3: detection accuracy, {n_sets} test sets per configuration", digits=1)
     confusion_rows = []
     for name, e in evaluations.items():
         for t, p, n in e.confusions[:10]:
