@@ -287,7 +287,7 @@ def _detect(args: argparse.Namespace) -> int:
         ranked = matcher.rank(test, top=len(labels))[0]
     except (FrfddError, CatalogueError) as error:
         print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
-        return 1
+        return 2
     category = {c.label: c.category for c in catalogue.cases}
     print(f"{len(pairs)} FRFs × {catalogue.freqs.size} lines against {len(labels)} cases of {args.catalogue}")
     print(f"{'rank':>4}  {'case':<14} {'category':<10} {'cost (eq 11)':>12}")
@@ -337,7 +337,7 @@ def _catalogue(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
             return 0
     except CatalogueError as error:
         print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
-        return 1
+        return 2
     parser.parse_args(["catalogue", "--help"])
     return 2
 
@@ -355,9 +355,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     * a bad command line (an unknown command or option, an option value out of its range,
       a bad ``--as-built`` or ``--set``) raises :class:`UsageExit` (a ``SystemExit`` with
       status 2, as argparse does);
-    * any other :class:`~frfdd.errors.FrfddError` that a command raises returns 2;
-    * ``frfdd catalogue`` and ``frfdd detect`` return 1 when they refuse a file (a catalogue
-      specification, a catalogue or a measured set).
+    * any other :class:`~frfdd.errors.FrfddError` that a command raises, including a refused
+      file (a catalogue specification, a catalogue or a measured set), returns 2.
     """
     parser = _build_parser()
     try:

@@ -264,11 +264,11 @@ def test_cli_build_info_verify(tmp_path, capsys):
     assert "1 undamaged, 32 50%, 32 100%, 48 double" in capsys.readouterr().out
     assert main(["catalogue", "verify", str(tmp_path / "small.h5")]) == 0
     assert "verified: 113 cases, 0 failed" in capsys.readouterr().out
-    assert main(["catalogue", "verify", str(tmp_path / "missing.h5")]) == 1
+    assert main(["catalogue", "verify", str(tmp_path / "missing.h5")]) == 2
     assert "does not exist" in capsys.readouterr().err
     bad = tmp_path / "bad.toml"
     bad.write_text('[catalogue]\nstructure = "bridge"\n')
-    assert main(["catalogue", "build", str(bad)]) == 1
+    assert main(["catalogue", "build", str(bad)]) == 2
     assert "supported: 'fte'" in capsys.readouterr().err
 
 

@@ -248,7 +248,7 @@ def test_detect_ranks_the_measured_configuration_first(tmp_path, capsys):
     coarse = tmp_path / "coarse"
     coarse.mkdir()
     write_uff(resample(measured.frf, np.linspace(3, 50, 60)), coarse / "set.uff", binary=True)
-    assert main(["detect", "--catalogue", str(tmp_path / "cat.h5"), "--measured", str(coarse)]) == 1
+    assert main(["detect", "--catalogue", str(tmp_path / "cat.h5"), "--measured", str(coarse)]) == 2
     assert "pass --resample" in capsys.readouterr().err
 
 

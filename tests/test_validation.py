@@ -167,12 +167,12 @@ def test_malformed_spec_makes_no_file(tmp_path, capsys, text, fragment):
     """``frfdd catalogue build`` refuses the spec in one line and leaves the folder as it was."""
     path = write_spec(tmp_path, text)
     before = sorted(p.name for p in tmp_path.iterdir())
-    assert main(["catalogue", "build", str(path)]) == 1
+    assert main(["catalogue", "build", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("frfdd: ") and fragment in err and "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == before  # no NAME.partial, no NAME.h5
     out = tmp_path / "out"
-    assert main(["catalogue", "build", str(path), "--output", str(out / "cat.h5")]) == 1
+    assert main(["catalogue", "build", str(path), "--output", str(out / "cat.h5")]) == 2
     assert not out.exists()
 
 
