@@ -435,8 +435,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 except ValueError as error:
                     raise UsageExit(f"--set {name}: {error}") from None
                 settings = settings.with_values(**{name: value})
-            run_z24_study(args.output, settings, progress=say)
-            print(f"report in {args.output}/z24_report.md")
+            run_z24_study(args.output, settings, progress=say)  # its last line names the report
             return 0
         parser.parse_args(["study", "--help"])
     return 2
