@@ -322,3 +322,24 @@ class TestErrors:
                            dofs=["1:ux", "2:ux", "3:ux"])
         with pytest.raises(fd.errors.MatrixError, match=r"'2:ux'"):
             fd.antiresonances(system, "1:ux", "1:ux")
+
+
+def test_given_poles_give_the_same_zeros_and_vectors_and_a_wrong_count_is_named():
+    """The update passes its own modes as poles: the same zeros and null vectors as computing them."""
+    from frfdd.dynamics import antiresonance_modes
+    from frfdd.errors import MatrixError
+    from frfdd.structures import fte
+
+    system = fte.build().assemble()
+    own = antiresonance_modes(system, "41:ux", "81:ux", 0.0, 60.0)
+    given = antiresonance_modes(system, "41:ux", "81:ux", 0.0, 60.0, poles=fd.modes(system).omega2)
+    np.testing.assert_array_equal(own.zeros.freqs, given.zeros.freqs)
+    np.testing.assert_allclose(np.abs(own.right), np.abs(given.right), atol=1e-12)
+    # each right vector is a null vector of the reduced pencil
+    K, M = system.K.toarray(), system.M.toarray()
+    A = K[np.ix_(own.rows, own.cols)], M[np.ix_(own.rows, own.cols)]
+    for k, lam in enumerate(own.omega2):
+        residual = (A[0] - lam * A[1]) @ own.right[:, k]
+        assert np.linalg.norm(residual) <= 1e-9 * np.linalg.norm(A[0], 2) * np.linalg.norm(own.right[:, k])
+    with pytest.raises(MatrixError, match="poles must hold all 192"):
+        antiresonance_modes(system, "41:ux", "81:ux", 0.0, 60.0, poles=np.ones(5))

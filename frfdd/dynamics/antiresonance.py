@@ -20,6 +20,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from frfdd.dynamics.modes import modes as compute_modes
+from frfdd.errors import MatrixError
 from frfdd.system import System
 
 __all__ = ["Antiresonances", "AntiresonanceModes", "antiresonances", "antiresonance_modes", "COINCIDENCE_RTOL",
@@ -262,8 +263,8 @@ def _solve(system: System, output: DofLike, input: DofLike, fmin: float, fmax: f
     if poles is None or part.size != system.n_dof:
         poles = compute_modes(System(M=M, K=K, dofs=[system.dofs[i] for i in part]), method="dense").omega2
     elif np.size(poles) != system.n_dof:
-        raise ValueError(f"antiresonances: poles must hold all {system.n_dof} eigenvalues of the system, "
-                         f"got {np.size(poles)}")
+        raise MatrixError(f"antiresonances: poles must hold all {system.n_dof} eigenvalues ω² of the system "
+                          f"(rad²/s², e.g. modes(system).omega2), got {np.size(poles)}")
     near = np.zeros(lam.size, dtype=bool)
     near[positive] = [np.min(np.abs(poles - z)) <= COINCIDENCE_RTOL * z for z in lam[positive]]
     zeros_hz = np.sqrt(np.where(positive, lam, 0.0)) / TWO_PI

@@ -227,9 +227,9 @@ def _dense(system: System, n: int | None, fmax: float | None) -> Modes:
         omega2, shapes = scipy.linalg.eigh(K, M, driver="gvd", check_finite=False)
         return _normalise(omega2, shapes, system, "dense")
     if fmax is not None and n is None:
-        upper = (TWO_PI * fmax) ** 2
-        omega2, shapes = scipy.linalg.eigh(K, M, subset_by_value=(-np.inf, upper), driver="gvx", check_finite=False)
-        count = omega2.size
+        upper = (TWO_PI * fmax) ** 2  # how many modes lie below fmax (values only), then the subset by index
+        count = scipy.linalg.eigh(K, M, subset_by_value=(-np.inf, upper), eigvals_only=True, driver="gvx",
+                                  check_finite=False).size
     else:
         count = min(int(n), size)
     # a subset: computed with a buffer of further modes, refined, and cut back
