@@ -183,10 +183,17 @@ class Baseline:
         h_ou = sensors[:, :no]
         h_ui = sensors[:, no:].transpose(0, 2, 1)  # H[U, I] = H[I, U]ᵀ (symmetric receptance)
         h_uu = self.H[:, u][:, :, u] if self.H is not None else self._synthesise_symmetric(u)
-        # D(ω) = ΔK − ω² ΔM: products with D as two products with the fixed real ΔK and ΔM
-        capacitance = np.eye(u.size)[None] + h_uu @ delta.dK - omega2[:, None, None] * (h_uu @ delta.dM)
+        # D(ω) = ΔK − ω² ΔM: products with D as two products with the fixed real ΔK and ΔM, each one
+        # matrix product over all lines (rows stacked), not a batch of small ones
+        nu, n_freq = u.size, self.freqs.size
+        stacked = h_uu.reshape(-1, nu)
+        capacitance = (np.eye(nu)[None] + (stacked @ delta.dK).reshape(n_freq, nu, nu)
+                       - omega2[:, None, None] * (stacked @ delta.dM).reshape(n_freq, nu, nu))
         x = np.linalg.solve(capacitance, h_ui)
-        correction = h_ou @ (delta.dK @ x - omega2[:, None, None] * (delta.dM @ x))
+        xt = x.transpose(0, 2, 1).reshape(-1, nu)  # D x = (xᵀ Dᵀ)ᵀ
+        dx = ((xt @ delta.dK.T).reshape(n_freq, -1, nu)
+              - omega2[:, None, None] * (xt @ delta.dM.T).reshape(n_freq, -1, nu)).transpose(0, 2, 1)
+        correction = h_ou @ dx
         return (base - correction) * self.factor[:, None, None]
 
     def resolve(self, system: System) -> np.ndarray:
