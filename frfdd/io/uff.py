@@ -11,6 +11,16 @@ Mapping to frfdd:
 * the abscissa (Hz) must be the same in every dataset — different grids are refused; use
   :func:`resample` explicitly.
 
+Units (read by :func:`read_uff`): the ordinate's unit labels (records 9 and 10,
+``ordinate_axis_units_lab`` over ``orddenom_axis_units_lab``, or one label ``"g/N"``) state the
+quantity and the unit; non-SI units are converted to SI (g = 9.80665 m/s², mm, cm, µm, in, ft,
+lbf, kgf, kN, deg; see ``VALID_UNITS``), others are refused.  Without labels the length and force
+factors of a units dataset 164 earlier in the file are applied; a file that states neither is
+taken to be SI, as before.  A label contradicting the specific data type, the response or
+reference direction (translation/rotation) or the ``quantity`` asked for is refused.  The
+abscissa must be frequency (Hz; kHz and rad/s labels are converted) and strictly increasing; FRF
+values must be finite and non-zero; an FRF given twice or a missing one is an error.
+
 Binary double-precision files written here round-trip exactly (frequencies included: they are
 stored per line).  ASCII ones keep 12 significant digits of the data but only 6 of each
 frequency (E13.5), and an even abscissa is described by a six-digit increment; so grids read
@@ -27,19 +37,22 @@ import numpy as np
 
 from frfdd.dofs import COMPONENTS, format_dof
 from frfdd.dynamics.response import FRF
-from frfdd.errors import FrequencyGridError, FrfddError
+from frfdd.errors import FrequencyGridError
+from frfdd.io.uff_units import (
+    QUANTITY_CODES,
+    VALID_UNITS,
+    UFFError,
+    _abscissa_factor,
+    _ordinate,
+    _Units164,
+    _units_164,
+)
 from frfdd.measure import MeasuredFRF
 
-__all__ = ["read_uff", "write_uff", "resample", "same_lines", "UFFError", "QUANTITY_CODES"]
+__all__ = ["read_uff", "write_uff", "resample", "same_lines", "UFFError", "QUANTITY_CODES", "VALID_UNITS",
+           "FUNCTION_TYPES"]
 
-#: UFF ordinate specific data type of each quantity (the denominator is 13, excitation force).
-QUANTITY_CODES = {"receptance": 8, "mobility": 11, "accelerance": 12}
-_CODE_QUANTITY = {v: k for k, v in QUANTITY_CODES.items()}
 FRF_FUNCTION, COHERENCE_FUNCTION = 4, 6
-
-
-class UFFError(FrfddError, ValueError):
-    """A UFF file that cannot be used: wrong dataset types, missing FRFs, inconsistent data."""
 
 
 def _pyuff():
@@ -128,9 +141,14 @@ def _files(paths: str | Path | Iterable[str | Path]) -> list[Path]:
     return out
 
 
-def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int, int] | None = None
-             ) -> MeasuredFRF:
+def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int, int] | None = None,
+             quantity: str | None = None) -> MeasuredFRF:
     """Read FRFs (function type 4) and coherences (type 6) of dataset 58 from one or several files.
+
+    Every FRF is checked before it is used (see the module notes on units): its quantity and unit,
+    an increasing frequency abscissa, finite non-zero values, no FRF twice, a complete output ×
+    input matrix.  Dataset 58 records of other function types (time responses, spectra, …) are
+    skipped and listed in ``meta["skipped"]``.
 
     Parameters
     ----------
@@ -138,78 +156,169 @@ def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int,
         A file, a folder (every ``.uff``/``.unv`` in it) or a list of them: one measured set.
     node_map
         UFF node → frfdd node (default: the same numbers).
+    quantity
+        The quantity expected (``"receptance"``, ``"mobility"`` or ``"accelerance"``): a file
+        stating another one is refused, and it is used for FRFs whose file states none
+        (ordinate specific data type 0 or 1 and no unit label).  Default: what the files state.
 
     Returns
     -------
     MeasuredFRF
-        Outputs and inputs in order of first appearance; coherence 1 where the files hold none.
+        Outputs and inputs in order of first appearance, values in SI units; coherence 1 where the
+        files hold none.
+
+    Raises
+    ------
+    UFFError
+        A file that pyuff cannot read, a unit or quantity that cannot be used, a duplicate or missing
+        FRF, a non-increasing abscissa, a value exactly 0; each message names the file and dataset.
+    FrequencyGridError
+        Datasets on different frequency lines.
     """
     pyuff = _pyuff()
+    if quantity is not None and quantity not in QUANTITY_CODES:
+        raise UFFError(f"quantity must be one of {sorted(QUANTITY_CODES)} or None, got {quantity!r}")
     node_map = dict(node_map or {})
+    files = _files(paths)
     frfs: dict[tuple[tuple[int, str], tuple[int, str]], np.ndarray] = {}
+    sources: dict[tuple[tuple[int, str], tuple[int, str]], str] = {}
     coherences: dict[tuple[int, str], np.ndarray] = {}
     grid: np.ndarray | None = None
     grid_source = ""
-    quantity = None
+    found_quantity: str | None = None
+    quantity_source = ""
     seen_types: set[int] = set()
-    for path in _files(paths):
+    other_functions: dict[int, int] = {}
+    skipped: list[str] = []
+    for path in files:
         try:
             uff = pyuff.UFF(str(path))
             types = [int(t) for t in uff.get_set_types()]
         except Exception as error:  # pyuff raises bare Exceptions on malformed files
             raise UFFError(f"{path}: not a readable UFF file ({error})") from None
         seen_types.update(types)
-        indices = [k for k, t in enumerate(types) if t == 58]
-        for k in indices:
-            record = uff.read_sets(k)
+        units: _Units164 | None = None
+        for k, set_type in enumerate(types):
+            if set_type not in (58, 164):
+                continue
+            record = _read_record(uff, path, k)
+            if set_type == 164:
+                units = _units_164(record, path, k)
+                continue
+            where = f"{path}, dataset {k}"
             func = int(record.get("func_type", 0))
-            x = np.asarray(record["x"], dtype=float)
-            data = np.asarray(record["data"])
+            if func not in (FRF_FUNCTION, COHERENCE_FUNCTION):
+                other_functions[func] = other_functions.get(func, 0) + 1
+                skipped.append(f"{where}: function type {func} ({_function_name(func)})")
+                continue
+            try:
+                x = np.asarray(record["x"], dtype=float) * _abscissa_factor(record, where)
+                data = np.asarray(record["data"])
+                rsp_dir, ref_dir = int(record["rsp_dir"]), int(record["ref_dir"])
+                out = _dof(record["rsp_node"], rsp_dir, node_map, where, "response")
+                ref = _dof(record["ref_node"], ref_dir, node_map, where, "reference")
+            except KeyError as error:
+                raise UFFError(f"{where}: dataset 58 without the field {error}") from None
             for what, values in (("abscissa", x), ("data", data)):
                 if not np.all(np.isfinite(values)):
-                    raise UFFError(f"{path}, dataset {k}: {np.count_nonzero(~np.isfinite(values))} NaN or infinite "
+                    raise UFFError(f"{where}: {np.count_nonzero(~np.isfinite(values))} NaN or infinite "
                                    f"values in its {what}")
+            _check_abscissa(x, where)
             if grid is None:
-                grid, grid_source = x, f"{path}, dataset {k}"
+                grid, grid_source = x, where
             elif not same_lines(x, grid):
                 raise FrequencyGridError(
-                    f"{path}, dataset {k}: abscissa ({x.size} lines {x[0]:g}–{x[-1]:g} Hz) differs from {grid_source} "
+                    f"{where}: abscissa ({x.size} lines {x[0]:g}–{x[-1]:g} Hz) differs from {grid_source} "
                     f"({grid.size} lines {grid[0]:g}–{grid[-1]:g} Hz); resample explicitly with frfdd.io.resample")
-            out = _dof(record["rsp_node"], record["rsp_dir"], node_map, path, k)
-            ref = _dof(record["ref_node"], record["ref_dir"], node_map, path, k)
-            sign = np.sign(record["rsp_dir"]) * np.sign(record["ref_dir"])
-            if func == FRF_FUNCTION:
-                q = _CODE_QUANTITY.get(int(record.get("ordinate_spec_data_type", 12)))
-                if q is None:
-                    raise UFFError(f"{path}, dataset {k}: ordinate data type {record.get('ordinate_spec_data_type')} "
-                                   f"is not displacement (8), velocity (11) or acceleration (12)")
-                if quantity is not None and q != quantity:
-                    raise UFFError(f"{path}, dataset {k}: {q} among {quantity} FRFs; convert them to one quantity")
-                quantity = q
-                frfs[(out, ref)] = sign * data.astype(complex)
-            elif func == COHERENCE_FUNCTION:
+            sign = np.sign(rsp_dir) * np.sign(ref_dir)
+            if func == COHERENCE_FUNCTION:
                 coherences[out] = np.real(data).astype(float)
+                continue
+            label = f"FRF {format_dof(out)} / {format_dof(ref)}"
+            q, factor = _ordinate(record, out, ref, units, quantity, f"{where} ({label})")
+            if found_quantity is not None and q != found_quantity:
+                raise UFFError(f"{where} ({label}): {q} among {found_quantity} FRFs (first in {quantity_source}); "
+                               f"convert them to one quantity")
+            if found_quantity is None:
+                found_quantity, quantity_source = q, where
+            zeros = np.flatnonzero(data == 0)
+            if zeros.size:
+                j = int(zeros[0])
+                more = f" (and {zeros.size - 1} more lines)" if zeros.size > 1 else ""
+                raise UFFError(f"{where} ({label}): value exactly 0 at line {j} ({x[j]:g} Hz){more}; frfdd's "
+                               f"log-magnitude features need non-zero FRF values — remove that line (e.g. a 0 Hz "
+                               f"line) from the set, or the whole band, before reading")
+            if (out, ref) in frfs:
+                raise UFFError(f"duplicate {label} (response {format_dof(out)}, reference {format_dof(ref)}): "
+                               f"in {sources[(out, ref)]} and in {where}; keep one of them")
+            frfs[(out, ref)] = sign * factor * data.astype(complex)
+            sources[(out, ref)] = where
     if not frfs:
         found = sorted(seen_types)
-        raise UFFError(f"no FRF (dataset 58, function type 4) in {list(map(str, _files(paths)))}; "
-                       f"dataset types found: {found}")
+        functions = ", ".join(f"{f} ({_function_name(f)}) ×{n}" for f, n in sorted(other_functions.items()))
+        held = f"; its dataset 58 records hold function types {functions}" if functions else ""
+        raise UFFError(f"no FRF (dataset 58, function type 4) in {list(map(str, files))}; "
+                       f"dataset types found: {found}{held}")
     outputs = list(dict.fromkeys(o for o, _ in frfs))
     inputs = list(dict.fromkeys(i for _, i in frfs))
-    missing = [(format_dof(o), format_dof(i)) for o in outputs for i in inputs if (o, i) not in frfs]
+    missing = [f"{format_dof(o)} / {format_dof(i)}" for o in outputs for i in inputs if (o, i) not in frfs]
     if missing:
-        raise UFFError(f"incomplete FRF matrix: missing {missing[:6]}{'…' if len(missing) > 6 else ''}")
+        shown = ", ".join(missing[:12]) + (f", … ({len(missing)} in all)" if len(missing) > 12 else "")
+        raise UFFError(f"incomplete FRF matrix ({len(outputs)} outputs × {len(inputs)} inputs, {len(frfs)} FRFs "
+                       f"in {list(map(str, files))}): missing response / reference {shown}")
+    assert grid is not None and found_quantity is not None
     data = np.stack([np.stack([frfs[(o, i)] for i in inputs], axis=-1) for o in outputs], axis=1)
     coherence = np.stack([coherences.get(o, np.ones(grid.size)) for o in outputs], axis=1)
-    return MeasuredFRF(FRF(grid, data, outputs, inputs, quantity), coherence, meta={
-        "files": [str(p) for p in _files(paths)], "coherence_given": sorted(format_dof(o) for o in coherences)})
+    return MeasuredFRF(FRF(grid, data, outputs, inputs, found_quantity), coherence, meta={
+        "files": [str(p) for p in files], "coherence_given": sorted(format_dof(o) for o in coherences),
+        "skipped": skipped})
 
 
-def _dof(node, direction, node_map, path, k) -> tuple[int, str]:
-    direction = int(direction)
+#: Names of dataset 58 function types (record 6, field 1).
+FUNCTION_TYPES = {
+    0: "general or unknown", 1: "time response", 2: "auto spectrum", 3: "cross spectrum",
+    4: "frequency response function", 5: "transmissibility", 6: "coherence", 7: "auto correlation",
+    8: "cross correlation", 9: "power spectral density", 10: "energy spectral density",
+    11: "probability density function", 12: "spectrum", 13: "cumulative frequency distribution",
+    14: "peaks valley", 15: "stress/cycles", 16: "strain/cycles", 17: "orbit", 18: "mode indicator function",
+    19: "force pattern", 20: "partial power", 21: "partial coherence", 22: "eigenvalue", 23: "eigenvector",
+    24: "shock response spectrum", 25: "finite impulse response filter", 26: "multiple coherence",
+    27: "order function"}
+
+
+def _function_name(func: int) -> str:
+    return FUNCTION_TYPES.get(func, "not a dataset 58 function type")
+
+
+def _read_record(uff, path: Path, k: int) -> dict:
+    try:
+        return uff.read_sets(k)
+    except Exception as error:  # pyuff raises bare Exceptions on malformed records
+        raise UFFError(f"{path}, dataset {k}: pyuff cannot read it ({error})") from None
+
+
+def _dof(node, direction: int, node_map: Mapping[int, int], where: str, role: str) -> tuple[int, str]:
+    if direction == 0:
+        raise UFFError(f"{where}: {role} direction 0 (scalar) in an FRF or coherence; frfdd DOFs need "
+                       f"±1…±6 (x, y, z, rx, ry, rz)")
     if not 1 <= abs(direction) <= 6:
-        raise UFFError(f"{path}, dataset {k}: direction {direction} is not ±1…±6 (x, y, z, rx, ry, rz)")
+        raise UFFError(f"{where}: {role} direction {direction} is not ±1…±6 (x, y, z, rx, ry, rz)")
     node = int(node)
     return (node_map.get(node, node), COMPONENTS[abs(direction) - 1])
+
+
+def _check_abscissa(x: np.ndarray, where: str) -> None:
+    if x.size == 0:
+        raise UFFError(f"{where}: no lines")
+    steps = np.diff(x)
+    if np.all(steps > 0):
+        return
+    if x.size > 1 and np.all(steps < 0):
+        raise UFFError(f"{where}: abscissa is decreasing ({x[0]:g} → {x[-1]:g} Hz); frfdd needs strictly "
+                       f"increasing frequencies — reverse the lines when writing the file")
+    j = int(np.flatnonzero(steps <= 0)[0]) + 1
+    raise UFFError(f"{where}: abscissa is not strictly increasing: line {j} is {x[j]:g} Hz after "
+                   f"{x[j - 1]:g} Hz at line {j - 1}")
 
 
 def same_lines(a: np.ndarray, b: np.ndarray, fraction: float = 1e-3) -> bool:
