@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import zlib
 from dataclasses import asdict, dataclass, field, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -21,10 +22,20 @@ from frfdd.dynamics import FRF, ModalDamping, frf, modes
 from frfdd.fe.elements import Spring
 from frfdd.measure import MeasuredFRF, noise_levels
 from frfdd.measure.estimation import h1_estimate_sampled
+from frfdd.settings_checks import (
+    SettingCheck,
+    SettingRelation,
+    check_settings,
+    instance_of,
+    integer_at_least,
+    is_sequence,
+    number_in,
+    ratios,
+)
 from frfdd.structures import fte
 from frfdd.system import System
 
-__all__ = ["RigSettings", "VirtualRig", "AS_BUILT_DAMPING", "member_scatter"]
+__all__ = ["RigSettings", "VirtualRig", "AS_BUILT_DAMPING", "member_scatter", "damage_labels"]
 
 #: Modal damping of the as-built structure by mode order (ratios); 1 % beyond.
 AS_BUILT_DAMPING = (0.012, 0.010, 0.008, 0.009, 0.011, 0.007, 0.010, 0.008, 0.012, 0.009, 0.010)
@@ -34,6 +45,52 @@ def member_scatter(seed: int = 2002, std: float = 0.03) -> dict[str, float]:
     """Diagonal name → Young's modulus factor ``1 + std·z``, z drawn in the order D1F0 … D8F3."""
     z = np.random.default_rng(seed).standard_normal(32)
     return {name: 1.0 + std * zi for name, zi in zip(fte.diagonal_names(), z)}
+
+
+# --- validation of settings dataclasses -------------------------------------------------------
+# Shared by every study's settings (RigSettings here, UpdateStudySettings, DetectionSettings,
+# FteStudySettings, Z24StudySettings): each class holds one table ``field -> SettingCheck`` and
+# calls :func:`check_settings` from ``__post_init__``, so a bad value is refused at construction
+# (including ``dataclasses.replace`` and ``with_values``), before any work.
+
+
+@lru_cache(maxsize=1)
+def _damage_labels() -> frozenset[str]:
+    return frozenset(state.label for state in fte.damage_states())
+
+
+_LABELS_IN_WORDS = "configuration labels of frfdd.structures.fte.damage_states() (e.g. 'D2F1', 'D5F3-50', 'D7F0+D7F2')"
+
+
+def damage_labels(*, single: bool = False) -> SettingCheck:
+    """Labels of the truss's 113 configurations: a sequence of them (a tuple), or one if ``single``."""
+    if single:
+        return SettingCheck(_LABELS_IN_WORDS.replace("configuration labels", "a configuration label", 1),
+                            lambda v: isinstance(v, str) and v in _damage_labels())
+    return SettingCheck(_LABELS_IN_WORDS,
+                        lambda v: is_sequence(v) and all(isinstance(x, str) and x in _damage_labels() for x in v),
+                        tuple)
+
+
+#: The rules of :class:`RigSettings` (one per field).
+_RIG_CHECKS: dict[str, SettingCheck] = {
+    "as_built": instance_of(fte.Parameters),
+    "base": instance_of(fte.FlexibleBase, none_ok=True),
+    "scatter_seed": integer_at_least(0),
+    "scatter_std": number_in(0.0),
+    "reassembly_seed": integer_at_least(0),
+    "reassembly_std": number_in(0.0),
+    "damping": ratios(0.0, 1.0),
+    "damping_beyond": number_in(0.0, 1.0, upper_open=True),
+    "temperature_std": number_in(0.0),
+    "damping_std": number_in(0.0),
+    "noise": number_in(0.0),
+    "n_avg": integer_at_least(len(fte.INPUTS)),  # multi-input H1 needs a block per input at least
+    "n_lines": integer_at_least(2),
+    "fmin": number_in(0.0, lower_open=True),
+    "fmax": number_in(0.0, lower_open=True),
+}
+_RIG_RELATIONS = (SettingRelation(("fmin", "fmax"), "fmin < fmax", lambda s: s.fmin < s.fmax),)
 
 
 @dataclass(frozen=True)
@@ -62,6 +119,12 @@ class RigSettings:
         Blocks per H1 estimate.
     n_lines, fmin, fmax
         Spectral lines, Hz.
+
+    Raises
+    ------
+    ModelError
+        At construction (also by :meth:`with_values` and ``dataclasses.replace``), for a value
+        out of its range: the message names it as ``rig.<name>``, with the value and the range.
     """
 
     as_built: fte.Parameters = fte.AS_BUILT
@@ -80,7 +143,11 @@ class RigSettings:
     fmin: float = 2.0
     fmax: float = 56.0
 
+    def __post_init__(self) -> None:
+        check_settings(self, "rig", _RIG_CHECKS, _RIG_RELATIONS)
+
     def with_values(self, **values) -> "RigSettings":
+        """A copy with some settings replaced (validated like a new instance)."""
         return replace(self, **values)
 
     def as_dict(self) -> dict:

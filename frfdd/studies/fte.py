@@ -22,11 +22,22 @@ from frfdd.studies.fte_detect import DetectionSettings, fit_longeron_modulus, ru
 from frfdd.studies.fte_update import UpdateStudySettings, frf_cost, run_update_study
 from frfdd.studies.tables import markdown_table, write_table
 from frfdd.structures import fte
+from frfdd.settings_checks import (
+    SettingCheck,
+    check_settings,
+    instance_of,
+)
 from frfdd.structures.fte_rig import AS_BUILT_DAMPING, RigSettings, member_scatter
 
 __all__ = ["FteStudySettings", "run_fte_study"]
 
 SPEC_FREQUENCIES_HZ = (8.031, 8.132, 11.356, 25.757, 25.790, 33.640)
+
+#: The rules of :class:`FteStudySettings`: its sections validate their own values.
+_FTE_CHECKS: dict[str, SettingCheck] = {
+    "update": instance_of(UpdateStudySettings),
+    "detection": instance_of(DetectionSettings),
+}
 
 
 @dataclass(frozen=True)
@@ -39,10 +50,19 @@ class FteStudySettings:
         The updating study, which holds the virtual rig's settings.
     detection
         The detection study (catalogue of the AR-updated model, test sets, detectors).
+
+    Raises
+    ------
+    ModelError
+        At construction, if a section is not of its settings class (each section refuses its
+        own bad values when it is built).
     """
 
     update: UpdateStudySettings = field(default_factory=UpdateStudySettings)
     detection: DetectionSettings = field(default_factory=DetectionSettings)
+
+    def __post_init__(self) -> None:
+        check_settings(self, "", _FTE_CHECKS)
 
     @classmethod
     def quick(cls) -> "FteStudySettings":
@@ -54,6 +74,7 @@ class FteStudySettings:
         return self.update.rig
 
     def with_values(self, **values) -> "FteStudySettings":
+        """A copy with some sections replaced (validated like a new instance)."""
         return replace(self, **values)
 
 

@@ -29,7 +29,13 @@ from frfdd.detect import (
 from frfdd.dynamics import ModalDamping
 from frfdd.studies.tables import markdown_table, write_table
 from frfdd.structures import fte
-from frfdd.structures.fte_rig import RigSettings, VirtualRig
+from frfdd.settings_checks import (
+    SettingCheck,
+    check_settings,
+    integer_at_least,
+    number_in,
+)
+from frfdd.structures.fte_rig import RigSettings, VirtualRig, damage_labels
 
 __all__ = ["DetectionSettings", "run_detection_study", "PAPER_TABLE3"]
 
@@ -42,6 +48,20 @@ PAPER_TABLE3 = {
                                      "overall_tests_pct": 76.1},
 }
 SENSOR_SETS = {"2 driving points": list(fte.DRIVING_POINTS), "16 FRFs": None}
+
+
+#: The rules of :class:`DetectionSettings` (one per field).
+_DETECTION_CHECKS: dict[str, SettingCheck] = {
+    "sets_per_configuration": integer_at_least(1),
+    "test_seed": integer_at_least(0),
+    "training_seed": integer_at_least(0),
+    "training_per_case": integer_at_least(2),  # the classifier's within-case scatter needs two samples
+    "n_components": integer_at_least(1),
+    "training_modulus_std": number_in(0.0),
+    "n_jobs": integer_at_least(1),
+    "configurations_per_task": integer_at_least(1),
+    "shown_configuration": damage_labels(single=True),
+}
 
 
 @dataclass(frozen=True)
@@ -66,6 +86,12 @@ class DetectionSettings:
         Configurations per parallel task.
     shown_configuration
         Configuration whose first test set is drawn on the 3-D truss.
+
+    Raises
+    ------
+    ModelError
+        At construction (also by :meth:`with_values` and ``dataclasses.replace``), for a value
+        out of its range: the message names it as ``detection.<name>``, with the value and the range.
     """
 
     sets_per_configuration: int = 100
@@ -78,7 +104,11 @@ class DetectionSettings:
     configurations_per_task: int = 8
     shown_configuration: str = "D3F1-50"
 
+    def __post_init__(self) -> None:
+        check_settings(self, "detection", _DETECTION_CHECKS)
+
     def with_values(self, **values) -> "DetectionSettings":
+        """A copy with some settings replaced (validated like a new instance)."""
         return replace(self, **values)
 
 

@@ -22,7 +22,14 @@ from frfdd.measure import identify_antiresonances, identify_modes
 from frfdd.studies.tables import markdown_table, write_table
 from frfdd.structures import fte
 from frfdd.structures.fte_parametric import FteParametricModel
-from frfdd.structures.fte_rig import RigSettings, VirtualRig
+from frfdd.settings_checks import (
+    SettingCheck,
+    check_settings,
+    instance_of,
+    integer_at_least,
+    number_in,
+)
+from frfdd.structures.fte_rig import RigSettings, VirtualRig, damage_labels
 from frfdd.updating import (
     AntiresonanceTarget,
     FrequencyTarget,
@@ -36,6 +43,19 @@ __all__ = ["UpdateStudySettings", "UpdateOutcome", "run_update_study", "frf_cost
 
 PAPER_COSTS = {"initial": 76.17, "non-AR": 13.59, "AR": 7.03}
 PARAMETER_UNITS = {"E_L": "Pa", "I_batt": "m^4", "d_K": "m", "d_B": "m", "d_RB": "m", "d_TP": "m", "d_MP": "m"}
+
+
+#: The rules of :class:`UpdateStudySettings` (one per field).
+_UPDATE_CHECKS: dict[str, SettingCheck] = {
+    "rig": instance_of(RigSettings),
+    "seed": integer_at_least(0),
+    "natural_std": number_in(0.0, lower_open=True),  # W_εε = 1/std²
+    "antiresonance_std": number_in(0.0, lower_open=True),
+    "frequency_only_weight": number_in(0.0, lower_open=True),
+    "held_out": damage_labels(),
+    "tol": number_in(0.0, lower_open=True),
+    "max_iter": integer_at_least(1),
+}
 
 
 @dataclass(frozen=True)
@@ -57,6 +77,12 @@ class UpdateStudySettings:
         physical-correctness check.
     tol, max_iter
         Convergence of the penalty method (normalised step norm).
+
+    Raises
+    ------
+    ModelError
+        At construction (also by :meth:`with_values` and ``dataclasses.replace``), for a value
+        out of its range: the message names it as ``update.<name>``, with the value and the range.
     """
 
     rig: RigSettings = field(default_factory=RigSettings)
@@ -68,7 +94,11 @@ class UpdateStudySettings:
     tol: float = 1e-3
     max_iter: int = 20
 
+    def __post_init__(self) -> None:
+        check_settings(self, "update", _UPDATE_CHECKS)
+
     def with_values(self, **values) -> "UpdateStudySettings":
+        """A copy with some settings replaced (validated like a new instance)."""
         return replace(self, **values)
 
 

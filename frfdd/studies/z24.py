@@ -34,6 +34,14 @@ from frfdd.dynamics.modes import modes as compute_modes
 from frfdd.errors import ModelError
 from frfdd.fe.model import ElementMatrices
 from frfdd.structures import z24
+from frfdd.settings_checks import (
+    SettingCheck,
+    SettingRelation,
+    check_settings,
+    increasing_pair,
+    integer_at_least,
+    number_in,
+)
 from frfdd.structures.z24_states import BridgeSetup, BridgeState, bridge_state
 from frfdd.studies.tables import write_table
 from frfdd.system import System
@@ -69,6 +77,28 @@ __all__ = [
 VERTICAL_MODES = (0, 2, 3, 4)  # the bending and bending-torsion modes among the first five
 FIELD_GRID = np.linspace(0.0, sum(z24.SPANS), 581)  # m, where damage fields are evaluated and drawn
 
+#: The rules of :class:`Z24StudySettings` (one per field).  Multipliers act as ``X = X₀ (1 − a)``,
+#: so ``a`` (and a loss) must stay below 1.
+_Z24_CHECKS: dict[str, SettingCheck] = {
+    "seed": integer_at_least(0),
+    "freq_noise": number_in(0.0),
+    "shape_noise": number_in(0.0),
+    "shape_weight": number_in(0.0),
+    "n_damage_elements": integer_at_least(2),  # the outer nodes are held: two elements leave one free
+    "crack_centre": number_in(0.0, sum(z24.SPANS)),
+    "crack_half_width": number_in(0.0, lower_open=True),
+    "bending_loss": number_in(0.0, 1.0, upper_open=True),
+    "torsion_loss": number_in(0.0, 1.0, upper_open=True),
+    "true_K_vp": number_in(0.0, lower_open=True),
+    "true_K_ha": number_in(0.0, lower_open=True),
+    "lower": number_in(upper=1.0, upper_open=True),
+    "upper": number_in(upper=1.0, upper_open=True),
+    "soil_bounds": increasing_pair(0.0),
+    "max_iter": integer_at_least(1),
+    "paper_tikhonov": number_in(0.0),
+}
+_Z24_RELATIONS = (SettingRelation(("lower", "upper"), "lower < upper", lambda s: s.lower < s.upper),)
+
 
 @dataclass(frozen=True)
 class Z24StudySettings:
@@ -97,6 +127,12 @@ class Z24StudySettings:
     paper_tikhonov
         Weight of the zero prior on all unknowns (multipliers and soil-factor changes) of both
         paper-data stages.
+
+    Raises
+    ------
+    ModelError
+        At construction (also by :meth:`with_values` and ``dataclasses.replace``), for a value
+        out of its range: the message names the setting, the value and the range.
     """
 
     seed: int = 1
@@ -115,6 +151,9 @@ class Z24StudySettings:
     soil_bounds: tuple[float, float] = (0.2, 5.0)
     max_iter: int = 60
     paper_tikhonov: float = 0.03
+
+    def __post_init__(self) -> None:
+        check_settings(self, "", _Z24_CHECKS, _Z24_RELATIONS)
 
     def with_values(self, **values) -> "Z24StudySettings":
         """A copy with some settings replaced."""
