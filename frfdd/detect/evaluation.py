@@ -28,6 +28,12 @@ class Evaluation:
         ``(true, predicted, count)`` of the mistakes, most frequent first.
     per_configuration
         Configuration label → fraction of its sets identified correctly.
+    false_alarms, healthy_total
+        Test sets of the healthy category identified as any damaged configuration, and the
+        healthy sets.
+    missed, damaged_total
+        Test sets of damaged configurations identified as a healthy one (the damage missed,
+        whatever its location), and the damaged sets.
     """
 
     categories: list[str]
@@ -37,6 +43,20 @@ class Evaluation:
     configs_total: dict[str, int]
     confusions: list[tuple[str, str, int]]
     per_configuration: dict[str, float]
+    false_alarms: int = 0
+    healthy_total: int = 0
+    missed: int = 0
+    damaged_total: int = 0
+
+    @property
+    def false_alarm_rate(self) -> float:
+        """Fraction of healthy test sets called damaged (``nan`` without healthy sets)."""
+        return self.false_alarms / self.healthy_total if self.healthy_total else float("nan")
+
+    @property
+    def missed_damage_rate(self) -> float:
+        """Fraction of damaged test sets called healthy (``nan`` without damaged sets)."""
+        return self.missed / self.damaged_total if self.damaged_total else float("nan")
 
     @property
     def accuracy(self) -> float:
@@ -58,7 +78,7 @@ class Evaluation:
 
 
 def evaluate(true: Sequence[str], predicted: Sequence[str], category_of: Mapping[str, str],
-             categories: Sequence[str] | None = None) -> Evaluation:
+             categories: Sequence[str] | None = None, healthy: str = "undamaged") -> Evaluation:
     """Score predictions against the truth.
 
     Parameters
@@ -69,12 +89,17 @@ def evaluate(true: Sequence[str], predicted: Sequence[str], category_of: Mapping
         Configuration label → category.
     categories
         Table order (default: order of first appearance in ``category_of``).
+    healthy
+        The category of the undamaged structure, for the false-alarm and missed-damage rates.
 
     Examples
     --------
     >>> e = evaluate(["a", "a", "a", "b"], ["a", "a", "b", "b"], {"a": "x", "b": "y"})
     >>> e.tests_correct, e.configs_correct, e.confusions
     ({'x': 2, 'y': 1}, {'x': 1, 'y': 1}, [('a', 'b', 1)])
+    >>> h = evaluate(["u", "u", "d", "d"], ["d", "u", "u", "d"], {"u": "undamaged", "d": "100%"})
+    >>> h.false_alarm_rate, h.missed_damage_rate
+    (0.5, 0.5)
     """
     true = [str(t) for t in true]
     predicted = [str(p) for p in predicted]
@@ -88,9 +113,17 @@ def evaluate(true: Sequence[str], predicted: Sequence[str], category_of: Mapping
     tests_total = {c: 0 for c in order}
     by_config: dict[str, list[bool]] = {}
     mistakes: Counter = Counter()
+    false_alarms = healthy_total = missed = damaged_total = 0
     for t, p in zip(true, predicted):
         c = category_of[t]
         ok = t == p
+        called_healthy = category_of.get(p) == healthy
+        if c == healthy:
+            healthy_total += 1
+            false_alarms += int(not called_healthy)
+        else:
+            damaged_total += 1
+            missed += int(called_healthy)
         tests_total[c] += 1
         tests_correct[c] += int(ok)
         by_config.setdefault(t, []).append(ok)
@@ -104,4 +137,5 @@ def evaluate(true: Sequence[str], predicted: Sequence[str], category_of: Mapping
         configs_correct[c] += int(np.count_nonzero(hits) * 2 > len(hits))
     confusions = [(t, p, n) for (t, p), n in sorted(mistakes.items(), key=lambda kv: (-kv[1], kv[0]))]
     per_config = {label: float(np.mean(hits)) for label, hits in by_config.items()}
-    return Evaluation(order, tests_correct, tests_total, configs_correct, configs_total, confusions, per_config)
+    return Evaluation(order, tests_correct, tests_total, configs_correct, configs_total, confusions, per_config,
+                      false_alarms, healthy_total, missed, damaged_total)

@@ -283,6 +283,8 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
             row[f"{c} tests %"] = 100 * e.category_accuracy(c)
             row[f"{c} configs"] = f"{e.configs_correct[c]}/{e.configs_total[c]}"
         row["overall tests %"] = 100 * e.accuracy
+        row["false alarm %"] = 100 * e.false_alarm_rate
+        row["missed damage %"] = 100 * e.missed_damage_rate
         row["paper overall %"] = PAPER_TABLE3.get(name, {}).get("overall_tests_pct", "")
         row["paper configs (u/50/100/double)"] = " ".join(PAPER_TABLE3[name][c] for c in CATEGORIES) \
             if name in PAPER_TABLE3 else ""
@@ -324,6 +326,8 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
         "accuracy": accuracy,
         "configurations_correct": {name: {c: f"{e.configs_correct[c]}/{e.configs_total[c]}" for c in CATEGORIES}
                                    for name, e in evaluations.items()},
+        "error_rates_pct": {name: {"false_alarm": 100 * e.false_alarm_rate, "missed_damage": 100 * e.missed_damage_rate}
+                            for name, e in evaluations.items()},
         "paper": PAPER_TABLE3,
         "calibration_E_L": None if calibration_params is None else calibration_params.E_L,
         "times_s": {"catalogue": t_catalogue, "training": t_training, "tests": t_tests, "total": elapsed},
