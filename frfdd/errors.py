@@ -22,6 +22,7 @@ __all__ = [
     "DampingError",
     "FrequencyGridError",
     "PairingError",
+    "OptionError",
 ]
 
 
@@ -75,3 +76,7 @@ class FrequencyGridError(FrfddError, ValueError):
 
 class PairingError(FrfddError, ValueError):
     """Inputs of a pairing (assignment) that are malformed: shapes, order, non-finite scores."""
+
+
+class OptionError(FrfddError, ValueError):
+    """An option outside its valid values: a method, a quantity, a count, a band."""

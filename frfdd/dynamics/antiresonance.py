@@ -20,7 +20,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from frfdd.dynamics.modes import modes as compute_modes
-from frfdd.errors import MatrixError
+from frfdd.errors import FrequencyGridError, MatrixError
 from frfdd.system import System
 
 __all__ = ["Antiresonances", "AntiresonanceModes", "antiresonances", "antiresonance_modes", "COINCIDENCE_RTOL",
@@ -224,7 +224,7 @@ def _solve(system: System, output: DofLike, input: DofLike, fmin: float, fmax: f
     p, q = parse_dof(output), parse_dof(input)
     ip, iq = system.index(p), system.index(q)
     if not (fmin >= 0 and fmax > fmin):
-        raise ValueError(f"antiresonances: band must satisfy 0 ≤ fmin < fmax, got ({fmin!r}, {fmax!r})")
+        raise FrequencyGridError(f"antiresonances: the band must satisfy 0 ≤ fmin < fmax (Hz), got ({fmin!r}, {fmax!r})")
     system.check_mass()
     part = coupled_dofs(system, ip)
     if iq not in part:

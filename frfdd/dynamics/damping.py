@@ -49,7 +49,11 @@ class ModalDamping:
     default: float | None = None
 
     def __post_init__(self) -> None:
-        values = np.atleast_1d(np.asarray(self.zeta, dtype=float))
+        try:
+            values = np.atleast_1d(np.asarray(self.zeta, dtype=float))
+        except (TypeError, ValueError):
+            raise DampingError(f"ModalDamping: zeta must be non-negative finite ratios (numbers), got {self.zeta!r}") \
+                from None
         if values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)) or np.any(values < 0):
             raise DampingError(f"ModalDamping: zeta must be non-negative finite ratios, got {self.zeta!r}")
         if self.default is not None and not (np.isfinite(self.default) and self.default >= 0):

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from frfdd.errors import PairingError
 from frfdd.ties import best_assignment
 
 __all__ = ["mac", "pair_modes", "ModePairing"]
@@ -36,7 +37,7 @@ def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a = a[:, None] if a.ndim == 1 else a
     b = b[:, None] if b.ndim == 1 else b
     if a.shape[0] != b.shape[0]:
-        raise ValueError(f"mac: shapes have {a.shape[0]} and {b.shape[0]} rows; they must share DOFs")
+        raise PairingError(f"mac: shapes have {a.shape[0]} and {b.shape[0]} rows; they must share DOFs")
     cross = np.abs(a.conj().T @ b) ** 2
     norms = np.outer(np.einsum("ij,ij->j", a.conj(), a).real, np.einsum("ij,ij->j", b.conj(), b).real)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -9,7 +9,7 @@ import scipy.linalg
 import scipy.sparse.linalg as spla
 
 from frfdd.dofs import DofIndex, DofLike
-from frfdd.errors import MatrixError
+from frfdd.errors import FrequencyGridError, MatrixError, OptionError
 from frfdd.system import System
 from frfdd.ties import peak_index
 
@@ -302,11 +302,11 @@ def modes(system: System, n: int | None = None, fmax: float | None = None, *, me
     True
     """
     if method not in ("auto", "dense", "sparse"):
-        raise ValueError(f"method must be 'auto', 'dense' or 'sparse', got {method!r}")
+        raise OptionError(f"method must be 'auto', 'dense' or 'sparse', got {method!r}")
     if n is not None and (int(n) != n or n < 1):
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+        raise OptionError(f"n must be a positive integer (a number of modes), got {n!r}")
     if fmax is not None and not (np.isfinite(fmax) and fmax > 0):
-        raise ValueError(f"fmax must be a positive frequency in Hz, got {fmax!r}")
+        raise FrequencyGridError(f"fmax must be a positive frequency in Hz, got {fmax!r}")
     system.check_mass()
     if method == "auto":
         few = n is not None and n < system.n_dof / 3

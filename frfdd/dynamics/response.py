@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfdd.dofs import DofIndex, DofLike, format_dof
-from frfdd.errors import FrequencyGridError
+from frfdd.errors import FrequencyGridError, OptionError
 
 __all__ = ["FRF", "QUANTITIES", "check_frequencies", "quantity_factor"]
 
@@ -20,7 +20,10 @@ _UNITS = {"receptance": "m/N", "mobility": "m/(N·s)", "accelerance": "m/(N·s²
 
 def check_frequencies(freqs, name: str = "freqs") -> np.ndarray:
     """Return ``freqs`` (Hz) as a 1-D float array; refuse NaN, negatives and non-increasing grids."""
-    arr = np.atleast_1d(np.asarray(freqs, dtype=float))
+    try:
+        arr = np.atleast_1d(np.asarray(freqs, dtype=float))
+    except (TypeError, ValueError):
+        raise FrequencyGridError(f"{name} must be numbers (frequencies in Hz), got {freqs!r}") from None
     if arr.ndim != 1 or arr.size == 0:
         raise FrequencyGridError(f"{name} must be a non-empty 1-D array of frequencies in Hz")
     if not np.all(np.isfinite(arr)):
@@ -37,7 +40,7 @@ def quantity_factor(freqs_hz: np.ndarray, source: str, target: str) -> np.ndarra
     """Factor ``(iω)^(n_target − n_source)`` that converts one FRF quantity into another."""
     for q in (source, target):
         if q not in QUANTITIES:
-            raise ValueError(f"quantity must be one of {sorted(QUANTITIES)}, got {q!r}")
+            raise OptionError(f"quantity must be one of {sorted(QUANTITIES)}, got {q!r}")
     power = QUANTITIES[target] - QUANTITIES[source]
     iw = 1j * 2.0 * np.pi * np.asarray(freqs_hz, dtype=float)
     if power < 0 and np.any(iw == 0):
@@ -88,7 +91,7 @@ class FRF:
         if not np.all(np.isfinite(data)):
             raise ValueError(f"FRF data holds {np.count_nonzero(~np.isfinite(data))} NaN or infinite values")
         if self.quantity not in QUANTITIES:
-            raise ValueError(f"quantity must be one of {sorted(QUANTITIES)}, got {self.quantity!r}")
+            raise OptionError(f"quantity must be one of {sorted(QUANTITIES)}, got {self.quantity!r}")
         object.__setattr__(self, "freqs", freqs)
         object.__setattr__(self, "data", data.astype(complex, copy=False))
         object.__setattr__(self, "outputs", outputs)

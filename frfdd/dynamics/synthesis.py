@@ -12,8 +12,8 @@ import scipy.sparse.linalg as spla
 from frfdd.dofs import DofLike, parse_dofs
 from frfdd.dynamics.damping import Damping, ViscousDamping
 from frfdd.dynamics.modes import DENSE_LIMIT, Modes, modes as compute_modes
-from frfdd.dynamics.response import FRF, check_frequencies, quantity_factor
-from frfdd.errors import RigidBodyError
+from frfdd.dynamics.response import FRF, QUANTITIES, check_frequencies, quantity_factor
+from frfdd.errors import DampingError, OptionError, RigidBodyError, UnknownDofError
 from frfdd.system import System
 
 __all__ = ["frf", "modal_frf", "direct_frf", "residual_flexibility"]
@@ -174,6 +174,16 @@ def frf(system: System, freqs_hz, inputs: DofLike | Sequence[DofLike], outputs: 
     >>> bool(np.isclose(H.data[0, 0, 0].real, 1 / (800.0 - (2 * np.pi) ** 2 * 2.0)))
     True
     """
+    if method not in ("modal", "direct"):
+        raise OptionError(f"method must be 'modal' or 'direct', got {method!r}")
+    if quantity not in QUANTITIES:
+        raise OptionError(f"quantity must be one of {sorted(QUANTITIES)}, got {quantity!r}")
+    if damping is not None and not callable(getattr(damping, "modal", None)):
+        raise DampingError(f"damping must be a damping model (ModalDamping(ζ), RayleighDamping, HystereticDamping, "
+                           f"ViscousDamping) or None, got {damping!r}; for one ratio use ModalDamping({damping!r})")
+    for name, dofs in (("inputs", inputs), ("outputs", outputs)):
+        if not isinstance(dofs, str) and not isinstance(dofs, tuple) and len(list(dofs)) == 0:
+            raise UnknownDofError(f"{name} is empty: give at least one DOF label such as '4:uy'")
     if method == "modal":
         if modes is None:
             if n_modes is None and fmax_modes is None:
@@ -183,8 +193,6 @@ def frf(system: System, freqs_hz, inputs: DofLike | Sequence[DofLike], outputs: 
         result = modal_frf(system, freqs_hz, inputs, outputs, damping, modes, residual)
     elif method == "direct":
         result = direct_frf(system, freqs_hz, inputs, outputs, damping)
-    else:
-        raise ValueError(f"method must be 'modal' or 'direct', got {method!r}")
     if quantity != "receptance":
         factor = quantity_factor(result.freqs, "receptance", quantity)
         result = FRF(result.freqs, result.data * factor[:, None, None], result.outputs, result.inputs, quantity)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+
+import numpy as np
 from dataclasses import dataclass
 
 from frfdd.errors import PropertyError
@@ -12,11 +14,9 @@ __all__ = ["Material", "Section"]
 
 def _positive(owner: str, **values: float) -> None:
     for key, value in values.items():
-        try:
-            number = float(value)
-        except (TypeError, ValueError):
-            number = math.nan
-        if isinstance(value, bool) or not (math.isfinite(number) and number > 0.0):
+        numeric = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+        number = float(value) if numeric else math.nan  # a string such as "210e9" is refused, not parsed
+        if not (math.isfinite(number) and number > 0.0):
             raise PropertyError(f"{owner}: {key} must be positive and finite, got {value!r}")
 
 
