@@ -58,14 +58,19 @@ class FteParametricModel:
         self.fixed = fixed
         self.damage = damage
         self.base = base
+        self._last: tuple[fte.Parameters, Model] | None = None  # an update asks for K, M and ∂ at one point
 
     def parameters(self, values: Mapping[str, float]) -> fte.Parameters:
         """The full :class:`~frfdd.structures.fte.Parameters` for ``values``."""
         return self.fixed.with_values(**dict(values))
 
     def model(self, values: Mapping[str, float]) -> Model:
-        """The finite-element model at ``values``."""
-        return fte.build(self.parameters(values), self.damage, base=self.base)
+        """The finite-element model at ``values`` (the last one is kept: the system and its derivatives
+        at the same point share one build)."""
+        params = self.parameters(values)
+        if self._last is None or self._last[0] != params:
+            self._last = (params, fte.build(params, self.damage, base=self.base))
+        return self._last[1]
 
     def __call__(self, values: Mapping[str, float]) -> System:
         return self.model(values).assemble()
@@ -77,7 +82,7 @@ class FteParametricModel:
             raise UpdateError(f"FteParametricModel: {unknown} are not truss parameters "
                               f"({', '.join(fte.Parameters.__dataclass_fields__)})")
         params = self.parameters(values)
-        model = fte.build(params, self.damage, base=self.base)
+        model = self.model(values)
         coords = model.coordinates
         parts: dict[str, list[tuple[int, np.ndarray, np.ndarray]]] = {n: [] for n in names}
         for eid, element in model.elements.items():

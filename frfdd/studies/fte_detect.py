@@ -305,7 +305,7 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
     paper_method = "curve-fit, 2 driving points"
     plot_confusion(true, predicted_all[paper_method], labels, out / "confusion_curve_fit_2dp.png",
                    title=f"{paper_method}: identified vs true configuration")
-    shown = settings.shown_configuration if settings.shown_configuration in labels else labels[1]
+    shown = settings.shown_configuration  # a configuration label: checked by DetectionSettings
     k = labels.index(shown)
     best = max(evaluations, key=lambda name: evaluations[name].accuracy)
     identified = predictions[k][best][0]

@@ -214,8 +214,6 @@ def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | Non
         cost_rows.append(row)
     states = {s.label: s for s in fte.damage_states()}
     for label in settings.held_out:
-        if label not in states:
-            raise ValueError(f"held-out configuration {label!r} is not one of the 113 (e.g. 'D2F1', 'D5F3-50')")
         damaged = rig.measure(states[label], 1, seed=settings.seed + 1)[0]
         for row, (name, p) in zip(cost_rows, models.items()):
             H = model_frf(p, lines, *damping[name], damage=states[label])

@@ -105,7 +105,7 @@ class UpdateResult:
             return "no parameter ends at a bound"
         by_name = {p.name: p for p in self.parameters}
         return "at a bound (set by the bound, not by the data): " + ", ".join(
-            f"{name} = {self.values[name]:.4g} {by_name[name].unit} ({side})".replace("  ", " ")
+            f"{name} = {self.values[name]:.4g}{' ' + by_name[name].unit if by_name[name].unit else ''} ({side})"
             for name, side in ends.items())
 
     def parameter_table(self) -> list[dict]:
