@@ -4,7 +4,14 @@ Works on any :class:`~frfdd.System`, whether built by :mod:`frfdd.fe` or brought
 another FE code.
 """
 
-from frfdd.dynamics.antiresonance import AntiresonanceModes, Antiresonances, antiresonance_modes, antiresonances
+from frfdd.dynamics.antiresonance import (
+    AntiresonanceModes,
+    Antiresonances,
+    antiresonance_modes,
+    antiresonances,
+    coupling_labels,
+    modal_antiresonance_modes,
+)
 from frfdd.dynamics.damping import (
     HystereticDamping,
     ModalDamping,
@@ -40,4 +47,6 @@ __all__ = [
     "antiresonances",
     "AntiresonanceModes",
     "antiresonance_modes",
+    "modal_antiresonance_modes",
+    "coupling_labels",
 ]

@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.sparse import csr_matrix
 
 from frfdd.dynamics.antiresonance import AntiresonanceModes
 from frfdd.sensitivity.eigen import MatrixDerivative
@@ -37,12 +36,14 @@ def antiresonance_sensitivities(system: System, zeros: AntiresonanceModes,
         ``(n_zeros, n_params)``, rad²/s² per unit of each parameter.
     """
     rows, cols = zeros.rows, zeros.cols
-    x, y, lam = zeros.right, zeros.left, zeros.omega2
-    m_pq = csr_matrix(system.M)[rows][:, cols]
-    norm = np.einsum("ir,ir->r", y, m_pq @ x)
+    lam = zeros.omega2
+    # The vectors on all DOFs, zero at the removed column q (x) and row p (y): then
+    # yᵀ A_pq x = Yᵀ A X for any A, and the full sparse products need no sub-matrices.
+    x = np.zeros((system.n_dof, lam.size))
+    y = np.zeros((system.n_dof, lam.size))
+    x[cols], y[rows] = zeros.right, zeros.left
+    norm = np.einsum("ir,ir->r", y, system.M @ x)
     out = np.empty((lam.size, len(derivatives)))
     for j, d in enumerate(derivatives):
-        dk = d.dK[rows][:, cols]
-        dm = d.dM[rows][:, cols]
-        out[:, j] = (np.einsum("ir,ir->r", y, dk @ x) - lam * np.einsum("ir,ir->r", y, dm @ x)) / norm
+        out[:, j] = (np.einsum("ir,ir->r", y, d.dK @ x) - lam * np.einsum("ir,ir->r", y, d.dM @ x)) / norm
     return out

@@ -28,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+import scipy.sparse as sp
 
 from frfdd.fe import Model
 from frfdd.fe.elements import Beam, beam_local_mass, beam_local_stiffness
@@ -106,11 +107,13 @@ class FteParametricModel:
         if numeric:  # central differences of the whole model (a plain callable: no recursion)
             at = {**dict(values), **{n: getattr(params, n) for n in numeric}}
             numeric_parts = dict(zip(numeric, matrix_derivatives(self.__call__, at, numeric)))
+        analytic = [n for n in names if n not in numeric_parts]
+        assembled = dict(zip(analytic, _assemble_many(model, [parts[n] for n in analytic])))
         for name in names:
             if name in numeric_parts:
                 out.append(numeric_parts[name])
                 continue
-            dK, dM = model.assemble_parts(parts[name])
+            dK, dM = assembled[name]
             out.append(MatrixDerivative(dK, dM, name))
         return out
 
@@ -123,3 +126,40 @@ class FteParametricModel:
         dm = beam_local_mass(mat.rho, 0.0, 2.0, flexible, element.lumped)
         t = element.transformation(coords)
         return t.T @ dk @ t, t.T @ dm @ t
+
+
+def _assemble_many(model: Model, groups: Sequence[list[tuple[int, np.ndarray, np.ndarray]]]
+                   ) -> list[tuple[sp.csr_matrix, sp.csr_matrix]]:
+    """:meth:`frfdd.fe.Model.assemble_parts` of several groups of element parts in one sparse product.
+
+    The groups are stacked as blocks of rows, ``[k₁; k₂; …] T`` and ``diag(Tᵀ, Tᵀ, …)`` applied once,
+    so the per-call overhead is paid once; each block is ``Σ Tᵀ k_e T`` of its group (symmetrised),
+    the same sums as ``assemble_parts`` (in another order: round-off only).
+    """
+    t_map, dofs, node_row = model.constraint_map()
+    n_all, n = t_map.shape
+    elements = model.elements
+    rows, cols, k_vals, m_vals = [], [], [], []
+    for g, group in enumerate(groups):
+        for eid, k, m in group:
+            idx = np.concatenate([np.arange(node_row[node], node_row[node] + 6) for node in elements[eid].nodes])
+            rows.append(np.repeat(idx + g * n_all, idx.size))
+            cols.append(np.tile(idx, idx.size))
+            k_vals.append(np.asarray(k).ravel())
+            m_vals.append(np.asarray(m).ravel())
+    if not groups:
+        return []
+    shape = (len(groups) * n_all, n_all)
+    if rows:
+        r, c = np.concatenate(rows), np.concatenate(cols)
+        k_all = sp.csr_matrix((np.concatenate(k_vals), (r, c)), shape=shape)
+        m_all = sp.csr_matrix((np.concatenate(m_vals), (r, c)), shape=shape)
+    else:
+        k_all = m_all = sp.csr_matrix(shape)
+    t_t = sp.kron(sp.identity(len(groups), format="csr"), t_map.T.tocsr(), format="csr")
+    K, M = (t_t @ (k_all @ t_map)).tocsr(), (t_t @ (m_all @ t_map)).tocsr()
+    out = []
+    for g in range(len(groups)):
+        dk, dm = K[g * n:(g + 1) * n], M[g * n:(g + 1) * n]
+        out.append((((dk + dk.T) * 0.5).tocsr(), ((dm + dm.T) * 0.5).tocsr()))
+    return out

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from frfdd.dynamics.antiresonance import antiresonance_modes
+from frfdd.dynamics.antiresonance import antiresonance_modes, coupling_labels, modal_antiresonance_modes
 from frfdd.dynamics.modes import DENSE_LIMIT, modes as compute_modes
 from frfdd.sensitivity import antiresonance_sensitivities, close_eigenvalue_groups, eigenvalue_sensitivities
 from frfdd.system import System
@@ -177,9 +177,16 @@ def _evaluate(model, values, parameters, freq_targets, zero_targets, options, pr
         nat_pairs, _ = _merge(tracked, nat_pairs, "natural", elastic.freqs, nat_freqs)
     nat_unpaired = sorted(set(range(len(freq_targets))) - {p.target for p in nat_pairs})
     zero_modes = {}
-    for key in sorted({t.frf for t in zero_targets}):
-        zero_modes[key] = antiresonance_modes(system, key[0], key[1], 0.0, top * (1.0 + options["pair_tol"]) * 1.5,
-                                              poles=modes.omega2 if modes.n_modes == system.n_dof else None)
+    complete = modes.n_modes == system.n_dof
+    keys = sorted({t.frf for t in zero_targets})
+    labels = coupling_labels(system) if keys and complete and options["antiresonance_method"] == "modal" else None
+    for key in keys:  # one set of modes (and of coupling labels) for all FRFs of the iteration
+        fmax = top * (1.0 + options["pair_tol"]) * 1.5
+        if labels is not None:
+            zero_modes[key] = modal_antiresonance_modes(system, modes, key[0], key[1], 0.0, fmax, labels=labels)
+        else:
+            zero_modes[key] = antiresonance_modes(system, key[0], key[1], 0.0, fmax,
+                                                  poles=modes.omega2 if complete else None)
     zero_pairs, _ = pair_antiresonance_targets(
         zero_targets, {k: v.zeros.freqs for k, v in zero_modes.items()}, rel_tol=options["pair_tol"],
         rule=options["antiresonance_pairing"])
@@ -271,6 +278,7 @@ def penalty_update(model: Callable[[Mapping[str, float]], System], parameters: S
                    mac_threshold: float = 0.8, antiresonance_pairing: str = "nearest", track: bool = True,
                    track_threshold: float = 0.5, close_rtol: float = 1e-3,
                    max_step: float | None = None, fixed: Mapping[str, float] | None = None,
+                   antiresonance_method: str = "modal",
                    progress: Callable[[str], None] | None = None) -> UpdateResult:
     """Update parameters to measured natural and antiresonant frequencies by the penalty method.
 
@@ -310,6 +318,12 @@ def penalty_update(model: Callable[[Mapping[str, float]], System], parameters: S
         (a safeguard for starts far from the solution; the paper's method has none).
     fixed
         Further model inputs held constant (name → value).
+    antiresonance_method
+        ``"modal"`` (default): the model's zeros from the modal sum of the iteration's dense modes
+        (:func:`~frfdd.dynamics.antiresonance.modal_antiresonance_modes`, which falls back to the
+        pencil by itself); ``"pencil"``: the reduced pencils of
+        :func:`~frfdd.dynamics.antiresonance_modes` (the reference path; the same zeros to ~1e-11).
+        Systems too large for dense modes always use the pencil.
     progress
         Called with one line per iteration.
 
@@ -324,11 +338,13 @@ def penalty_update(model: Callable[[Mapping[str, float]], System], parameters: S
         raise UpdateError(f"parameter names repeat: {names}")
     if not frequency_targets and not antiresonance_targets:
         raise UpdateError("penalty_update needs natural-frequency or antiresonance targets")
+    if antiresonance_method not in ("modal", "pencil"):
+        raise UpdateError(f"antiresonance_method must be 'modal' or 'pencil', got {antiresonance_method!r}")
     if not (parameter_weight_scale > 0):
         raise UpdateError(f"parameter_weight_scale must be positive, got {parameter_weight_scale!r}")
     options = dict(scheme=scheme, rel_step=rel_step, pair_tol=pair_tol, mac_threshold=mac_threshold,
                    antiresonance_pairing=antiresonance_pairing, close_rtol=close_rtol, track=track,
-                   track_threshold=track_threshold)
+                   track_threshold=track_threshold, antiresonance_method=antiresonance_method)
     started = time.perf_counter()
     theta0 = np.array([p.initial for p in parameters])
     lower = np.array([p.lower for p in parameters])
