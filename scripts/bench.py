@@ -112,14 +112,18 @@ def bench_catalogue(n_resolve: int, workers: tuple[int, ...]) -> dict:
     model = FteCatalogue()
     lines = fte.frequency_lines()
     sample = [model.cases[i] for i in np.linspace(0, len(model.cases) - 1, n_resolve).astype(int)]
+    removals = [c for c in model.cases if c.category == "100%"]
     with threadpool_limits(limits=1):
-        baseline = Baseline(model.baseline(), lines, fte.INPUTS, fte.OUTPUTS, DAMPING)
         t0 = time.perf_counter()
-        fast = [baseline.run(model, c) for c in sample]
+        baseline = Baseline(model.baseline(), lines, fte.INPUTS, fte.OUTPUTS, DAMPING)
+        t_prepare = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        fast = baseline.run_many(model, sample)
         t_fast = time.perf_counter() - t0
         t0 = time.perf_counter()
         slow = [baseline.run(model, c, "resolve") for c in sample]
         t_slow = time.perf_counter() - t0
+        t_removals = median_time(lambda: baseline.run_many(model, removals), 5)  # their table included
     worst = max(np.abs(a.data - b.data).max() / np.abs(b.data).max() for a, b in zip(fast, slow))
     builds = {}
     spec = CatalogueSpec(model, lines, list(fte.INPUTS), list(fte.OUTPUTS), DAMPING)
@@ -130,7 +134,9 @@ def bench_catalogue(n_resolve: int, workers: tuple[int, ...]) -> dict:
             builds[str(n_jobs)] = {"seconds": report.elapsed_s, "cases_per_s": report.cases_per_second,
                                    "file_mb": path.stat().st_size / 1e6}
     return {"woodbury_cases_per_s": len(sample) / t_fast, "resolve_cases_per_s": len(sample) / t_slow,
-            "speedup": t_slow / t_fast, "max_rel_difference": worst, "builds": builds}
+            "speedup": t_slow / t_fast, "max_rel_difference": worst, "builds": builds, "prepare_s": t_prepare,
+            "removal_cases": len(removals), "removal_seconds": t_removals,
+            "removal_cases_per_s": len(removals) / t_removals}
 
 
 def bench_update() -> dict:
@@ -148,12 +154,17 @@ def bench_update() -> dict:
     t0 = time.perf_counter()
     result = penalty_update(FteParametricModel(), params, naturals, zeros, tol=1e-3)
     seconds = time.perf_counter() - t0
+    t0 = time.perf_counter()  # the same update with the antiresonances from the pencils (reference path)
+    pencil = penalty_update(FteParametricModel(), params, naturals, zeros, tol=1e-3, antiresonance_method="pencil")
+    seconds_pencil = time.perf_counter() - t0
     t0 = time.perf_counter()  # the reference path: central differences of the whole model
     reference = penalty_update(lambda v: fte.build(v).assemble(), params, naturals, zeros, tol=1e-3)
     seconds_fd = time.perf_counter() - t0
     difference = max(abs(result.values[k] / reference.values[k] - 1) for k in result.values)
     return {"seconds": seconds, "iterations": result.iterations, "converged": result.converged,
             "targets": len(naturals) + len(zeros), "paired": len(result.pairs),
+            "seconds_pencil": seconds_pencil, "iterations_pencil": pencil.iterations,
+            "max_rel_difference_vs_pencil": max(abs(result.values[k] / pencil.values[k] - 1) for k in result.values),
             "seconds_finite_differences": seconds_fd, "iterations_finite_differences": reference.iterations,
             "max_rel_difference_vs_finite_differences": difference}
 
@@ -184,8 +195,7 @@ def bench_scale(bays: tuple[int, ...], lines: np.ndarray) -> dict:
         baseline = Baseline(model.baseline(), lines, fte.INPUTS, fte.OUTPUTS, fd.ModalDamping(0.01))
         t_prepare = time.perf_counter() - t0
         t0 = time.perf_counter()
-        for case in model.cases:
-            baseline.run(model, case)
+        baseline.run_many(model, model.cases)  # one receptance table for all, as a build's segment
         t_cases = time.perf_counter() - t0
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
@@ -218,6 +228,11 @@ def write_outputs(results: dict, out: Path) -> None:
     lines += ["## Catalogue (113 truss cases)", "", "| path | cases/s | ratio |", "|---|---|---|",
               f"| re-solve | {cat['resolve_cases_per_s']:.2f} | 1 |",
               f"| Woodbury | {cat['woodbury_cases_per_s']:.1f} | {cat['speedup']:.0f} |", ""]
+    if "removal_cases" in cat:
+        lines += [f"Single-member removals ({cat['removal_cases']} cases, their receptance table included): "
+                  f"{cat['removal_cases_per_s']:.0f} cases/s ({times(cat['removal_seconds'] / cat['removal_cases'])} "
+                  f"eigh-times per case); baseline preparation {cat['prepare_s']:.3f} s "
+                  f"({times(cat['prepare_s'])} eigh-times).", ""]
     for n_jobs, b in cat["builds"].items():
         lines.append(f"- full build on {n_jobs} worker(s): {b['seconds']:.2f} s ({times(b['seconds'])} eigh-times), "
                      f"{b['cases_per_s']:.1f} cases/s, {b['file_mb']:.1f} MB")
@@ -225,6 +240,10 @@ def write_outputs(results: dict, out: Path) -> None:
     lines += ["", "## Updating", "", f"Truss antiresonant update: {up['seconds']:.2f} s ({times(up['seconds'])} "
               f"eigh-times), {up['iterations']} iterations, {up['paired']}/{up['targets']} targets paired "
               "(paper: 5 iterations, 19.5 min on a 166-MHz PC)."]
+    if "seconds_pencil" in up:
+        lines.append(f"With the antiresonances from the reduced pencils (the reference path): {up['seconds_pencil']:.2f} s "
+                     f"({times(up['seconds_pencil'])} eigh-times), {up['iterations_pencil']} iterations, values within "
+                     f"{up['max_rel_difference_vs_pencil']:.1e}.")
     if "seconds_finite_differences" in up:
         lines.append(f"With central differences of the whole model instead of exact derivatives: "
                      f"{up['seconds_finite_differences']:.2f} s ({times(up['seconds_finite_differences'])} eigh-times), "

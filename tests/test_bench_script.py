@@ -30,3 +30,13 @@ def test_bench_sections_run_and_write_their_tables(tmp_path):
     text = (tmp_path / "bench.md").read_text()
     assert "| Woodbury | 80.0 | 40 |" in text and "| 8 | 192 | 48 |" in text
     assert (tmp_path / "bench_scale.png").is_file() and (tmp_path / "bench.json").is_file()
+
+
+def test_scale_benchmark_cases_cover_every_within_bay_pair_and_level():
+    spec = importlib.util.spec_from_file_location("frfdd_bench_large", SCRIPT.with_name("bench_large.py"))
+    large = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(large)
+    cases = large.scale_cases(3, np.array([0.2, 0.5]))
+    assert len(cases) == 1 + 3 * 6 * 4 and len({c.label for c in cases}) == len(cases)
+    assert {ch.mass for c in cases[1:] for ch in c.changes} == {1.0}
+    assert {ch.stiffness for c in cases[1:] for ch in c.changes} == {0.2, 0.5}

@@ -272,12 +272,53 @@ def test_cli_build_info_verify(tmp_path, capsys):
     assert "supported: 'fte'" in capsys.readouterr().err
 
 
-def test_modal_and_full_baseline_stores_give_the_same_variants():
+def test_receptance_table_equals_the_modal_sum_and_the_static_flexibility():
+    """Entries of the table against a direct modal sum at every line, and its 0 Hz row against K⁻¹."""
+    from frfdd.catalogue.receptance import ReceptanceTable, pair_keys
+
     model = FteCatalogue()
-    lines = fte.frequency_lines(60)
-    modal = Baseline(model.baseline(), lines, fte.INPUTS, fte.OUTPUTS, DAMPING, store="modal")
-    full = Baseline(model.baseline(), lines, fte.INPUTS, fte.OUTPUTS, DAMPING, store="full")
-    for case in model.cases[::20]:
-        a, b = modal.run(model, case).data, full.run(model, case).data
-        assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
-    assert modal.nbytes < full.nbytes / 10
+    system = model.baseline()
+    lines = fte.frequency_lines(30)
+    baseline = Baseline(system, lines, fte.INPUTS, fte.OUTPUTS, DAMPING)
+    rows = np.array([0, 5, 17, 100, 191])
+    table = baseline.table_for_rows([rows])
+    phi, inverse = baseline.modes.shapes, baseline._inverse
+    direct = np.einsum("am,bm,fm->abf", phi[rows], phi[rows], inverse)
+    got = table.complex_at_lines(rows[:, None], rows[None, :])
+    assert np.abs(got - direct).max() <= 1e-13 * np.abs(direct).max()
+    flexibility = np.linalg.inv(system.K.toarray())[np.ix_(rows, rows)]
+    assert np.abs(table.static(rows[:, None], rows[None, :]) - flexibility).max() <= 1e-9 * np.abs(flexibility).max()
+    # an entry's value depends on the table's key set only, not on where its block falls
+    wider = ReceptanceTable(phi, inverse, 1 / baseline.modes.omega2, table.keys[::-1])
+    np.testing.assert_array_equal(wider.lines, table.lines)
+    with pytest.raises(KeyError):
+        table.positions(np.array([1]), np.array([2]))
+    assert pair_keys(np.array([3]), np.array([1]), 10).tolist() == [13]
+
+
+def test_batched_cases_equal_one_by_one_and_do_not_depend_on_the_batch():
+    """Groups of cases in one batched solve give each case's numbers bit for bit as alone with the
+    same table, and within 1e-12 of a table of the case's own (other blocks, other rounding)."""
+    model = FteCatalogue()
+    lines = fte.frequency_lines(50)
+    baseline = Baseline(model.baseline(), lines, fte.INPUTS, fte.OUTPUTS, DAMPING)
+    cases = model.cases[::7]
+    table, deltas = baseline.table_for_cases(model, cases, key="sample")
+    assert baseline.table_for_cases(model, [], key="sample")[0] is table  # kept under its key
+    together = baseline.run_many(model, cases, table=table, deltas=deltas)
+    reversed_ = baseline.run_many(model, cases[::-1], table=table)[::-1]
+    for k, case in enumerate(cases):
+        alone = baseline.run_many(model, [case], table=table)[0]
+        np.testing.assert_array_equal(together[k].data, alone.data)
+        np.testing.assert_array_equal(together[k].data, reversed_[k].data)
+        own = baseline.run(model, case).data
+        assert np.abs(own - alone.data).max() <= 1e-12 * np.abs(alone.data).max(), case.label
+    assert baseline.nbytes > table.nbytes
+
+
+def test_segment_batches_stay_within_segments():
+    from frfdd.catalogue.build import segment_batches
+
+    assert segment_batches([0, 1, 2, 3, 4], 2, segment=3) == [[0, 1], [2], [3, 4]]
+    assert segment_batches([1, 5, 6, 7], 8, segment=4) == [[1], [5, 6, 7]]
+    assert segment_batches([], 4) == []

@@ -20,7 +20,7 @@ from frfdd.catalogue.synthesis import Baseline
 from frfdd.dofs import format_dof
 from frfdd.dynamics import ModalDamping
 
-__all__ = ["CatalogueSpec", "build_catalogue", "BuildReport", "watch_parent"]
+__all__ = ["CatalogueSpec", "build_catalogue", "BuildReport", "watch_parent", "segment_batches", "SEGMENT_CASES"]
 
 
 @dataclass(eq=False)
@@ -96,6 +96,10 @@ class BuildReport:
         return self.n_computed / self.elapsed_s if self.elapsed_s > 0 else float("inf")
 
 
+#: Cases per segment: the receptance table of a segment's cases serves all its batches, so a
+#: case's numbers depend on the segment (fixed by the case order), not on the batch size.
+SEGMENT_CASES = 2048
+
 _WORKER_CACHE: dict[str, Baseline] = {}
 
 
@@ -108,19 +112,59 @@ def _baseline(spec: CatalogueSpec) -> Baseline:
     return _WORKER_CACHE[key]
 
 
-def run_batch(spec: CatalogueSpec, indices: Sequence[int]) -> list[tuple[int, object]]:
-    """Compute one batch of cases (in a worker: BLAS pinned to one thread)."""
-    from threadpoolctl import threadpool_limits
+def segment_batches(indices: Sequence[int], batch_size: int, segment: int = SEGMENT_CASES) -> list[list[int]]:
+    """Split sorted case indices into batches of at most ``batch_size`` that stay within one segment."""
+    batches: list[list[int]] = []
+    for index in indices:
+        if batches and len(batches[-1]) < batch_size and batches[-1][0] // segment == index // segment:
+            batches[-1].append(int(index))
+        else:
+            batches.append([int(index)])
+    return batches
 
-    with threadpool_limits(limits=1):
+
+_CONTROLLER: list = []
+
+
+def _one_blas_thread():
+    """A context pinning BLAS/OpenMP pools to one thread (the libraries are scanned once per process)."""
+    if not _CONTROLLER:
+        from threadpoolctl import ThreadpoolController
+
+        _CONTROLLER.append(ThreadpoolController())
+    return _CONTROLLER[0].limit(limits=1)
+
+
+def run_batch(spec: CatalogueSpec, indices: Sequence[int]) -> list[tuple[int, object]]:
+    """Compute one batch of cases, all in one segment (in a worker: BLAS pinned to one thread)."""
+    with _one_blas_thread():
         baseline = _baseline(spec)
-        return [(i, baseline.run(spec.model, spec.cases[i], spec.method)) for i in indices]
+        if spec.method == "resolve":
+            cases = [spec.cases[i] for i in indices]
+            return list(zip(indices, baseline.run_many(spec.model, cases, "resolve")))
+        segment = indices[0] // SEGMENT_CASES
+        if any(i // SEGMENT_CASES != segment for i in indices):
+            raise CatalogueError("a batch must not span two segments")  # segment_batches forms them
+        first = segment * SEGMENT_CASES
+        members = spec.cases[first:first + SEGMENT_CASES]
+        table, deltas = baseline.table_for_cases(spec.model, members, key=(spec.spec_hash(), segment))
+        cases = [spec.cases[i] for i in indices]
+        mine = {k: deltas[i - first] for k, i in enumerate(indices) if i - first in deltas}
+        return list(zip(indices, baseline.run_many(spec.model, cases, table=table, deltas=mine)))
+
+
+def _eta(seconds: float) -> str:
+    seconds = int(round(seconds))
+    return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}" if seconds >= 3600 else \
+        f"{seconds // 60}:{seconds % 60:02d}"
 
 
 def _text_progress(done: int, total: int, rate: float) -> None:
+    """A text bar on stderr with the rate of this run and the time left at that rate."""
     width = 30
     filled = int(width * done / max(total, 1))
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} cases, {rate:.1f} cases/s")
+    left = f", {_eta((total - done) / rate)} left" if rate > 0 and done < total else ""
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} cases, {rate:.1f} cases/s{left}")
     if done == total:
         sys.stderr.write("\n")
     sys.stderr.flush()
@@ -219,7 +263,7 @@ def _build_locked(spec: CatalogueSpec, path: Path, header: dict, n_jobs: int, ba
         done = writer.done
         resumed = int(np.count_nonzero(done))
         todo = np.flatnonzero(~done)
-        batches = [todo[i:i + batch_size].tolist() for i in range(0, todo.size, batch_size)]
+        batches = segment_batches(todo.tolist(), batch_size)
         n_done, computed, failed = resumed, 0, 0
         for results in _results(spec, batches, n_jobs, backend, scheduler):
             writer.write(results)
@@ -231,17 +275,11 @@ def _build_locked(spec: CatalogueSpec, path: Path, header: dict, n_jobs: int, ba
             if progress:
                 elapsed = time.perf_counter() - started
                 progress(n_done, len(cases), computed / elapsed if elapsed > 0 else 0.0)
+        failed_total = int(np.count_nonzero(writer.failed))
         writer.finish()
     finally:
         writer.close()
-    failed_total = int(np.count_nonzero(_failed_mask(path)))
     return BuildReport(path, len(cases), computed, resumed, failed_total, time.perf_counter() - started)
-
-
-def _failed_mask(path: Path) -> np.ndarray:
-    from frfdd.catalogue.store import Catalogue
-
-    return Catalogue.open(path).failed
 
 
 _WATCHDOG_PERIOD_S = 0.2

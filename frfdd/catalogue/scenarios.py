@@ -207,10 +207,14 @@ class FteCatalogue:
                       for s in self.states]
         self._by_label = {s.label: s for s in self.states}
         self._half_section = fte.diagonal_section(half_area=True)
+        self._system: System | None = None
+        self._fingerprint: dict | None = None
 
     def baseline(self) -> System:
-        """The undamaged truss of these parameters."""
-        return self._base.assemble()
+        """The undamaged truss of these parameters (assembled once)."""
+        if self._system is None:
+            self._system = self._base.assemble()
+        return self._system
 
     def _damage(self, case: Case) -> fte.Damage:
         return self._by_label[case.label]
@@ -240,5 +244,7 @@ class FteCatalogue:
 
     def fingerprint(self) -> dict:
         """The parameters and a hash of the baseline."""
-        return {"kind": "fte", "params": self.params.as_dict(), "n_bays": self.n_bays,
-                "model": system_hash(self.baseline())}
+        if self._fingerprint is None:
+            self._fingerprint = {"kind": "fte", "params": self.params.as_dict(), "n_bays": self.n_bays,
+                                 "model": system_hash(self.baseline())}
+        return dict(self._fingerprint)

@@ -118,8 +118,11 @@ def _outside_seal(name: str) -> bool:
     return name != SEAL_GROUP and not name.startswith(SEAL_GROUP + "/")
 
 
-def seal_manifest(f: h5py.File, path: str | Path) -> dict[str, dict]:
+def seal_manifest(f: h5py.File, path: str | Path, known: dict[str, dict] | None = None) -> dict[str, dict]:
     """The record of every object and attribute outside ``/seal``, keyed ``/name`` and ``/name@attr``.
+
+    ``known`` holds records of datasets already read and hashed in this session (by
+    :func:`dataset_record`, e.g. ``/frf`` while finishing a build); they are not read again.
 
     Raises
     ------
@@ -145,7 +148,10 @@ def seal_manifest(f: h5py.File, path: str | Path) -> dict[str, dict]:
             return
         obj = f[name]
         try:
-            records[key] = _dataset_record(obj) if isinstance(obj, h5py.Dataset) else {"kind": "group"}
+            if known is not None and key in known and isinstance(obj, h5py.Dataset):
+                records[key] = known[key]
+            else:
+                records[key] = _dataset_record(obj) if isinstance(obj, h5py.Dataset) else {"kind": "group"}
         except OSError as error:
             raise CatalogueError(f"{path} is corrupt: a checksum failed while reading {key} ({error}); "
                                  f"{_rebuild_hint(Path(path))}") from None
@@ -169,12 +175,29 @@ def _seal_of(records: dict[str, dict]) -> str:
     return hashlib.sha256(_SEAL_PREFIX + text.encode("ascii")).hexdigest()
 
 
-def seal_file(f: h5py.File, path: str | Path) -> str:
-    """Write (or rewrite) ``/seal`` of an open, writable file; returns the seal."""
+def dataset_record(dataset: h5py.Dataset, path: str | Path) -> dict:
+    """The seal's record of one dataset (kind, dtype, shape, SHA-256 of its bytes in C order and of
+    its blocks along axis 0), read from the file.
+
+    Raises
+    ------
+    CatalogueError
+        When the dataset cannot be read (e.g. a fletcher32 checksum fails).
+    """
+    try:
+        return _dataset_record(dataset)
+    except OSError as error:
+        raise CatalogueError(f"{path} is corrupt: a checksum failed while reading {dataset.name} ({error}); "
+                             f"{_rebuild_hint(Path(path))}") from None
+
+
+def seal_file(f: h5py.File, path: str | Path, known: dict[str, dict] | None = None) -> str:
+    """Write (or rewrite) ``/seal`` of an open, writable file; returns the seal (``known``: see
+    :func:`seal_manifest`)."""
     if SEAL_GROUP in f:
         del f[SEAL_GROUP]
     f.flush()
-    records = seal_manifest(f, path)
+    records = seal_manifest(f, path, known)
     seal = _seal_of(records)
     group = f.create_group(SEAL_GROUP)
     group.attrs["format"] = _SEAL_FORMAT

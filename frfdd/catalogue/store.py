@@ -31,7 +31,7 @@ import h5py
 import numpy as np
 
 from frfdd.catalogue.scenarios import Case, CatalogueError
-from frfdd.catalogue.seal import SEAL_GROUP, _rebuild_hint, _text, check_seal, seal_file
+from frfdd.catalogue.seal import SEAL_GROUP, _rebuild_hint, _text, check_seal, dataset_record, seal_file
 from frfdd.dynamics.response import FRF
 
 __all__ = ["SCHEMA_VERSION", "SEAL_GROUP", "CatalogueWriter", "Catalogue", "partial_path", "lock_path", "seal_file",
@@ -127,16 +127,25 @@ class CatalogueWriter:
         return self.file["done"][:]
 
     def write(self, results: list[tuple[int, object]]) -> None:
-        """Store ``(case index, CaseResult)`` pairs, then mark them done and flush."""
+        """Store ``(case index, CaseResult)`` pairs, then mark them done and flush.
+
+        Runs of consecutive cases go to ``/frf`` in one write each; the flags in one write per flag.
+        """
         f = self.file
-        for index, result in results:
-            if result.data is not None:
-                f["frf"][index] = result.data
-            else:
-                f["failed"][index] = True
-                f["failure"][index] = result.failure
-        for index, _ in results:
-            f["done"][index] = True
+        computed = sorted((i, r.data) for i, r in results if r.data is not None)
+        start = 0
+        while start < len(computed):
+            stop = start + 1
+            while stop < len(computed) and computed[stop][0] == computed[stop - 1][0] + 1:
+                stop += 1
+            f["frf"][computed[start][0]:computed[stop - 1][0] + 1] = np.stack([d for _, d in computed[start:stop]])
+            start = stop
+        failed = sorted((i, r.failure) for i, r in results if r.data is None)
+        if failed:
+            f["failed"][[i for i, _ in failed]] = True
+            for index, why in failed:
+                f["failure"][index] = why
+        f["done"][sorted(i for i, _ in results)] = True
         f.flush()
 
     @property
@@ -151,9 +160,11 @@ class CatalogueWriter:
         f = self.file
         if not np.all(f["done"][:]):
             raise CatalogueError(f"{np.count_nonzero(~f['done'][:])} cases are not done; cannot finish {self.path}")
-        f.attrs["frf_sha256"] = frf_digest(f["frf"], self.n_case)
+        f.flush()
+        frf = dataset_record(f["frf"], self.partial)  # read back once: its digest is frf_sha256 and its seal record
+        f.attrs["frf_sha256"] = frf["sha256"]
         f.attrs["complete"] = True
-        seal_file(f, self.partial)
+        seal_file(f, self.partial, known={"/frf": frf})
         f.close()
         os.replace(self.partial, self.path)
         return self.path

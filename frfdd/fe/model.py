@@ -109,6 +109,8 @@ class Model:
         self._next_id = 0
         self._constraint_cache: tuple | None = None  # reset by every change of nodes, links or supports
         self._beam_matrices: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # formed when the beam is added
+        self._transforms: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # see _element_transform
+        self._transforms_of: tuple | None = None  # the constraint map they belong to
 
     # ------------------------------------------------------------------ nodes
     def add_node(self, node: int, xyz: Sequence[float]) -> int:
@@ -387,12 +389,24 @@ class Model:
         """Any pair of matrices on an element's node DOFs (e.g. its derivatives) in system DOFs."""
         if element_id not in self._elements:
             raise ModelError(f"element id {element_id!r} does not exist in the model")
-        t_map, _, node_row = self.constraint_map()
-        element = self._elements[element_id]
-        t_e = t_map[self._element_rows(element, node_row), :].toarray()
-        used = np.flatnonzero(np.any(t_e != 0.0, axis=0))
-        t_e = t_e[:, used]
+        used, t_e = self._element_transform(element_id)
         return ElementMatrices(dofs=used, K=t_e.T @ k @ t_e, M=t_e.T @ m @ t_e)
+
+    def _element_transform(self, element_id: int) -> tuple[np.ndarray, np.ndarray]:
+        """System DOFs an element touches and its dense map from them to its node DOFs; kept until
+        the constraint map changes (a catalogue forms thousands of element parts)."""
+        current = self.constraint_map()
+        if self._transforms_of is not current:  # another constraint map: the kept maps are stale
+            self._transforms, self._transforms_of = {}, current
+        cached = self._transforms.get(element_id)
+        if cached is None:
+            t_map, _, node_row = current
+            t_e = t_map[self._element_rows(self._elements[element_id], node_row), :].toarray()
+            used = np.flatnonzero(np.any(t_e != 0.0, axis=0))
+            t_e = np.ascontiguousarray(t_e[:, used])
+            used.flags.writeable = t_e.flags.writeable = False  # shared by every part of this element
+            cached = self._transforms[element_id] = (used, t_e)
+        return cached
 
     def __repr__(self) -> str:
         return (f"<Model {self.name!r}: {len(self._coords)} nodes, {len(self._elements)} elements, "
