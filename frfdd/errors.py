@@ -23,6 +23,12 @@ __all__ = [
     "FrequencyGridError",
     "PairingError",
     "OptionError",
+    "UpdateError",
+    "CatalogueError",
+    "SpecError",
+    "UFFError",
+    "TimeDataError",
+    "ExcitationError",
 ]
 
 
@@ -80,3 +86,27 @@ class PairingError(FrfddError, ValueError):
 
 class OptionError(FrfddError, ValueError):
     """An option outside its valid values: a method, a quantity, a count, a band."""
+
+
+class UpdateError(FrfddError, ValueError):
+    """Ill-posed update input: parameters, targets, or a model that cannot be evaluated."""
+
+
+class CatalogueError(FrfddError, ValueError):
+    """A catalogue that cannot be built or read: bad specification, corrupt or foreign file."""
+
+
+class SpecError(CatalogueError):
+    """A catalogue specification that is refused: its file, a section, a key or a value."""
+
+
+class UFFError(FrfddError, ValueError):
+    """A UFF file that cannot be used: wrong dataset types, missing FRFs, inconsistent data."""
+
+
+class TimeDataError(FrfddError, ValueError):
+    """Time histories or Welch settings that cannot give an H1 estimate (shapes, lengths, rates, segments, NaN)."""
+
+
+class ExcitationError(TimeDataError):
+    """Forces that do not determine H1 at some lines: inputs correlated (``G_ff`` ill-conditioned) or without power."""

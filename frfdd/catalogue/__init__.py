@@ -16,7 +16,14 @@ from frfdd.catalogue.scenarios import (
     system_hash,
 )
 from frfdd.catalogue.spec import load_spec
-from frfdd.catalogue.store import SCHEMA_VERSION, Catalogue, CatalogueWriter, check_seal, lock_path, partial_path
+from frfdd.catalogue.store import (
+    SCHEMA_VERSION,
+    Catalogue,
+    CatalogueWriter,
+    check_seal,
+    lock_path,
+    partial_path,
+)
 from frfdd.catalogue.synthesis import Baseline, CaseResult
 
 __all__ = [

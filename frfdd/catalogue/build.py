@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from frfdd.catalogue.scenarios import CatalogueError
 from frfdd.catalogue.store import CatalogueWriter, lock_path
 from frfdd.catalogue.synthesis import Baseline
 from frfdd.dofs import format_dof
 from frfdd.dynamics import ModalDamping
+from frfdd.errors import CatalogueError
 
 __all__ = ["CatalogueSpec", "build_catalogue", "BuildReport", "watch_parent", "segment_batches", "SEGMENT_CASES"]
 

@@ -15,17 +15,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from frfdd.errors import FrfddError
+from frfdd.errors import CatalogueError
 from frfdd.fe import Model
 from frfdd.structures import fte
 from frfdd.system import System
 
 __all__ = ["Case", "Change", "CaseDelta", "CatalogueError", "TaggedModelCatalogue", "FteCatalogue",
            "single_cases", "pair_cases", "system_hash"]
-
-
-class CatalogueError(FrfddError, ValueError):
-    """A catalogue that cannot be built or read: bad specification, corrupt or foreign file."""
 
 
 @dataclass(frozen=True)

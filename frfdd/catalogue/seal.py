@@ -15,7 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from frfdd.catalogue.scenarios import CatalogueError
+from frfdd.errors import CatalogueError
 
 __all__ = ["SEAL_GROUP", "seal_manifest", "seal_file", "check_seal"]
 

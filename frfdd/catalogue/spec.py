@@ -40,17 +40,13 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from frfdd.catalogue.build import CatalogueSpec
-from frfdd.catalogue.scenarios import CatalogueError, FteCatalogue
+from frfdd.catalogue.scenarios import FteCatalogue
 from frfdd.dynamics import ModalDamping
 from frfdd.dynamics.response import QUANTITIES
-from frfdd.errors import FrfddError
+from frfdd.errors import FrfddError, SpecError
 from frfdd.structures import fte
 
 __all__ = ["load_spec", "check_spec", "SpecError", "Field", "SPEC_FIELDS"]
-
-
-class SpecError(CatalogueError):
-    """A catalogue specification that is refused: its file, a section, a key or a value."""
 
 
 class _Invalid(Exception):

@@ -30,9 +30,17 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from frfdd.catalogue.scenarios import Case, CatalogueError
-from frfdd.catalogue.seal import SEAL_GROUP, _rebuild_hint, _text, check_seal, dataset_record, seal_file
+from frfdd.catalogue.scenarios import Case
+from frfdd.catalogue.seal import (
+    SEAL_GROUP,
+    _rebuild_hint,
+    _text,
+    check_seal,
+    dataset_record,
+    seal_file,
+)
 from frfdd.dynamics.response import FRF
+from frfdd.errors import CatalogueError
 
 __all__ = ["SCHEMA_VERSION", "SEAL_GROUP", "CatalogueWriter", "Catalogue", "partial_path", "lock_path", "seal_file",
            "check_seal"]

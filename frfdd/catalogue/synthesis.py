@@ -23,11 +23,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfdd.catalogue.receptance import ReceptanceTable, pair_keys
-from frfdd.catalogue.scenarios import Case, CaseDelta, CatalogueError
+from frfdd.catalogue.scenarios import Case, CaseDelta
 from frfdd.dofs import parse_dofs
-from frfdd.dynamics import ModalDamping, ViscousDamping, direct_frf, modal_damping_matrix, modes
+from frfdd.dynamics import (
+    ModalDamping,
+    ViscousDamping,
+    direct_frf,
+    modal_damping_matrix,
+    modes,
+)
 from frfdd.dynamics.response import check_frequencies, quantity_factor
-from frfdd.errors import FrfddError
+from frfdd.errors import CatalogueError, FrfddError
 from frfdd.system import System
 
 __all__ = ["Baseline", "CaseResult", "MECHANISM_RTOL"]

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from frfdd.dofs import COMPONENTS
-from frfdd.errors import FrfddError
+from frfdd.errors import UFFError
 
 __all__ = ["UFFError", "QUANTITY_CODES", "VALID_UNITS"]
 
@@ -19,9 +19,6 @@ __all__ = ["UFFError", "QUANTITY_CODES", "VALID_UNITS"]
 QUANTITY_CODES = {"receptance": 8, "mobility": 11, "accelerance": 12}
 _CODE_QUANTITY = {v: k for k, v in QUANTITY_CODES.items()}
 
-
-class UFFError(FrfddError, ValueError):
-    """A UFF file that cannot be used: wrong dataset types, missing FRFs, inconsistent data."""
 
 # # Units are read from record 8 (abscissa) and records 9/10 (ordinate numerator/denominator):
 # specific data type (``*_spec_data_type``), unit label (``*_axis_units_lab``) and, for the

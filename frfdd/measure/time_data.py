@@ -28,7 +28,7 @@ import scipy.signal
 
 from frfdd.dofs import DofIndex, DofLike, format_dof
 from frfdd.dynamics.response import FRF, QUANTITIES, check_frequencies
-from frfdd.errors import FrequencyGridError, FrfddError
+from frfdd.errors import ExcitationError, FrequencyGridError, TimeDataError
 from frfdd.measure.data import MeasuredFRF
 
 __all__ = ["DETRENDS", "MIN_FORCE_POWER", "ExcitationError", "TimeDataError", "h1_from_time", "random_error"]
@@ -41,14 +41,6 @@ MIN_FORCE_POWER: float = 1e-12
 
 #: Requested lines closer than this fraction of the resolution to a Welch line are taken as that line.
 _SNAP = 1e-6
-
-
-class TimeDataError(FrfddError, ValueError):
-    """Time histories or Welch settings that cannot give an H1 estimate (shapes, lengths, rates, segments, NaN)."""
-
-
-class ExcitationError(TimeDataError):
-    """Forces that do not determine H1 at some lines: inputs correlated (``G_ff`` ill-conditioned) or without power."""
 
 
 def _channels(values, name: str, unit: str) -> np.ndarray:

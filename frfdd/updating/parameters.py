@@ -10,15 +10,11 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import scipy.sparse as sp
 
-from frfdd.errors import FrfddError
+from frfdd.errors import UpdateError
 from frfdd.sensitivity import MatrixDerivative
 from frfdd.system import System
 
 __all__ = ["Parameter", "ParametricModel", "LinearMatrixModel", "matrix_derivatives", "UpdateError"]
-
-
-class UpdateError(FrfddError, ValueError):
-    """Ill-posed update input: parameters, targets, or a model that cannot be evaluated."""
 
 
 @dataclass(frozen=True)
