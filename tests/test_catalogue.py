@@ -205,7 +205,9 @@ KILLED_BUILD = textwrap.dedent("""
 
     def on_batch(done):
         print("BATCH", done, flush=True)
-        time.sleep(0.5)  # the kill lands here: after the batch is written and flushed
+        # the kill lands here, after the batch is written and flushed (the third waits for it: a
+        # loaded machine may take a while to deliver it)
+        time.sleep(60 if done == 12 else 0.5)
 
     build_catalogue(small_fte_spec(), {path!r}, batch_size=4, progress=None, on_batch=on_batch)
 """)
