@@ -32,13 +32,12 @@ from frfdd.dynamics import (
     modal_damping_matrix,
     modes,
 )
-from frfdd.dynamics.response import check_frequencies, quantity_factor
+from frfdd.dynamics.response import TWO_PI, check_frequencies, modal_inverse, quantity_factor
 from frfdd.errors import CatalogueError, FrfddError
 from frfdd.system import System
 
 __all__ = ["Baseline", "CaseResult", "MECHANISM_RTOL"]
 
-TWO_PI = 2.0 * np.pi
 #: A group of cases of one size is computed in parts whose receptance blocks take at most this:
 #: small enough to stay in cache and to reuse freed memory (fresh pages are costly to fault in).
 GROUP_BYTES = 4 * 2**20
@@ -103,9 +102,8 @@ class Baseline:
         omega = TWO_PI * self.freqs
         self._omega2 = omega ** 2
         zeta = damping.per_mode(self.modes)
-        denom = self.modes.omega2[None, :] - omega[:, None] ** 2 + 2j * zeta * self.modes.omega * omega[:, None]
         self._phi = self.modes.shapes[self.rows]
-        self._inverse = 1.0 / denom
+        self._inverse = modal_inverse(omega, self.modes.omega2, 2.0 * zeta * self.modes.omega)
         self.n_rigid = self.modes.n_rigid
         self._static = None if self.n_rigid else 1.0 / self.modes.omega2
         # the sensors among themselves: the baseline FRFs, from a table of their own (always the same)

@@ -27,13 +27,13 @@ from scipy.sparse.csgraph import connected_components
 
 from frfdd.dofs import DofLike, format_dof, parse_dof
 from frfdd.dynamics.modes import Modes, modes as compute_modes
+from frfdd.dynamics.response import TWO_PI
 from frfdd.errors import FrequencyGridError, MatrixError
 from frfdd.system import System
 
 __all__ = ["Antiresonances", "AntiresonanceModes", "antiresonances", "antiresonance_modes",
            "modal_antiresonance_modes", "coupling_labels", "COINCIDENCE_RTOL", "REAL_RTOL"]
 
-TWO_PI = 2.0 * np.pi
 
 #: A zero within this relative distance (in ω²) of a pole is a pole–zero cancellation.
 COINCIDENCE_RTOL = 1e-7

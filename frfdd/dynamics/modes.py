@@ -9,6 +9,7 @@ import scipy.linalg
 import scipy.sparse.linalg as spla
 
 from frfdd.dofs import DofIndex, DofLike
+from frfdd.dynamics.response import TWO_PI
 from frfdd.errors import FrequencyGridError, MatrixError, OptionError
 from frfdd.system import System
 from frfdd.ties import peak_index
@@ -27,7 +28,6 @@ RIGID_BODY_RTOL = 1e-14
 #: resolved by the solver (a refined subset resolves gaps down to about 1e-12).
 DEGENERATE_RTOL = 1e-9
 
-TWO_PI = 2.0 * np.pi
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,35 @@ import numpy as np
 from frfdd.dofs import DofIndex, DofLike, format_dof
 from frfdd.errors import FrequencyGridError, OptionError
 
+#: 2π, the factor between frequencies in Hz and angular frequencies in rad/s.
+TWO_PI = 2.0 * np.pi
+
+
+def modal_inverse(omega: np.ndarray, stiffness: np.ndarray, damping: np.ndarray) -> np.ndarray:
+    """Modal receptance of every mode at every line: ``1 / (k_r − ω² + i ω c_r)``, ``(n_freq, n_modes)``.
+
+    The one modal denominator of frfdd (FRF synthesis, catalogues, the virtual rig, modal fits).
+
+    Parameters
+    ----------
+    omega
+        ``(n_freq,)`` angular frequencies, rad/s.
+    stiffness
+        ``(n_modes,)`` modal stiffness of mass-normalised modes, ``ω_r²`` in rad²/s²
+        (complex ``ω_r² (1 + iη)`` with hysteretic damping).
+    damping
+        ``(n_modes,)`` modal viscous damping ``c_r = 2 ζ_r ω_r``, rad/s.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> h = modal_inverse(np.array([0.0, 10.0]), np.array([100.0]), np.array([2.0]))
+    >>> complex(h[0, 0]), complex(h[1, 0])
+    ((0.01+0j), -0.05j)
+    """
+    omega = np.asarray(omega, dtype=float)
+    return 1.0 / (np.asarray(stiffness)[None, :] - omega[:, None] ** 2 + 1j * omega[:, None] * np.asarray(damping)[None, :])
+
 __all__ = ["FRF", "QUANTITIES", "check_frequencies", "quantity_factor"]
 
 #: FRF quantity → power n of (iω)ⁿ relative to receptance.
@@ -42,7 +71,7 @@ def quantity_factor(freqs_hz: np.ndarray, source: str, target: str) -> np.ndarra
         if q not in QUANTITIES:
             raise OptionError(f"quantity must be one of {sorted(QUANTITIES)}, got {q!r}")
     power = QUANTITIES[target] - QUANTITIES[source]
-    iw = 1j * 2.0 * np.pi * np.asarray(freqs_hz, dtype=float)
+    iw = 1j * TWO_PI * np.asarray(freqs_hz, dtype=float)
     if power < 0 and np.any(iw == 0):
         raise FrequencyGridError(f"cannot convert {source} to {target} at 0 Hz (division by iω = 0)")
     return iw**power

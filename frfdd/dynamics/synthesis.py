@@ -12,14 +12,11 @@ import scipy.sparse.linalg as spla
 from frfdd.dofs import DofLike, parse_dofs
 from frfdd.dynamics.damping import Damping, ViscousDamping
 from frfdd.dynamics.modes import DENSE_LIMIT, Modes, modes as compute_modes
-from frfdd.dynamics.response import FRF, QUANTITIES, check_frequencies, quantity_factor
+from frfdd.dynamics.response import FRF, QUANTITIES, TWO_PI, check_frequencies, modal_inverse, quantity_factor
 from frfdd.errors import DampingError, OptionError, RigidBodyError, UnknownDofError
 from frfdd.system import System
 
 __all__ = ["frf", "modal_frf", "direct_frf", "residual_flexibility"]
-
-TWO_PI = 2.0 * np.pi
-
 
 def _resolve_damping(system: System, damping: Damping | None) -> Damping | None:
     if damping is None and system.C is not None:
@@ -86,8 +83,7 @@ def modal_frf(system: System, freqs_hz, inputs, outputs, damping: Damping | None
     phi_out, phi_in = modes.shapes[out_idx], modes.shapes[in_idx]
     stiffness = modes.omega2 * (1.0 + 1j * eta)
     if c_modal.ndim == 1:
-        denom = stiffness[None, :] - omega[:, None] ** 2 + 1j * omega[:, None] * c_modal[None, :]
-        data = np.einsum("om,fm,im->foi", phi_out, 1.0 / denom, phi_in, optimize=True)
+        data = np.einsum("om,fm,im->foi", phi_out, modal_inverse(omega, stiffness, c_modal), phi_in, optimize=True)
     else:
         data = np.empty((freqs.size, out_idx.size, in_idx.size), dtype=complex)
         for k, w in enumerate(omega):

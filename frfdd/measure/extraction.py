@@ -20,12 +20,11 @@ import numpy as np
 import scipy.optimize
 import scipy.signal
 
-from frfdd.dynamics.response import FRF
+from frfdd.dynamics.response import FRF, TWO_PI, modal_inverse
 
 __all__ = ["IdentifiedMode", "IdentifiedAntiresonance", "identify_modes", "identify_antiresonances",
            "cmif_peaks"]
 
-TWO_PI = 2.0 * np.pi
 
 
 @dataclass(frozen=True)
@@ -121,7 +120,7 @@ def cmif_peaks(frf: FRF, min_prominence: float = 0.15, second_ratio: float = 0.1
 
 
 def _basis(omega: np.ndarray, wr: np.ndarray, zeta: np.ndarray) -> np.ndarray:
-    modes = 1.0 / (wr[None, :] ** 2 - omega[:, None] ** 2 + 2j * zeta[None, :] * wr[None, :] * omega[:, None])
+    modes = modal_inverse(omega, wr**2, 2.0 * zeta * wr)
     return np.column_stack([modes, np.ones_like(omega), 1.0 / omega**2])
 
 

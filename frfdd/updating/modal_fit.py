@@ -24,6 +24,7 @@ import scipy.sparse as sp
 
 from frfdd.dynamics.mac import mac
 from frfdd.dynamics.modes import modes as compute_modes
+from frfdd.dynamics.response import TWO_PI
 from frfdd.fe.model import stiffness_sum
 from frfdd.sensitivity import eigenvalue_sensitivities, mode_shape_sensitivities
 from frfdd.system import System
@@ -33,7 +34,6 @@ from frfdd.updating.parameters import LinearMatrixModel, UpdateError
 
 __all__ = ["MeasuredMode", "ModalFitProblem", "correction_model"]
 
-TWO_PI = 2.0 * np.pi
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ import numpy as np
 
 from frfdd.dynamics.antiresonance import antiresonance_modes, coupling_labels, modal_antiresonance_modes
 from frfdd.dynamics.modes import DENSE_LIMIT, modes as compute_modes
+from frfdd.dynamics.response import TWO_PI
 from frfdd.sensitivity import antiresonance_sensitivities, close_eigenvalue_groups, eigenvalue_sensitivities
 from frfdd.system import System
 from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets, track_pairs
@@ -30,7 +31,6 @@ from frfdd.updating.targets import AntiresonanceTarget, FrequencyTarget
 
 __all__ = ["penalty_update", "UpdateResult", "CloseEigenvalueWarning"]
 
-TWO_PI = 2.0 * np.pi
 
 
 class CloseEigenvalueWarning(UserWarning):
