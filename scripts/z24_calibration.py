@@ -26,6 +26,10 @@ from frfdd.studies.tables import markdown_table, write_table
 
 CALIBRATED = ("I_vertical", "I_lateral", "J", "I_polar", "pier_factor", "skew_deg", "pier_lateral_area",
               "abutment_lat_area", "abutment_long_area", "K_vp", "K_ha")
+#: Units of the calibrated values (frfdd.structures.z24.BridgeParameters).
+UNITS = {"I_vertical": "m^4", "I_lateral": "m^4", "J": "m^4", "I_polar": "m^4 (mass moment / density / length)",
+         "pier_factor": "-", "skew_deg": "deg", "pier_lateral_area": "m^2", "abutment_lat_area": "m^2",
+         "abutment_long_area": "m^2", "K_vp": "N/m^3", "K_ha": "N/m^3"}
 
 
 def tracked_freqs(params: z24.BridgeParameters, reference_shapes: np.ndarray) -> np.ndarray:
@@ -54,11 +58,11 @@ def main() -> None:
         up = tracked_freqs(base.with_values(**{name: value * math.exp(args.step)}), modes.shapes)
         down = tracked_freqs(base.with_values(**{name: value * math.exp(-args.step)}), modes.shapes)
         sensitivity = (np.log(up) - np.log(down)) / (2 * args.step)
-        rows.append({"value": name, "calibrated": float(value),
+        rows.append({"value": name, "unit": UNITS[name], "calibrated": float(value),
                      **{f"mode {k + 1} ({r['expected_type']})": float(s) for k, (s, r) in enumerate(zip(sensitivity, check))}})
-    write_table(rows, out / "z24_calibration", "d ln f / d ln v of the first five modes")
+    write_table(rows, out / "z24_calibration", "d ln f / d ln v of the first five modes (dimensionless)")
     text = ("# Z24-type bridge: initial check and calibration sensitivities\n\n" + markdown_table(check, 3) +
-            "\nd ln f_k / d ln v (central differences, modes tracked by MAC):\n\n" + markdown_table(rows, 3))
+            "\nd ln f_k / d ln v, dimensionless (central differences, modes tracked by MAC):\n\n" + markdown_table(rows, 3))
     (out / "z24_calibration.md").write_text(text)
     print(text)
 

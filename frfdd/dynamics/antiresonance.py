@@ -124,10 +124,11 @@ class Antiresonances:
         return (TWO_PI * self.freqs) ** 2
 
     def summary(self) -> str:
-        """One line: how many zeros of each kind."""
+        """One line: the antiresonances in the band (the first eight listed) and how many zeros of each other kind."""
         if self.identically_zero:
             return f"H({self.output}, {self.input}): identically zero (output decoupled from input), no antiresonances"
-        parts = [f"{self.freqs.size} antiresonances in {self.band[0]:g}–{self.band[1]:g} Hz"]
+        listed = f" ({', '.join(f'{f:.4g}' for f in self.freqs[:8])}{', …' if self.freqs.size > 8 else ''} Hz)"
+        parts = [f"{self.freqs.size} antiresonances in {self.band[0]:g}–{self.band[1]:g} Hz{listed * bool(self.freqs.size)}"]
         for count, what in ((self.n_rigid, "at 0 Hz (rigid-body)"), (self.cancelled.size, "cancelled by poles"),
                             (self.n_complex, "complex"), (self.n_negative, "negative"),
                             (self.n_infinite, "infinite"), (self.n_outside, "real beyond the band"),

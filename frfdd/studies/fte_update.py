@@ -271,6 +271,11 @@ def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | Non
         markdown_table(cost_rows, digits=2),
         "The input-2 column and the damaged configurations were not used in either update.",
         "",
+        "The paper's costs come from its measured FRFs (its noise floor, damping and lines), these from the "
+        "virtual rig's, so only the ratios between the rows compare: initial/non-AR/AR = "
+        + _ratios([row["input1_used"] for row in cost_rows]) + " here, "
+        + _ratios([PAPER_COSTS[row["model"]] for row in cost_rows]) + " in the paper.",
+        "",
         "Lowest cost per column: " + "; ".join(
             f"{column}: {min(cost_rows, key=lambda r: r[column])['model']}"
             for column in cost_rows[0] if column not in ("model", "paper_input1")) + ".",
@@ -282,6 +287,11 @@ def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | Non
     (out / "update_report.md").write_text("\n".join(report) + "\n")
     zeta, mean = damping["AR"]
     return UpdateOutcome(summary, measured, models["AR"], ModalDamping(zeta, default=mean))
+
+
+def _ratios(costs: Sequence[float]) -> str:
+    """Costs relative to the last one, e.g. ``10.8 : 1.9 : 1``."""
+    return " : ".join(f"{c / costs[-1]:.3g}" for c in costs[:-1]) + " : 1"
 
 
 def _bound_flags(name: str, ar: UpdateResult, nar: UpdateResult) -> str:
