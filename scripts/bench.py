@@ -31,9 +31,10 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 import frfdd as fd
-from frfdd.catalogue import Baseline, CatalogueSpec, FteCatalogue, build_catalogue
+from frfdd.catalogue import Baseline, CatalogueSpec, build_catalogue
 from frfdd.detect import CurveFitMatcher, NearestRegionClassifier
 from frfdd.structures import fte
+from frfdd.structures.fte_catalogue import FteCatalogue
 
 DAMPING = fd.ModalDamping((0.012, 0.010, 0.008, 0.009, 0.011, 0.007, 0.010, 0.008, 0.012, 0.009, 0.010), default=0.01)
 
@@ -140,8 +141,8 @@ def bench_catalogue(n_resolve: int, workers: tuple[int, ...]) -> dict:
 
 
 def bench_update() -> dict:
-    from frfdd.studies.fte_update import identified_targets
     from frfdd.structures.fte_rig import VirtualRig
+    from frfdd.studies.fte_update import identified_targets
     from frfdd.updating import Parameter, penalty_update
 
     rig = VirtualRig()

@@ -19,7 +19,6 @@ from frfdd.catalogue import (
     CatalogueError,
     CatalogueSpec,
     Change,
-    FteCatalogue,
     TaggedModelCatalogue,
     build_catalogue,
     partial_path,
@@ -29,6 +28,7 @@ from frfdd.cli import main
 from frfdd.dynamics import ModalDamping
 from frfdd.fe import Model
 from frfdd.structures import fte
+from frfdd.structures.fte_catalogue import FteCatalogue
 from frfdd.structures.fte_rig import AS_BUILT_DAMPING
 
 DAMPING = ModalDamping(AS_BUILT_DAMPING, default=0.01)

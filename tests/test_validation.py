@@ -128,7 +128,7 @@ SPEC_CASES: list[tuple[str, str, str]] = [
     # sections
     ("section-typo", variant(("[lines]", "[line]")), "unknown section 'line' (did you mean 'lines'?)"),
     ("section-lists-valid", variant(("[lines]", "[frequencies]")),
-     "valid sections: catalogue, parameters, damping, lines"),
+     "valid sections: catalogue, damping, lines, parameters"),
     ("top-level-key", "version = 1\n" + fte_text(), "unknown section 'version'"),
     ("catalogue-missing", variant(("[catalogue]\n", "[catalogue_]\n")), "the section [catalogue] is missing"),
     ("section-not-a-table", "lines = 3\n" + variant(("[lines]\nn = 400\nfmin = 2.0\nfmax = 56.0\n", "")),
@@ -190,11 +190,15 @@ def test_unreadable_spec_files_are_named(tmp_path):
 
 def test_check_spec_rules_are_one_table():
     """Every key of every section has a field; the documented example keys are all in it."""
-    assert set(SPEC_FIELDS) == {"catalogue", "parameters", "damping", "lines"}
+    from frfdd.catalogue.spec import structure_fields
+
+    assert set(SPEC_FIELDS) == {"catalogue", "damping", "lines"}
+    assert set(structure_fields("fte")) == {"catalogue", "damping", "lines", "parameters"}
+    assert set(structure_fields("matrices")) == {"catalogue", "damping", "lines", "scenarios"}
     assert {"structure", "n_jobs", "batch_size", "quantity", "method", "backend"} <= set(SPEC_FIELDS["catalogue"])
     values = check_spec({"catalogue": {"structure": "fte"}})
     assert values["catalogue"]["n_jobs"] == 1 and values["catalogue"]["quantity"] == "accelerance"
-    assert values["lines"] == {"n": 400, "fmin": 2.0, "fmax": 56.0}
+    assert values["lines"] == {"n": 400, "fmin": None, "fmax": None}  # the structure decides (truss: 2–56 Hz)
     assert values["damping"] == {"zeta": 0.01, "default": None}
 
 

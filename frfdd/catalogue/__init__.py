@@ -1,6 +1,9 @@
 """Damage catalogues: scenarios, fast exact variants (Woodbury), parallel builds, the HDF5 store.
 
-Knows nothing of classifiers.
+Knows nothing of classifiers, nor of particular structures: a model comes in through the
+catalogue-model protocol (``cases``, ``baseline()``, ``delta(case)``, ``case_system(case)``,
+``fingerprint()``), e.g. :class:`TaggedModelCatalogue` for any FE or matrix model, or the truss's
+:class:`frfdd.structures.fte_catalogue.FteCatalogue`.
 """
 
 from frfdd.catalogue.build import BuildReport, CatalogueSpec, build_catalogue, run_batch
@@ -9,8 +12,8 @@ from frfdd.catalogue.scenarios import (
     CaseDelta,
     CatalogueError,
     Change,
-    FteCatalogue,
     TaggedModelCatalogue,
+    combine_blocks,
     pair_cases,
     single_cases,
     system_hash,
@@ -32,7 +35,7 @@ __all__ = [
     "CaseDelta",
     "CatalogueError",
     "TaggedModelCatalogue",
-    "FteCatalogue",
+    "combine_blocks",
     "single_cases",
     "pair_cases",
     "system_hash",
@@ -50,3 +53,13 @@ __all__ = [
     "check_seal",
     "load_spec",
 ]
+
+
+def __getattr__(name: str):
+    # FteCatalogue moved to the structures layer (frfdd.structures.fte_catalogue); the old
+    # import path is resolved on first use so that importing frfdd.catalogue never imports a structure
+    if name == "FteCatalogue":
+        from frfdd.structures.fte_catalogue import FteCatalogue
+
+        return FteCatalogue
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -31,7 +31,8 @@ class CatalogueSpec:
     ----------
     model
         A catalogue model (``cases``, ``baseline()``, ``delta(case)``, ``case_system(case)``,
-        ``fingerprint()``), e.g. :class:`~frfdd.catalogue.FteCatalogue`.
+        ``fingerprint()``), e.g. :class:`~frfdd.structures.fte_catalogue.FteCatalogue` or
+        :class:`~frfdd.catalogue.TaggedModelCatalogue`.
     freqs
         Spectral lines, Hz.
     inputs, outputs

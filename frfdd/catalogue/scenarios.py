@@ -11,16 +11,15 @@ import hashlib
 import itertools
 import json
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from frfdd.errors import CatalogueError
 from frfdd.fe import Model
-from frfdd.structures import fte
 from frfdd.system import System
 
-__all__ = ["Case", "Change", "CaseDelta", "CatalogueError", "TaggedModelCatalogue", "FteCatalogue",
+__all__ = ["Case", "Change", "CaseDelta", "CatalogueError", "TaggedModelCatalogue", "combine_blocks",
            "single_cases", "pair_cases", "system_hash"]
 
 
@@ -28,13 +27,32 @@ __all__ = ["Case", "Change", "CaseDelta", "CatalogueError", "TaggedModelCatalogu
 class Change:
     """A factor on the stiffness and mass of the elements named or tagged ``target``.
 
-    ``stiffness=0, mass=0`` removes them; the truss's half-area state is a ``kind``.
+    ``stiffness=0, mass=0`` removes them; a stiffness loss that keeps the mass is
+    ``stiffness=0.5, mass=1``.  ``kind`` is ``"factor"`` for any model; a structure's own
+    catalogue model may define other kinds (the truss's ``"removed"`` and ``"half-area"``, see
+    :mod:`frfdd.structures.fte_catalogue`).
+
+    Raises
+    ------
+    CatalogueError
+        For an empty target or kind, or a factor that is negative or not finite.
     """
 
     target: str
     stiffness: float = 0.0
     mass: float = 0.0
     kind: str = "factor"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.target, str) or not self.target:
+            raise CatalogueError(f"a change's target must be an element name or tag, got {self.target!r}")
+        if not isinstance(self.kind, str) or not self.kind:
+            raise CatalogueError(f"change of {self.target!r}: kind must be a non-empty string, got {self.kind!r}")
+        for what, value in (("stiffness", self.stiffness), ("mass", self.mass)):
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                    or not np.isfinite(value) or value < 0:
+                raise CatalogueError(f"change of {self.target!r}: {what} factor must be a finite number ≥ 0 "
+                                     f"(0 removes, 1 keeps), got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -161,14 +179,23 @@ class TaggedModelCatalogue:
         """The case's change of K and M on the DOFs its elements touch (the Woodbury path)."""
         k, m = self._factors(case)
         blocks = [(self.model.element_matrices(eid), k[eid] - 1.0, m[eid] - 1.0) for eid in k]
-        return _combine(blocks)
+        return combine_blocks(blocks)
 
     def fingerprint(self) -> dict:
-        """What identifies the model in a catalogue file (a hash of the baseline)."""
-        return {"kind": "tagged-model", "model": system_hash(self.baseline())}
+        """What identifies the model in a catalogue file: a hash of the baseline and one of the
+        contributions of every element the cases change (they decide the variants)."""
+        digest = hashlib.sha256()
+        touched = sorted({eid for case in self.cases for change in case.changes for eid in self._elements(change.target)})
+        for eid in touched:
+            em = self.model.element_matrices(eid)
+            for part in (em.dofs, em.K, em.M):
+                digest.update(np.ascontiguousarray(part).tobytes())
+        return {"kind": "tagged-model", "model": system_hash(self.baseline()), "elements": digest.hexdigest()}
 
 
-def _combine(blocks) -> CaseDelta:
+def combine_blocks(blocks) -> CaseDelta:
+    """One :class:`CaseDelta` from ``(ElementMatrices, stiffness factor, mass factor)`` blocks: the
+    sum of ``factor · K_e`` and ``factor · M_e`` on the union of their DOFs."""
     if not blocks:
         return CaseDelta(np.zeros(0, dtype=int), np.zeros((0, 0)), np.zeros((0, 0)))
     dofs = np.unique(np.concatenate([b[0].dofs for b in blocks]))
@@ -180,67 +207,3 @@ def _combine(blocks) -> CaseDelta:
         dK[np.ix_(idx, idx)] += k_factor * em.K
         dM[np.ix_(idx, idx)] += m_factor * em.M
     return CaseDelta(dofs, dK, dM)
-
-
-@dataclass
-class FteCatalogue:
-    """The truss's 113 configurations (spec ``fte-truss.md``) on a model of given parameters.
-
-    A removed diagonal loses its element and its two end masses; a half-area diagonal its
-    section (I and J from the tube formula), its end masses staying.
-    """
-
-    params: fte.Parameters = fte.INITIAL
-    states: list | None = None
-    n_bays: int = fte.N_BAYS
-
-    def __post_init__(self) -> None:
-        if self.states is None:
-            self.states = fte.damage_states(self.n_bays)
-        self._base = fte.build(self.params, n_bays=self.n_bays)
-        self.cases = [Case(s.label, s.category, tuple([Change(n, 0.0, 0.0, "removed") for n in s.removed]
-                                                      + [Change(n, 1.0, 1.0, "half-area") for n in s.half_area]))
-                      for s in self.states]
-        self._by_label = {s.label: s for s in self.states}
-        self._half_section = fte.diagonal_section(half_area=True)
-        self._system: System | None = None
-        self._fingerprint: dict | None = None
-
-    def baseline(self) -> System:
-        """The undamaged truss of these parameters (assembled once)."""
-        if self._system is None:
-            self._system = self._base.assemble()
-        return self._system
-
-    def _damage(self, case: Case) -> fte.Damage:
-        return self._by_label[case.label]
-
-    def case_system(self, case: Case) -> System:
-        """The damaged truss of a case, rebuilt and assembled (the re-solve path)."""
-        return fte.build(self.params, self._damage(case), n_bays=self.n_bays).assemble(name=case.label)
-
-    def delta(self, case: Case) -> CaseDelta:
-        """The case's change of K and M: removed diagonals and end masses, or half-area sections."""
-        damage = self._damage(case)
-        base = self._base
-        blocks = []
-        for name in damage.removed:
-            for element in (name, f"{name}:m1", f"{name}:m2"):
-                try:
-                    eid = base.element_id(element)
-                except ValueError:
-                    continue  # base ends of level-1 diagonals carry no mass
-                blocks.append((base.element_matrices(eid), -1.0, -1.0))
-        for name in damage.half_area:  # the same member with the half-area tube: no rebuild of the truss
-            eid = base.element_id(name)
-            thinner = replace(base.elements[eid], section=self._half_section)
-            blocks.append((base.element_matrices(eid), -1.0, -1.0))
-            blocks.append((base.element_part(eid, *thinner.matrices(base.coordinates)), 1.0, 1.0))
-        return _combine(blocks)
-
-    def fingerprint(self) -> dict:
-        """The parameters and a hash of the baseline."""
-        if self._fingerprint is None:
-            self._fingerprint = {"kind": "fte", "params": self.params.as_dict(), "n_bays": self.n_bays,
-                                 "model": system_hash(self.baseline())}
-        return dict(self._fingerprint)

@@ -22,6 +22,11 @@ Example (``catalogues/fte.toml``)::
     fmin = 2.0
     fmax = 56.0
 
+``structure`` names the model: ``"fte"`` (the truss above, with ``[parameters]``) or
+``"matrices"`` (your own structure: a matrix file with element contributions, ``inputs``,
+``outputs`` and a ``[scenarios]`` section; see :mod:`frfdd.io.matrix_catalogue`).  The structures
+are adapters outside the catalogue layer (:data:`STRUCTURES`), imported when a file names them.
+
 Every section, key and value is checked by :func:`check_spec` before anything is built:
 the rules live in one table (:data:`SPEC_FIELDS`, one :class:`Field` per key) and a short
 list of rules that tie two keys together (``fmin < fmax``; ``scheduler`` only with the dask
@@ -33,155 +38,50 @@ as far as ``NAME.partial``.
 from __future__ import annotations
 
 import difflib
-import math
+import importlib
 import tomllib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, fields
 from pathlib import Path
 
 from frfdd.catalogue.build import CatalogueSpec
-from frfdd.catalogue.scenarios import FteCatalogue
+from frfdd.catalogue.spec_fields import (
+    _POSITIVE,
+    _RATIO,
+    Field,
+    SpecValueError,
+    choice,
+    dof_labels,
+    integer,
+    ratios,
+    text,
+    toml_text,
+    type_name,
+)
 from frfdd.dynamics import ModalDamping
 from frfdd.dynamics.response import QUANTITIES
 from frfdd.errors import FrfddError, SpecError
-from frfdd.structures import fte
 
-__all__ = ["load_spec", "check_spec", "SpecError", "Field", "SPEC_FIELDS"]
+__all__ = ["load_spec", "check_spec", "SpecError", "Field", "SPEC_FIELDS", "STRUCTURES", "structure_fields"]
 
+#: ``structure = NAME`` → the module that turns a checked specification into a catalogue model.
+#: Each such module has ``SPEC_SECTIONS`` (its own sections, like :data:`SPEC_FIELDS`) and
+#: ``from_spec(values, path)`` returning ``model``, ``freqs``, ``inputs`` and ``outputs``.  They
+#: live outside the catalogue layer and are imported only when a specification names them.
+STRUCTURES: dict[str, str] = {
+    "fte": "frfdd.structures.fte_catalogue",      # the FTE truss and its 113 configurations
+    "matrices": "frfdd.io.matrix_catalogue",      # a matrix file with element contributions and [scenarios]
+}
 
-class _Invalid(Exception):
-    """Raised by a value check; its text says what is valid and what was given."""
-
-
-Check = Callable[[object], object]
-
-
-@dataclass(frozen=True)
-class Field:
-    """One key of a specification section.
-
-    Attributes
-    ----------
-    check
-        Takes the TOML value and returns the value to use (raises when it is not valid).
-    default
-        The value of a key that is left out (``None``: no value, or decided by :func:`load_spec`).
-    required
-        Whether the key must be given.
-    """
-
-    check: Check
-    default: object = None
-    required: bool = False
-
-
-# ------------------------------------------------------------------ value checks
-_TYPE_NAMES = {bool: "a boolean", str: "a string", int: "an integer", float: "a float", list: "an array",
-               dict: "a table"}
-
-
-def _type_name(value: object) -> str:
-    return _TYPE_NAMES.get(type(value), f"a {type(value).__name__}")
-
-
-def _toml(value: object) -> str:
-    """A value as it is written in TOML (strings in double quotes, ``true``/``false``)."""
-    if isinstance(value, bool):
-        return str(value).lower()
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml(v) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
-    return str(value)
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def integer(minimum: int) -> Check:
-    """An integer >= ``minimum`` (a TOML float such as ``2.0`` is refused)."""
-    wanted = f"must be an integer >= {minimum}"
-
-    def check(value: object) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise _Invalid(f"{wanted}, not {_type_name(value)}")
-        if value < minimum:
-            raise _Invalid(wanted)
-        return value
-
-    return check
-
-
-def number(*, low: float, low_open: bool, high: float | None = None) -> Check:
-    """A finite number in ``(low, high)`` or ``[low, high)`` (integers are taken as floats)."""
-    bound = f"> {low:g}" if low_open else f">= {low:g}"
-    wanted = f"must be a finite number {bound}" + (f" and < {high:g}" if high is not None else "")
-
-    def check(value: object) -> float:
-        if not _is_number(value):
-            raise _Invalid(f"{wanted}, not {_type_name(value)}")
-        value = float(value)
-        if not math.isfinite(value) or value < low or (low_open and value == low) \
-                or (high is not None and value >= high):
-            raise _Invalid(wanted)
-        return value
-
-    return check
-
-
-def choice(*valid: str) -> Check:
-    """One of the strings ``valid``."""
-    listed = ", ".join(repr(v) for v in valid)
-
-    def check(value: object) -> str:
-        if not isinstance(value, str):
-            raise _Invalid(f"must be a string; supported: {listed}")
-        if value not in valid:
-            raise _Invalid(f"not supported; supported: {listed}")
-        return value
-
-    return check
-
-
-def text(value: object) -> str:
-    """A non-empty string."""
-    if not isinstance(value, str):
-        raise _Invalid(f"must be a non-empty string, not {_type_name(value)}")
-    if not value.strip():
-        raise _Invalid("must be a non-empty string")
-    return value
-
-
-_RATIO = number(low=0.0, low_open=False, high=1.0)
-
-
-def ratios(value: object) -> float | list[float]:
-    """A damping ratio in [0, 1), or a non-empty array of them (one per elastic mode)."""
-    if not isinstance(value, list):
-        return _RATIO(value)
-    if not value:
-        raise _Invalid("must be a ratio (a finite number >= 0 and < 1) or a non-empty array of them")
-    out = []
-    for k, item in enumerate(value):
-        try:
-            out.append(_RATIO(item))
-        except _Invalid as error:
-            raise _Invalid(f"item {k + 1} ({_toml(item)}) {error}") from None
-    return out
-
-
-_POSITIVE = number(low=0.0, low_open=True)
-
-#: The valid keys of every section and how their values are checked.  ``None`` defaults are
-#: filled in by :func:`load_spec` (the name and file of the spec) or mean "not given".
+#: The keys every specification may have, and how their values are checked.  ``None`` defaults
+#: are filled in by :func:`load_spec` (the name and file of the spec) or by the structure.
 SPEC_FIELDS: dict[str, dict[str, Field]] = {
     "catalogue": {
-        "structure": Field(choice("fte"), required=True),
+        "structure": Field(choice(*STRUCTURES), required=True),
         "name": Field(text),
         "output": Field(text),
+        "model": Field(text),
+        "inputs": Field(dof_labels),
+        "outputs": Field(dof_labels),
         "quantity": Field(choice(*QUANTITIES), "accelerance"),
         "method": Field(choice("woodbury", "resolve"), "woodbury"),
         "backend": Field(choice("loky", "dask"), "loky"),
@@ -189,17 +89,26 @@ SPEC_FIELDS: dict[str, dict[str, Field]] = {
         "n_jobs": Field(integer(1), 1),
         "batch_size": Field(integer(1), 8),
     },
-    "parameters": {f.name: Field(_POSITIVE) for f in fields(fte.Parameters)},
     "damping": {
         "zeta": Field(ratios, 0.01),
         "default": Field(_RATIO),
     },
     "lines": {
         "n": Field(integer(1), 400),
-        "fmin": Field(_POSITIVE, 2.0),
-        "fmax": Field(_POSITIVE, 56.0),
+        "fmin": Field(_POSITIVE),
+        "fmax": Field(_POSITIVE),
     },
 }
+
+
+def _structure_module(name: str):
+    return importlib.import_module(STRUCTURES[name])
+
+
+def structure_fields(name: str) -> dict[str, dict[str, Field]]:
+    """Every section of a specification of ``structure = name``: :data:`SPEC_FIELDS` and the structure's own."""
+    return {**SPEC_FIELDS, **_structure_module(name).SPEC_SECTIONS}
+
 
 _REQUIRED_SECTIONS = ("catalogue",)
 
@@ -232,7 +141,7 @@ def _unknown(kind: str, name: str, valid: Mapping[str, object]) -> str:
 
 
 def check_spec(data: Mapping[str, object]) -> dict[str, dict[str, object]]:
-    """Check a parsed specification against :data:`SPEC_FIELDS`.
+    """Check a parsed specification against :data:`SPEC_FIELDS` and its structure's sections.
 
     Parameters
     ----------
@@ -242,7 +151,7 @@ def check_spec(data: Mapping[str, object]) -> dict[str, dict[str, object]]:
     Returns
     -------
     dict
-        Every section of :data:`SPEC_FIELDS` with every key: the checked value, or the
+        Every section of :func:`structure_fields` with every key: the checked value, or the
         field's default when the key is left out.
 
     Raises
@@ -253,10 +162,13 @@ def check_spec(data: Mapping[str, object]) -> dict[str, dict[str, object]]:
     """
     problems: list[str] = []
     values: dict[str, dict[str, object]] = {}
+    head = data.get("catalogue")
+    structure = head.get("structure") if isinstance(head, dict) else None
+    tables = structure_fields(structure) if isinstance(structure, str) and structure in STRUCTURES else SPEC_FIELDS
     for section in data:
-        if section not in SPEC_FIELDS:
-            problems.append(_unknown("section", section, SPEC_FIELDS))
-    for section, table_fields in SPEC_FIELDS.items():
+        if section not in tables:
+            problems.append(_unknown("section", section, tables))
+    for section, table_fields in tables.items():
         table = data.get(section)
         values[section] = {key: f.default for key, f in table_fields.items()}
         if table is None:
@@ -264,7 +176,7 @@ def check_spec(data: Mapping[str, object]) -> dict[str, dict[str, object]]:
                 problems.append(f"the section [{section}] is missing")
             continue
         if not isinstance(table, dict):
-            problems.append(f"{section} = {_toml(table)}: must be a table ([{section}]), not {_type_name(table)}")
+            problems.append(f"{section} = {toml_text(table)}: must be a table ([{section}]), not {type_name(table)}")
             continue
         for key, value in table.items():
             if key not in table_fields:
@@ -272,15 +184,15 @@ def check_spec(data: Mapping[str, object]) -> dict[str, dict[str, object]]:
                 continue
             try:
                 values[section][key] = table_fields[key].check(value)
-            except _Invalid as error:
-                problems.append(f"[{section}] {key} = {_toml(value)}: {error}")
+            except SpecValueError as error:
+                problems.append(f"[{section}] {key} = {toml_text(value)}: {error}")
                 values[section][key] = None
         for key, f in table_fields.items():
             if f.required and key not in table:
                 try:
                     f.check(None)
                     reason = ""
-                except _Invalid as error:
+                except SpecValueError as error:
                     reason = f": it {error}"
                 problems.append(f"[{section}] {key} is missing{reason}")
     if not problems:
@@ -337,20 +249,21 @@ def load_spec(path: str | Path) -> tuple[CatalogueSpec, Path, dict]:
         values = check_spec(data)
     except SpecError as error:
         raise SpecError(f"{path}: {error}") from None
-    head, lines, damping_table = values["catalogue"], values["lines"], values["damping"]
+    head, damping_table = values["catalogue"], values["damping"]
     output = Path(head["output"] if head["output"] is not None else path.with_suffix(".h5").name)
     if not output.is_absolute():
         output = path.parent / output
     if output.is_dir():
         raise SpecError(f"{path}: [catalogue] output = {str(head['output'])!r} is a folder; it must name a file")
-    given = {k: v for k, v in values["parameters"].items() if v is not None}
     try:
-        model = FteCatalogue(fte.INITIAL.with_values(**given))
+        built = _structure_module(head["structure"]).from_spec(values, path)
+    except SpecError as error:
+        raise SpecError(f"{path}: {error}") from None
     except FrfddError as error:
-        raise SpecError(f"{path}: [parameters]: {error}") from None
+        raise SpecError(f"{path}: structure = {head['structure']!r}: {error}") from None
     damping = ModalDamping(damping_table["zeta"], default=damping_table["default"])
-    spec = CatalogueSpec(model=model, freqs=fte.frequency_lines(lines["n"], lines["fmin"], lines["fmax"]),
-                         inputs=list(fte.INPUTS), outputs=list(fte.OUTPUTS), damping=damping,
+    spec = CatalogueSpec(model=built["model"], freqs=built["freqs"], inputs=list(built["inputs"]),
+                         outputs=list(built["outputs"]), damping=damping,
                          quantity=head["quantity"], method=head["method"],
                          name=head["name"] if head["name"] is not None else path.stem)
     options = {"n_jobs": head["n_jobs"], "batch_size": head["batch_size"], "backend": head["backend"],

@@ -1,0 +1,124 @@
+"""Catalogues of a user's own structure from a TOML specification (``structure = "matrices"``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import frfdd as fd
+from frfdd.catalogue import Baseline, Catalogue, TaggedModelCatalogue, load_spec
+from frfdd.catalogue.spec import SpecError
+from frfdd.cli import main
+from frfdd.io import save_matrices
+from frfdd.io.matrices import matrix_model_from_fe
+from frfdd.io.matrix_catalogue import scenario_cases
+from frfdd.structures import beams
+
+SPEC = """\
+[catalogue]
+structure = "matrices"
+model = "beam.npz"
+inputs = ["8:uy"]
+outputs = ["4:uy", "8:uy"]
+quantity = "receptance"
+
+[scenarios]
+targets = ["E3", "middle"]
+pairs = [["E5", "E6", "E7"]]
+stiffness = [0.2, 0.6]
+
+[damping]
+zeta = 0.02
+
+[lines]
+n = 60
+fmin = 2.0
+fmax = 300.0
+"""
+
+
+def tagged_beam():
+    model = beams.cantilever(n_elements=8)
+    for eid in (2, 3):
+        object.__setattr__(model.elements[eid], "tags", frozenset({"beam", "middle"}))
+    return model
+
+
+@pytest.fixture()
+def folder(tmp_path: Path) -> Path:
+    save_matrices(matrix_model_from_fe(tagged_beam()), tmp_path / "beam.npz")
+    (tmp_path / "beam.toml").write_text(SPEC)
+    return tmp_path
+
+
+def test_a_catalogue_of_your_own_structure_builds_from_the_command_line(folder, capsys):
+    """The CLI build of a saved FE model equals a direct re-solve of the FE model, case by case."""
+    assert main(["catalogue", "build", str(folder / "beam.toml")]) == 0
+    assert "11 cases" in capsys.readouterr().out  # undamaged + 2 levels × (2 targets + 3 pairs)
+    built = Catalogue.open(folder / "beam.h5")
+    labels = [c.label for c in built.cases]
+    assert labels[:3] == ["undamaged", "E3@0.2", "middle@0.2"] and "E5+E7@0.6" in labels
+    assert built.cases[1].category == "80%" and built.attrs["quantity"] == "receptance"
+    reference = TaggedModelCatalogue(tagged_beam(), built.cases)
+    base = Baseline(reference.baseline(), built.freqs, ["8:uy"], ["4:uy", "8:uy"], fd.ModalDamping(0.02),
+                    quantity="receptance")
+    data = built.load()
+    for k, case in enumerate(built.cases):
+        slow = base.run(reference, case, "resolve").data
+        assert np.abs(data[k] - slow).max() <= 1e-8 * np.abs(slow).max(), case.label
+
+
+def test_scenario_levels_and_labels():
+    cases = scenario_cases(["E1"], stiffness=[0.0], mass=[0.0])
+    assert [c.label for c in cases] == ["undamaged", "E1"] and cases[1].category == "100%"
+    assert cases[1].changes[0].mass == 0.0
+    assert [c.category for c in scenario_cases(pairs=[["a", "b"]], stiffness=[0.5, 0.7], undamaged=False)] == \
+        ["double 50%", "double 30%"]
+
+
+MATRIX_CASES = [
+    ("model-missing", ('model = "beam.npz"\n', ""), "[catalogue] model is missing"),
+    ("model-not-there", ('model = "beam.npz"', 'model = "other.npz"'), "matrix file"),
+    ("inputs-missing", ('inputs = ["8:uy"]\n', ""), "[catalogue] inputs is missing"),
+    ("input-not-a-dof", ('inputs = ["8:uy"]', 'inputs = ["8:up"]'), "inputs = [\"8:up\"]"),
+    ("output-not-in-model", ('outputs = ["4:uy", "8:uy"]', 'outputs = ["40:uy"]'), "are not DOFs of the model"),
+    ("target-unknown", ('targets = ["E3", "middle"]', 'targets = ["E33"]'), "'E33' is neither an element name nor a tag"),
+    ("targets-empty", ('targets = ["E3", "middle"]', "targets = []"), "must be a non-empty array of strings"),
+    ("targets-repeat", ('targets = ["E3", "middle"]', 'targets = ["E3", "E3"]'), "item 2 (\"E3\") repeats"),
+    ("pair-of-one", ('pairs = [["E5", "E6", "E7"]]', 'pairs = [["E5"]]'), "needs at least two targets"),
+    ("factor-negative", ("stiffness = [0.2, 0.6]", "stiffness = [-0.2]"), "must be a finite number >= 0"),
+    ("mass-length", ("stiffness = [0.2, 0.6]", "stiffness = [0.2, 0.6]\nmass = [1.0, 1.0, 1.0]"),
+     "mass has 3 factors for 2 stiffness factors"),
+    ("no-change-level", ("stiffness = [0.2, 0.6]", "stiffness = [1.0]"), "changes nothing"),
+    ("nothing-to-change", ('targets = ["E3", "middle"]\npairs = [["E5", "E6", "E7"]]\n', ""), "needs targets or pairs"),
+    ("lines-without-band", ("fmin = 2.0\n", ""), "[lines] fmin and fmax are needed"),
+    ("parameters-are-truss-only", ("[damping]", "[parameters]\nE_L = 7e10\n\n[damping]"), "unknown section 'parameters'"),
+    ("undamaged-not-bool", ("stiffness = [0.2, 0.6]", "stiffness = [0.2, 0.6]\nundamaged = 1"), "must be true or false"),
+]
+
+
+@pytest.mark.parametrize("old_new, fragment", [c[1:] for c in MATRIX_CASES], ids=[c[0] for c in MATRIX_CASES])
+def test_malformed_matrix_spec_is_refused_before_anything_is_written(folder, old_new, fragment):
+    old, new = old_new
+    assert old in SPEC
+    path = folder / "bad.toml"
+    path.write_text(SPEC.replace(old, new))
+    with pytest.raises(SpecError) as refused:
+        load_spec(path)
+    assert fragment in str(refused.value) and str(path) in str(refused.value)
+    assert sorted(p.name for p in folder.iterdir()) == ["bad.toml", "beam.npz", "beam.toml"]
+
+
+def test_truss_specs_refuse_the_matrix_keys(tmp_path):
+    text = '[catalogue]\nstructure = "fte"\n\n[scenarios]\ntargets = ["D1F0"]\n'
+    (tmp_path / "a.toml").write_text(text)
+    with pytest.raises(SpecError, match="unknown section 'scenarios'"):
+        load_spec(tmp_path / "a.toml")
+    (tmp_path / "b.toml").write_text('[catalogue]\nstructure = "fte"\nmodel = "x.npz"\n')
+    with pytest.raises(SpecError, match="model is for structure = 'matrices'"):
+        load_spec(tmp_path / "b.toml")
+    (tmp_path / "c.toml").write_text('[catalogue]\nstructure = "fte"\ninputs = ["1:ux"]\n')
+    with pytest.raises(SpecError, match="are not truss inputs"):
+        load_spec(tmp_path / "c.toml")
