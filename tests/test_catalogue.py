@@ -324,3 +324,17 @@ def test_segment_batches_stay_within_segments():
     assert segment_batches([0, 1, 2, 3, 4], 2, segment=3) == [[0, 1], [2], [3, 4]]
     assert segment_batches([1, 5, 6, 7], 8, segment=4) == [[1], [5, 6, 7]]
     assert segment_batches([], 4) == []
+
+
+def test_auto_workers_time_the_first_batch_and_give_the_same_content(tmp_path):
+    from frfdd.catalogue.build import plan_workers
+
+    build_catalogue(small_fte_spec(12, 40), tmp_path / "one.h5", batch_size=4, progress=None)
+    report = build_catalogue(small_fte_spec(12, 40), tmp_path / "auto.h5", batch_size=4, n_jobs="auto", progress=None)
+    assert report.n_jobs == 1 and report.plan.startswith("1 worker: 8 cases")  # 12 cases, 4 timed here
+    same_content(tmp_path / "one.h5", tmp_path / "auto.h5")
+    assert plan_workers(10_000, 0.01, 2.0, 4)[0] == 4 and plan_workers(10, 0.01, 2.0, 4)[0] == 1
+    for bad in (0, -1, 1.5, "two", True):
+        with pytest.raises(CatalogueError, match="n_jobs must be an integer >= 1 or 'auto'"):
+            build_catalogue(small_fte_spec(4, 10), tmp_path / "bad.h5", n_jobs=bad, progress=None)
+    assert not (tmp_path / "bad.h5.partial").exists() and not (tmp_path / "bad.h5.lock").exists()

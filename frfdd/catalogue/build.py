@@ -20,7 +20,7 @@ from frfdd.dofs import format_dof
 from frfdd.dynamics import ModalDamping
 from frfdd.errors import CatalogueError
 
-__all__ = ["CatalogueSpec", "build_catalogue", "BuildReport", "watch_parent", "segment_batches", "SEGMENT_CASES"]
+__all__ = ["CatalogueSpec", "build_catalogue", "BuildReport", "watch_parent", "segment_batches", "SEGMENT_CASES", "plan_workers"]
 
 
 @dataclass(eq=False)
@@ -83,7 +83,7 @@ class CatalogueSpec:
 
 @dataclass
 class BuildReport:
-    """What a build did."""
+    """What a build did (``n_jobs``: the workers used; ``plan``: why, when they were chosen)."""
 
     path: Path
     n_cases: int
@@ -91,6 +91,8 @@ class BuildReport:
     n_resumed: int
     n_failed: int
     elapsed_s: float
+    n_jobs: int = 1
+    plan: str = ""
 
     @property
     def cases_per_second(self) -> float:
@@ -154,6 +156,41 @@ def run_batch(spec: CatalogueSpec, indices: Sequence[int]) -> list[tuple[int, ob
         return list(zip(indices, baseline.run_many(spec.model, cases, table=table, deltas=mine)))
 
 
+#: Seconds to start one more loky worker (process start and imports), for ``n_jobs="auto"``.
+WORKER_START_S = 1.0
+
+
+def plan_workers(remaining: int, per_case_s: float, prepare_s: float, available: int) -> tuple[int, str]:
+    """The worker count that finishes ``remaining`` cases soonest, and why.
+
+    One worker (this process) needs ``remaining · per_case_s``; ``w`` workers each start
+    (:data:`WORKER_START_S`) and prepare the baseline and receptance table again (``prepare_s``,
+    measured on the first batch), then share the cases.  Ties go to fewer workers.
+
+    Examples
+    --------
+    >>> plan_workers(112, 0.003, 0.05, 2)[0]
+    1
+    >>> plan_workers(100_000, 0.01, 20.0, 2)[0]
+    2
+    """
+    costs = {1: remaining * per_case_s}
+    for w in range(2, max(available, 1) + 1):
+        costs[w] = WORKER_START_S + prepare_s + remaining * per_case_s / w
+    best = min(costs, key=lambda w: (round(costs[w], 6), w))
+    others = ", ".join(f"{w} worker{'s' * (w > 1)} ≈ {c:.1f} s" for w, c in costs.items() if w != best)
+    why = (f"{best} worker{'s' * (best > 1)}: {remaining} cases × {per_case_s * 1e3:.2f} ms, preparation "
+           f"{prepare_s:.2f} s per worker ≈ {costs[best]:.1f} s" + (f" (against {others})" if others else ""))
+    return best, why
+
+
+def _available_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def _eta(seconds: float) -> str:
     seconds = int(round(seconds))
     return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}" if seconds >= 3600 else \
@@ -171,7 +208,7 @@ def _text_progress(done: int, total: int, rate: float) -> None:
     sys.stderr.flush()
 
 
-def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int = 1, batch_size: int = 8,
+def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int | str = 1, batch_size: int = 8,
                     backend: str = "loky", scheduler: str | None = None,
                     progress: Callable[[int, int, float], None] | None = _text_progress,
                     on_batch: Callable[[int], None] | None = None) -> BuildReport:
@@ -185,7 +222,8 @@ def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int = 1, b
         Final file; work goes to ``path.partial`` and is renamed when complete.  An existing
         partial file of the same specification is resumed (its done cases are kept).
     n_jobs
-        Worker processes (1: in this process).
+        Worker processes (1: in this process), or ``"auto"``: the first batch runs here, timed,
+        and :func:`plan_workers` chooses the count for the rest (reported in ``BuildReport.plan``).
     batch_size
         Cases per task, and per HDF5 chunk.
     backend
@@ -218,6 +256,10 @@ def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int = 1, b
         raise CatalogueError(f"method must be 'woodbury' or 'resolve', got {spec.method!r}")
     if backend not in ("loky", "dask"):
         raise CatalogueError(f"backend must be 'loky' or 'dask', got {backend!r}")
+    if not (n_jobs == "auto" or (isinstance(n_jobs, int) and not isinstance(n_jobs, bool) and n_jobs >= 1)):
+        raise CatalogueError(f"n_jobs must be an integer >= 1 or 'auto', got {n_jobs!r}")
+    if not (isinstance(batch_size, int) and not isinstance(batch_size, bool) and batch_size >= 1):
+        raise CatalogueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
     from frfdd import __version__
 
     header = {"spec_hash": spec.spec_hash(), "model_hash": spec.model.fingerprint()["model"],
@@ -253,7 +295,7 @@ class _exclusive:
         self.lock.release()
 
 
-def _build_locked(spec: CatalogueSpec, path: Path, header: dict, n_jobs: int, batch_size: int, backend: str,
+def _build_locked(spec: CatalogueSpec, path: Path, header: dict, n_jobs: int | str, batch_size: int, backend: str,
                   scheduler: str | None, progress: Callable[[int, int, float], None] | None,
                   on_batch: Callable[[int], None] | None) -> BuildReport:
     cases = spec.cases
@@ -265,22 +307,37 @@ def _build_locked(spec: CatalogueSpec, path: Path, header: dict, n_jobs: int, ba
         resumed = int(np.count_nonzero(done))
         todo = np.flatnonzero(~done)
         batches = segment_batches(todo.tolist(), batch_size)
-        n_done, computed, failed = resumed, 0, 0
-        for results in _results(spec, batches, n_jobs, backend, scheduler):
+        n_done, computed, plan = resumed, 0, ""
+
+        def store(results: list) -> None:
+            nonlocal n_done, computed
             writer.write(results)
             n_done += len(results)
             computed += len(results)
-            failed += sum(r.data is None for _, r in results)
             if on_batch:
                 on_batch(n_done)
             if progress:
                 elapsed = time.perf_counter() - started
                 progress(n_done, len(cases), computed / elapsed if elapsed > 0 else 0.0)
+
+        if n_jobs == "auto" and batches:  # the first batch here, timed; then as many workers as pay
+            t0 = time.perf_counter()
+            _baseline(spec)
+            prepared = time.perf_counter()
+            store(run_batch(spec, batches[0]))
+            per_case = (time.perf_counter() - prepared) / len(batches[0])
+            remaining = sum(len(b) for b in batches[1:])
+            n_jobs, plan = plan_workers(remaining, per_case, prepared - t0, _available_cores())
+            batches = batches[1:]
+        elif n_jobs == "auto":
+            n_jobs = 1
+        for results in _results(spec, batches, n_jobs, backend, scheduler):
+            store(results)
         failed_total = int(np.count_nonzero(writer.failed))
         writer.finish()
     finally:
         writer.close()
-    return BuildReport(path, len(cases), computed, resumed, failed_total, time.perf_counter() - started)
+    return BuildReport(path, len(cases), computed, resumed, failed_total, time.perf_counter() - started, n_jobs, plan)
 
 
 _WATCHDOG_PERIOD_S = 0.2

@@ -56,6 +56,7 @@ from frfdd.catalogue.spec_fields import (
     text,
     toml_text,
     type_name,
+    workers,
 )
 from frfdd.dynamics import ModalDamping
 from frfdd.dynamics.response import QUANTITIES
@@ -86,7 +87,7 @@ SPEC_FIELDS: dict[str, dict[str, Field]] = {
         "method": Field(choice("woodbury", "resolve"), "woodbury"),
         "backend": Field(choice("loky", "dask"), "loky"),
         "scheduler": Field(text),
-        "n_jobs": Field(integer(1), 1),
+        "n_jobs": Field(workers, 1),
         "batch_size": Field(integer(1), 8),
     },
     "damping": {

@@ -11,7 +11,7 @@ from frfdd.dofs import format_dof, parse_dof
 from frfdd.errors import FrfddError
 
 __all__ = ["Field", "SpecValueError", "integer", "number", "choice", "text", "ratios", "boolean", "strings",
-           "groups", "factors", "dof_labels", "toml_text", "type_name"]
+           "groups", "factors", "dof_labels", "workers", "toml_text", "type_name"]
 
 
 class SpecValueError(Exception):
@@ -209,3 +209,16 @@ def dof_labels(value: object) -> tuple[str, ...]:
     if len(set(out)) != len(out):
         raise SpecValueError("the same DOF is given twice")
     return tuple(out)
+
+
+_AT_LEAST_ONE = integer(1)
+
+
+def workers(value: object) -> int | str:
+    """A worker count: an integer >= 1, or ``"auto"`` (chosen from the first batch's measured cost)."""
+    if value == "auto":
+        return "auto"
+    try:
+        return _AT_LEAST_ONE(value)
+    except SpecValueError:
+        raise SpecValueError(f"must be an integer >= 1 or \"auto\", not {toml_text(value) if isinstance(value, str) else type_name(value)}") from None
