@@ -1,13 +1,17 @@
-"""Data in and out: UFF dataset 58 (through pyuff), FE matrices from other codes, CSV tables."""
+"""Data in and out: UFF dataset 58 FRFs and time histories (through pyuff), FE matrices from other codes, CSV tables."""
 
 from frfdd.io.matrices import MatrixModel, load_matrices, save_matrices
 from frfdd.io.tables import write_frf_csv, write_modes_csv
 from frfdd.io.uff import UFFError, read_uff, resample, write_uff
+from frfdd.io.uff_time import TimeHistories, read_uff_time, write_uff_time
 
 __all__ = [
     "read_uff",
     "write_uff",
     "resample",
+    "read_uff_time",
+    "write_uff_time",
+    "TimeHistories",
     "UFFError",
     "MatrixModel",
     "load_matrices",

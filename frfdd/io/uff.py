@@ -257,8 +257,9 @@ def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int,
         found = sorted(seen_types)
         functions = ", ".join(f"{f} ({_function_name(f)}) ×{n}" for f, n in sorted(other_functions.items()))
         held = f"; its dataset 58 records hold function types {functions}" if functions else ""
+        hint = " (time histories are read by frfdd.io.read_uff_time)" if 1 in other_functions else ""
         raise UFFError(f"no FRF (dataset 58, function type 4) in {list(map(str, files))}; "
-                       f"dataset types found: {found}{held}")
+                       f"dataset types found: {found}{held}{hint}")
     outputs = list(dict.fromkeys(o for o, _ in frfs))
     inputs = list(dict.fromkeys(i for _, i in frfs))
     missing = [f"{format_dof(o)} / {format_dof(i)}" for o in outputs for i in inputs if (o, i) not in frfs]
@@ -297,9 +298,11 @@ def _read_record(uff, path: Path, k: int) -> dict:
         raise UFFError(f"{path}, dataset {k}: pyuff cannot read it ({error})") from None
 
 
-def _dof(node, direction: int, node_map: Mapping[int, int], where: str, role: str) -> tuple[int, str]:
+def _dof(node, direction: int, node_map: Mapping[int, int], where: str, role: str,
+         record: str = "an FRF or coherence") -> tuple[int, str]:
+    """frfdd DOF of a UFF node and direction (``record`` names what the record is, for the messages)."""
     if direction == 0:
-        raise UFFError(f"{where}: {role} direction 0 (scalar) in an FRF or coherence; frfdd DOFs need "
+        raise UFFError(f"{where}: {role} direction 0 (scalar) in {record}; frfdd DOFs need "
                        f"±1…±6 (x, y, z, rx, ry, rz)")
     if not 1 <= abs(direction) <= 6:
         raise UFFError(f"{where}: {role} direction {direction} is not ±1…±6 (x, y, z, rx, ry, rz)")

@@ -134,12 +134,13 @@ def _label_unit(record: dict, where: str) -> tuple[str, str | None, bool | None,
     return text, q, rotational, moment, f_num / f_den
 
 
-def _general_exponents(record: dict, prefix: str, expected: tuple[int, ...], where: str, what: str) -> None:
+def _general_exponents(record: dict, prefix: str, expected: tuple[tuple[int, int, int], ...], where: str,
+                       what: str, needs: str = "an FRF") -> None:
     """Refuse a 'general' (type 1) record whose length/force/temperature exponents are not ``expected``."""
     found = tuple(int(record.get(f"{prefix}_{e}_unit_exp", 0) or 0) for e in ("len", "force", "temp"))
     if found != (0, 0, 0) and found not in expected:
         raise UFFError(f"{where}: {what} of general data type has length/force/temperature exponents {found}; "
-                       f"an FRF needs {' or '.join(map(str, expected))}")
+                       f"{needs} needs {' or '.join(map(str, expected))}")
 
 
 def _ordinate(record: dict, out: tuple[int, str], ref: tuple[int, str], units: _Units164 | None,
