@@ -118,10 +118,10 @@ def test_simulated_crack_zone_is_identified(simulated):
     # the identified fields follow the true ones, not only their peaks (seed 1: correlation 0.84
     # and 0.59; mean loss 0.20 and 0.21 within 44 m ± 6 m, −0.02 and 0.02 elsewhere)
     grid = np.linspace(0.0, 58.0, 581)
-    functions, p = simulated.stage2.functions, simulated.stage2.result.p
+    stage = simulated.stage2
     zone = np.abs(grid - 44.0) <= 6.0
-    for identified, true, least in ((functions.field(p[:7], grid), study.crack_pattern(grid)[0], 0.7),
-                                    (functions.field(p[7:14], grid), study.crack_pattern(grid)[1], 0.4)):
+    for identified, true, least in ((stage.field("E", grid), study.crack_pattern(grid)[0], 0.7),
+                                    (stage.field("G", grid), study.crack_pattern(grid)[1], 0.4)):
         assert np.corrcoef(identified, true)[0, 1] > least
         assert identified[zone].mean() > 0.1 and abs(identified[~zone].mean()) < 0.05
 
@@ -129,11 +129,14 @@ def test_simulated_crack_zone_is_identified(simulated):
 def test_trust_region_history_on_the_bridge(simulated):
     for stage, n_unknowns in ((simulated.stage1, 16), (simulated.stage2, 14)):
         result = stage.result
-        assert len(stage.names) == n_unknowns
+        # the two torsion hats over the side spans are held as not determined (see test_z24_seeds)
+        assert len(stage.names) == n_unknowns - len(stage.dropped)
+        assert sorted(row["parameter"] for row in stage.dropped) == ["G at 50.75 m", "G at 7.25 m"]
         costs = [h["cost"] for h in result.history]
         assert all(b <= a for a, b in zip(costs, costs[1:]))  # never increases
         assert costs[-1] < 0.5 * costs[0]
-        assert np.all(result.p[:14] >= -0.5) and np.all(result.p[:14] <= 0.9)
+        n_damage = len(stage.columns("E")) + len(stage.columns("G"))
+        assert np.all(result.p[:n_damage] >= -0.5) and np.all(result.p[:n_damage] <= 0.9)
         assert all({"radius", "rho", "accepted"} <= set(h) for h in result.history)
     soil = simulated.stage1.state.soil
     assert 0.2 * 180e6 <= soil["K_vp"] <= 5 * 180e6 and 0.2 * 200e6 <= soil["K_ha"] <= 5 * 200e6
@@ -142,16 +145,20 @@ def test_trust_region_history_on_the_bridge(simulated):
 @pytest.fixture(scope="module")
 def cli_output(tmp_path_factory):
     out = tmp_path_factory.mktemp("z24")
-    assert main(["study", "z24", "--output", str(out)]) == 0
+    assert main(["study", "z24", "--output", str(out), "--seeds", "2"]) == 0
     return out
 
 
 def test_study_command_writes_tables_plots_and_the_paper_data_result(cli_output):
     for name in ("z24_report.md", "z24_stiffness.png", "z24_simulated_modal.png", "z24_paper_damage.png",
-                 "z24_paper_modal.png", "z24_initial_check.csv", "z24_simulated_modes.md", "z24_paper_parameters.csv"):
+                 "z24_paper_modal.png", "z24_initial_check.csv", "z24_simulated_modes.md", "z24_paper_parameters.csv",
+                 "z24_simulated_uncertainty.csv", "z24_seeds.csv", "z24_seeds_peaks.md", "z24_seeds_bands.png"):
         assert (cli_output / name).stat().st_size > 0, name
     summary = json.loads((cli_output / "z24_summary.json").read_text())
     assert summary["initial_check_ok"]
+    assert summary["seeds"]["runs"] == 2  # --seeds 2: seeds 1 and 3
+    report = (cli_output / "z24_report.md").read_text()
+    assert "not determined by the data" in report and "## Noise seeds (2 realisations" in report
     assert summary["simulated"]["max_frequency_error_after"] < 0.01
     paper = summary["paper"]
     # frequencies alone cannot tell a crack over the pier at 14.5 m from one at 43.5 m

@@ -23,7 +23,9 @@ def plot_girder_fields(panels: Sequence[tuple[str, Mapping[str, Curve]]], path: 
     ----------
     panels
         Per panel, in row-major order: its y-axis label and legend label → curve.  Keywords pass
-        to ``Axes.plot``, e.g. ``{"drawstyle": "steps-mid"}`` for per-element values.
+        to ``Axes.plot``, e.g. ``{"drawstyle": "steps-mid"}`` for per-element values; a curve
+        whose keywords hold ``fill_to`` (an array like ``values``) is drawn as the band between
+        the two (``Axes.fill_between``), e.g. a 5–95 % range or ±2 standard deviations.
     path
         PNG file to write.
     columns
@@ -40,7 +42,12 @@ def plot_girder_fields(panels: Sequence[tuple[str, Mapping[str, Curve]]], path: 
     for ax, (ylabel, curves) in zip(axes.ravel(), panels):
         for label, curve in curves.items():
             x, values, *style = curve
-            ax.plot(x, values, label=label, **(style[0] if style else {}))
+            style = dict(style[0]) if style else {}
+            upper = style.pop("fill_to", None)
+            if upper is not None:  # a band between values and fill_to
+                ax.fill_between(x, values, upper, label=label, **{"alpha": 0.3, "lw": 0, **style})
+            else:
+                ax.plot(x, values, label=label, **style)
         for position in marks:
             ax.axvline(position, color="0.85", lw=0.8, zorder=0)
         ax.set_ylabel(ylabel)

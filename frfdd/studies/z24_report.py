@@ -46,8 +46,7 @@ def plot_distributions(study: SimulatedStudy, path: Path) -> Path:
     x = z24.girder_element_centres()
     steps = {"drawstyle": "steps-mid"}
     ratios, losses = [], []
-    n = study.stage2.functions.n_functions
-    for k, (prop, label) in enumerate((("E", "bending stiffness EI / EI₀"), ("G", "torsional stiffness GJ / GJ₀"))):
+    for prop, label in (("E", "bending stiffness EI / EI₀"), ("G", "torsional stiffness GJ / GJ₀")):
         reference, damaged = (1 - getattr(state, f"a_{prop}") for state in (study.reference_truth, study.damaged_truth))
         ratios.append((label, {
             "initial": (x, np.ones_like(x), {"color": "0.5", "ls": "-.", **steps}),
@@ -56,14 +55,21 @@ def plot_distributions(study: SimulatedStudy, path: Path) -> Path:
             "updated, reference": (x, 1 - getattr(study.stage1.state, f"a_{prop}"), {"color": "C0", "ls": "--", **steps}),
             "updated, damaged": (x, 1 - getattr(study.stage2.state, f"a_{prop}"), {"color": "C3", **steps}),
         }))
-        p = study.stage2.result.p[k * n:(k + 1) * n]
-        nodes = study.stage2.functions.nodes
-        losses.append((f"a_{prop},dam", {
-            "identified a (damage functions)": (FIELD_GRID, study.stage2.functions.field(p, FIELD_GRID), {"color": "C3"}),
-            "damage-mesh nodes": (nodes, study.stage2.functions.field(p, nodes), {"color": "C3", "ls": "", "marker": "o", "ms": 4}),
+        stage = study.stage2
+        nodes = stage.fields[prop].nodes
+        identified = stage.field(prop, FIELD_GRID)
+        curves = {}
+        if study.band is not None:
+            sigma = study.band[prop]
+            curves["±2σ posterior (stage 1 error included)"] = (FIELD_GRID, identified - 2 * sigma,
+                                                                 {"fill_to": identified + 2 * sigma, "color": "C3"})
+        curves.update({
+            "identified a (damage functions)": (FIELD_GRID, identified, {"color": "C3"}),
+            "damage-mesh nodes": (nodes, stage.field(prop, nodes), {"color": "C3", "ls": "", "marker": "o", "ms": 4}),
             "true loss": (x, 1 - damaged / reference, {"color": "k", "ls": ":"}),
             "_zero": (FIELD_GRID, np.zeros_like(FIELD_GRID), {"color": "0.7", "lw": 0.8}),
-        }))
+        })
+        losses.append((f"a_{prop},dam", curves))
     return plot_girder_fields(ratios + losses, path, columns=2, marks=z24.PIER_X,
                               title="Z24-type bridge, simulated: identified vs true stiffness (cf. paper Fig 6)")
 
@@ -80,17 +86,19 @@ def plot_paper_fields(paper: PaperUpdate, path: Path) -> Path:
     from frfdd.plot.bridge import plot_girder_fields
 
     stage = paper.damaged
-    n = stage.functions.n_functions
-    curves = {"a_E (7 functions, zero prior)": (FIELD_GRID, stage.functions.field(stage.result.p[:n], FIELD_GRID)),
-              "a_G (7 functions, zero prior)": (FIELD_GRID, stage.functions.field(stage.result.p[n:2 * n], FIELD_GRID))}
+    curves = {"a_E (7 functions, zero prior)": (FIELD_GRID, stage.field("E", FIELD_GRID)),
+              "a_G (7 functions, zero prior)": (FIELD_GRID, stage.field("G", FIELD_GRID))}
     for node, mirrored in paper.mirror.items():
         curves[f"a_E, one hat at {node:g} m (cost {mirrored.result.cost:.4g})"] = (
-            FIELD_GRID, mirrored.functions.field(mirrored.result.p[:1], FIELD_GRID), {"ls": "--"})
+            FIELD_GRID, mirrored.field("E", FIELD_GRID), {"ls": "--"})
     return plot_girder_fields([("identified loss a", curves)], path, marks=z24.PIER_X,
                               title="paper frequencies only: damage fields (the two piers fit equally)")
 
 
-def write_report(out: Path, summary: dict, check, modal_rows, peaks, paper_rows, paper_params) -> None:
+def write_report(out: Path, summary: dict, check, modal_rows, peaks, paper_rows, paper_params, *,
+                 uncertainty: Sequence[dict] = (), found: Sequence[str] = (), seeds: Sequence[str] = ()) -> None:
+    """Write ``z24_report.md``: the check, the simulated study with its posterior and findings,
+    the seeds study (if run) and the paper-data update."""
     sim = summary["simulated"]
     paper = summary["paper"]
     lines = [
@@ -114,6 +122,18 @@ def write_report(out: Path, summary: dict, check, modal_rows, peaks, paper_rows,
         "",
         "![modal](z24_simulated_modal.png)",
         "",
+        "### What the data resolve, and what the run finds",
+        "",
+        "Posterior std of each multiplier from the final Jacobian and the data's stated accuracy "
+        f"({100 * summary['settings']['data_freq_std']:g} % frequencies, {100 * summary['settings']['data_shape_std']:g} % "
+        "shapes), the Gauss–Newton sandwich for the weights used; stage 2 includes stage 1's error. "
+        f"A function whose Gauss–Markov std exceeds {summary['settings']['resolution']:g} is held and reported as "
+        "not determined.",
+        "",
+        *found,
+        "",
+        markdown_table(list(uncertainty), 4),
+        *seeds,
         "## Paper data (frequencies only)",
         "",
         "Five undamaged frequencies fix four global unknowns (uniform E and G factors, K_v,p, K_h,a) "
@@ -136,3 +156,127 @@ def write_report(out: Path, summary: dict, check, modal_rows, peaks, paper_rows,
         "",
     ]
     (out / "z24_report.md").write_text("\n".join(lines))
+
+
+def uncertainty_rows(study: SimulatedStudy) -> list[dict]:
+    """Per stage and parameter: value, posterior std (stage 2: stage 1's error included), the
+    Gauss–Markov std of the stage's data alone, whether the data determine it, and whether it
+    exceeds twice its std; then one row per function held as not determined (no value)."""
+    rows = []
+    for stage, uncertainty in ((study.stage1, study.uncertainty1), (study.stage2, study.uncertainty2)):
+        if uncertainty is None:
+            continue
+        for k, name in enumerate(stage.names):
+            std = float(uncertainty.std[k])
+            x_m = float("nan")
+            for prop in ("E", "G"):
+                if k in stage.columns(prop):
+                    functions = stage.fields[prop]
+                    x_m = float(functions.nodes[functions.free_nodes[stage.columns(prop).index(k)]])
+            rows.append({"stage": stage.name, "parameter": name, "x_m": x_m, "value": float(stage.result.p[k]),
+                         "posterior_std": std, "gauss_markov_std": float(uncertainty.gauss_markov_std[k]),
+                         "determined": bool(uncertainty.determined[k]),
+                         "significant": bool(np.isfinite(std) and abs(stage.result.p[k]) > 2.0 * std)})
+        for held in stage.dropped:
+            rows.append({"stage": stage.name, "parameter": held["parameter"], "x_m": held["x_m"], "value": "not determined",
+                         "posterior_std": float("nan"), "gauss_markov_std": held["gauss_markov_std"],
+                         "determined": False, "significant": False})
+    return rows
+
+
+def findings(study: SimulatedStudy, settings) -> list[str]:
+    """Sentences on what the single run finds: where the loss exceeds twice its posterior std,
+    secondary losses, the functions the data cannot determine and the fit's discrepancy."""
+    from frfdd.studies.z24_seeds import secondary_losses
+
+    lines = []
+    stage = study.stage2
+    for prop, label in (("E", "bending"), ("G", "torsion")):
+        loss, sigma = stage.field(prop, FIELD_GRID), study.band[prop]
+        significant = loss > 2.0 * sigma
+        if significant.any():
+            spans = _stretches(FIELD_GRID, significant)
+            where = ", ".join(f"{a:.1f}–{b:.1f} m" for a, b in spans)
+            lines.append(f"- {label}: the loss exceeds twice its posterior std over {where}; "
+                         f"peak {100 * loss.max():.1f} % ± {100 * sigma[int(np.argmax(loss >= loss.max()))]:.1f} % (1σ).")
+        else:
+            lines.append(f"- {label}: nowhere does the loss exceed twice its posterior std.")
+        for row in secondary_losses(FIELD_GRID, loss, sigma, settings):
+            verdict = ("significant (beyond 2σ): the data support it" if row["significant"]
+                       else "within 2σ: not significant, noise can produce it")
+            lines.append(f"  - secondary loss {100 * row['loss']:.0f} % ± {100 * row['std']:.0f} % at "
+                         f"{row['peak_x_m']:.1f} m: {verdict}.")
+    for stage_ in (study.stage1, study.stage2):
+        for held in stage_.dropped:
+            lines.append(f"- {stage_.name}: {held['parameter']} not determined by the data (Gauss–Markov std "
+                         f"{held['gauss_markov_std']:.2f} > {settings.resolution:g}): held at the reference value, "
+                         "no loss can be claimed or excluded there.")
+    return lines
+
+
+def _stretches(x: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
+    spans, k = [], 0
+    while k < x.size:
+        if mask[k]:
+            end = k
+            while end + 1 < x.size and mask[end + 1]:
+                end += 1
+            spans.append((float(x[k]), float(x[end])))
+            k = end + 1
+        else:
+            k += 1
+    return spans
+
+
+def plot_seed_bands(seeds, path: Path, single=None) -> Path:
+    """Fig 6 with uncertainty: per property the truth, the mean over the realisations, their
+    5–95 % range and (optionally) one run's ±2σ posterior band."""
+    from frfdd.plot.bridge import plot_girder_fields
+
+    panels = []
+    fields = {prop: np.array([run.fields[prop] for run in seeds.runs]) for prop in ("E", "G")}
+    for prop, label in (("E", "bending loss a_E,dam"), ("G", "torsion loss a_G,dam")):
+        f = fields[prop]
+        curves = {f"5–95 % of {len(seeds.runs)} seeds": (FIELD_GRID, np.percentile(f, 5, axis=0),
+                                                         {"fill_to": np.percentile(f, 95, axis=0), "color": "C0"})}
+        if single is not None:
+            loss, sigma = single.stage2.field(prop, FIELD_GRID), single.band[prop]
+            curves[f"seed {seeds.runs[0].seed}: ±2σ posterior"] = (FIELD_GRID, loss - 2 * sigma,
+                                                                   {"fill_to": loss + 2 * sigma, "color": "C3",
+                                                                    "alpha": 0.15})
+            curves[f"seed {seeds.runs[0].seed}"] = (FIELD_GRID, loss, {"color": "C3", "lw": 1})
+        curves["mean over seeds"] = (FIELD_GRID, f.mean(axis=0), {"color": "C0", "lw": 2})
+        curves["truth"] = (FIELD_GRID, seeds.truth[prop], {"color": "k", "ls": ":"})
+        curves["_zero"] = (FIELD_GRID, np.zeros_like(FIELD_GRID), {"color": "0.7", "lw": 0.8})
+        panels.append((label, curves))
+    return plot_girder_fields(panels, path, marks=z24.PIER_X,
+                              title="identified loss over noise seeds (cf. paper Fig 6)")
+
+
+def seeds_section(seeds) -> list[str]:
+    """The report's section on the seeds study."""
+    counts = seeds.counts()
+    n = counts["runs"]
+    node_rows = seeds.node_rows()
+    peak = {prop: next(r for r in node_rows if r["property"] == prop and r["x_m"] == max(
+        (q for q in node_rows if q["property"] == prop), key=lambda q: q["truth"])["x_m"]) for prop in ("E", "G")}
+    lines = [
+        f"## Noise seeds ({n} realisations, seeds {seeds.runs[0].seed}, {seeds.runs[0].seed + 2}, …)",
+        "",
+        f"Bending peak within ±5 points of {100 * seeds.settings.bending_loss:.0f} % and ±3 m of "
+        f"{seeds.settings.crack_centre:g} m in {counts['bending_ok']} of {n}; torsion peak within ±6 points of "
+        f"{100 * seeds.settings.torsion_loss:.0f} % and ±3 m in {counts['torsion_ok']} of {n} (value alone: "
+        f"{counts['torsion_value_ok']} of {n}); no significant secondary loss above 10 % in "
+        f"{counts['no_uncovered_secondary']} of {n}; both stages converged in {counts['converged']} of {n}.",
+        "",
+        "At the node nearest the crack the spread over the seeds against the median single-run posterior std: "
+        + "; ".join(f"{'bending' if prop == 'E' else 'torsion'} at {peak[prop]['x_m']:g} m: {peak[prop]['std']:.3f} vs "
+                    f"{peak[prop]['posterior_std']:.3f} (ratio {peak[prop]['std_ratio']:.2f})" for prop in ("E", "G"))
+        + ".",
+        "",
+        markdown_table(node_rows, 4),
+        markdown_table(seeds.peak_rows(), 4),
+        "![seeds](z24_seeds_bands.png)",
+        "",
+    ]
+    return lines

@@ -86,6 +86,21 @@ class DamageFunctions:
         values[self.free_nodes] = np.asarray(p, dtype=float)
         return np.interp(np.asarray(x, dtype=float), self.nodes, values)
 
+    def field_matrix(self, x: Sequence[float]) -> np.ndarray:
+        """The functions at coordinates ``x`` (m), ``(len(x), n_functions)``: ``field(p, x) = F p``.
+
+        >>> DamageFunctions([0.5, 1.5], [0.0, 1.0, 2.0], held_zero=(0, -1)).field_matrix([0.5, 1.0]).ravel().tolist()
+        [0.5, 1.0]
+        """
+        identity = np.eye(self.nodes.size)
+        x = np.asarray(x, dtype=float)
+        columns = [np.interp(x, self.nodes, identity[j]) for j in self.free_nodes]
+        return np.column_stack(columns) if columns else np.zeros((x.size, 0))
+
+    def holding(self, nodes: Sequence[int]) -> "DamageFunctions":
+        """The same mesh with further nodes held at zero (node indices into :attr:`nodes`)."""
+        return DamageFunctions(self.centres, self.nodes, tuple(self.held_zero) + tuple(int(j) for j in nodes))
+
 
 @dataclass(frozen=True)
 class UniformFunction:
@@ -115,3 +130,7 @@ class UniformFunction:
     def field(self, p: Sequence[float], x: Sequence[float]) -> np.ndarray:
         """The constant correction at coordinates ``x``."""
         return np.full(np.shape(x), float(np.asarray(p, dtype=float).reshape(-1)[0]))
+
+    def field_matrix(self, x: Sequence[float]) -> np.ndarray:
+        """A column of ones at coordinates ``x``."""
+        return np.ones((np.size(x), 1))

@@ -1,0 +1,124 @@
+"""Settings of the bridge study (:mod:`frfdd.studies.z24`), checked at construction."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+
+from frfdd.errors import ModelError
+from frfdd.settings_checks import (
+    SettingCheck,
+    SettingRelation,
+    check_settings,
+    increasing_pair,
+    instance_of,
+    integer_at_least,
+    number_in,
+)
+from frfdd.structures import z24
+
+__all__ = ["Z24StudySettings"]
+
+#: The rules of :class:`Z24StudySettings` (one per field).  Multipliers act as ``X = X₀ (1 − a)``,
+#: so ``a`` (and a loss) must stay below 1.
+_Z24_CHECKS: dict[str, SettingCheck] = {
+    "seed": integer_at_least(0),
+    "freq_noise": number_in(0.0),
+    "shape_noise": number_in(0.0),
+    "shape_weight": number_in(0.0),
+    "n_damage_elements": integer_at_least(2),  # the outer nodes are held: two elements leave one free
+    "crack_centre": number_in(0.0, sum(z24.SPANS)),
+    "crack_half_width": number_in(0.0, lower_open=True),
+    "bending_loss": number_in(0.0, 1.0, upper_open=True),
+    "torsion_loss": number_in(0.0, 1.0, upper_open=True),
+    "true_K_vp": number_in(0.0, lower_open=True),
+    "true_K_ha": number_in(0.0, lower_open=True),
+    "lower": number_in(upper=1.0, upper_open=True),
+    "upper": number_in(upper=1.0, upper_open=True),
+    "soil_bounds": increasing_pair(0.0),
+    "max_iter": integer_at_least(1),
+    "paper_tikhonov": number_in(0.0),
+    "resolution": number_in(0.0, lower_open=True),
+    "select_functions": instance_of(bool),
+    "data_freq_std": number_in(0.0, lower_open=True),
+    "data_shape_std": number_in(0.0, lower_open=True),
+}
+_Z24_RELATIONS = (SettingRelation(("lower", "upper"), "lower < upper", lambda s: s.lower < s.upper),)
+
+
+@dataclass(frozen=True)
+class Z24StudySettings:
+    """Settings of the bridge study (SI; losses and noise as fractions).
+
+    Attributes
+    ----------
+    seed
+        Seed of the simulated noise (stage 1 uses it, stage 2 ``seed + 1``).
+    freq_noise, shape_noise
+        Relative frequency noise and shape noise (of the largest component) of the simulated
+        data, standard deviations.
+    shape_weight
+        ``w_s`` of eq 21 (frequencies have 1).
+    n_damage_elements
+        Damage elements over the girder; the outer nodes are held at zero.
+    crack_centre, crack_half_width, bending_loss, torsion_loss
+        The simulated crack zone: centre and taper half-width (m), peak losses.
+    true_K_vp, true_K_ha
+        Soil values of the as-built truth, N/m³.
+    lower, upper
+        Bounds on the damage-function multipliers (correction factors ``a``).
+    soil_bounds
+        Bounds on the soil factors ``K/K_start`` (the stage's starting values).
+    max_iter
+        Trust-region iteration limit per stage.
+    paper_tikhonov
+        Weight of the zero prior on all unknowns (multipliers and soil-factor changes) of both
+        paper-data stages.
+    resolution
+        Largest posterior standard deviation of a damage-function multiplier that the data
+        determine (correction-factor units: 0.1 is 10 points of loss).
+    select_functions
+        Hold at zero, before each stage's fit, the damage functions whose Gauss–Markov standard
+        deviation (from the data's stated accuracy, at the stage's start) exceeds
+        ``resolution`` (reported as not determined), one at a time, worst first.
+    data_freq_std, data_shape_std
+        The data's stated accuracy, used for the posterior covariance and the selection:
+        relative frequency std and shape std (of the largest component).  The simulated data's
+        noise is ``freq_noise``/``shape_noise``; these are what an analyst would state.
+
+    Raises
+    ------
+    ModelError
+        At construction (also by :meth:`with_values` and ``dataclasses.replace``), for a value
+        out of its range: the message names the setting, the value and the range.
+    """
+
+    seed: int = 1
+    freq_noise: float = 0.007
+    shape_noise: float = 0.02
+    shape_weight: float = 0.1
+    n_damage_elements: int = 8
+    crack_centre: float = 44.0
+    crack_half_width: float = 6.0
+    bending_loss: float = 0.35
+    torsion_loss: float = 0.24
+    true_K_vp: float = 157e6
+    true_K_ha: float = 145e6
+    lower: float = -0.5
+    upper: float = 0.9
+    soil_bounds: tuple[float, float] = (0.2, 5.0)
+    max_iter: int = 60
+    paper_tikhonov: float = 0.03
+    resolution: float = 0.1
+    select_functions: bool = True
+    data_freq_std: float = 0.007
+    data_shape_std: float = 0.02
+
+    def __post_init__(self) -> None:
+        check_settings(self, "", _Z24_CHECKS, _Z24_RELATIONS)
+
+    def with_values(self, **values) -> Z24StudySettings:
+        """A copy with some settings replaced."""
+        unknown = set(values) - set(asdict(self))
+        if unknown:
+            raise ModelError(f"unknown bridge-study setting(s) {sorted(unknown)}; known: {sorted(asdict(self))}")
+        return replace(self, **values)

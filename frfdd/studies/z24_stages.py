@@ -1,0 +1,306 @@
+"""One updating stage of the bridge study: the fit, the functions the data can resolve, the posterior.
+
+:func:`run_stage` updates the girder's E and G (and optionally two soil values) from a start
+state to measured modes by trust-region Gauss–Newton on damage functions.  Before the fit it
+can hold at zero the damage functions the data cannot determine (:func:`select_functions`,
+the criterion of :mod:`frfdd.updating.uncertainty`); after it, :func:`stage_uncertainty` gives
+the posterior covariance of the multipliers from the final Jacobian and the data's stated
+accuracy, with the error of an earlier stage propagated (:func:`upstream_jacobian`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from frfdd.dynamics.modes import modes as compute_modes
+from frfdd.fe.model import ElementMatrices
+from frfdd.structures.z24_states import BridgeSetup, BridgeState
+from frfdd.studies.z24_settings import Z24StudySettings
+from frfdd.system import System
+from frfdd.ties import peak_index
+from frfdd.updating import (
+    DamageFunctions,
+    MeasuredMode,
+    ModalFitProblem,
+    TrustRegionResult,
+    correction_model,
+    trust_region_gauss_newton,
+)
+from frfdd.updating.uncertainty import (
+    ParameterUncertainty,
+    gauss_newton_covariance,
+    residual_noise_covariance,
+)
+
+__all__ = [
+    "FIELD_GRID",
+    "PROPERTIES",
+    "VERTICAL_MODES",
+    "StageResult",
+    "damage_peaks",
+    "run_stage",
+    "select_functions",
+    "simulated_modes",
+    "stage_uncertainty",
+    "upstream_jacobian",
+]
+
+VERTICAL_MODES = (0, 2, 3, 4)  # the bending and bending-torsion modes among the first five
+FIELD_GRID = np.linspace(0.0, 58.0, 581)  # m, where damage fields are evaluated and drawn
+PROPERTIES = ("E", "G")
+BOUND_TOLERANCE = 1e-9  # a multiplier this close to a bound is held there (set by the bound)
+
+
+def simulated_modes(system: System, C, count_or_index, *, freq_noise: float, shape_noise: float,
+                    rng: np.random.Generator) -> list[MeasuredMode]:
+    """Noisy "measured" modes of ``system`` on the grid ``C``: modes by index (or the first n).
+
+    Frequencies carry relative Gaussian noise ``freq_noise``; every shape component carries
+    ``shape_noise`` times the shape's largest component.
+    """
+    index = list(range(int(count_or_index))) if np.ndim(count_or_index) == 0 else [int(k) for k in count_or_index]
+    true = compute_modes(system, n=max(index) + 1)
+    measured = []
+    for k in index:
+        shape = np.asarray(C @ true.shapes[:, k]).ravel()
+        noisy = shape + shape_noise * np.abs(shape).max() * rng.standard_normal(shape.size)
+        measured.append(MeasuredMode(float(true.freqs[k] * (1.0 + freq_noise * rng.standard_normal())), noisy,
+                                     label=f"mode {k + 1}"))
+    return measured
+
+
+@dataclass(frozen=True, eq=False)
+class StageResult:
+    """One updating stage: the solver's result, the updated state and the modal comparison.
+
+    Attributes
+    ----------
+    name, result, names, state
+        Stage name, the trust-region result, parameter names (E multipliers, G multipliers,
+        soil-factor changes) and the updated state.
+    comparison
+        Rows ``mode, measured_hz, before_hz, after_hz, before_error, after_error, mac_before,
+        mac_after``.
+    fields
+        ``"E"`` / ``"G"`` → the damage functions of that property.
+    cost_function
+        ``½‖r‖²`` (prior included) at any parameter vector.
+    problem, start, n_prior
+        The residual problem, the start state and the number of prior rows.
+    dropped
+        The functions held at zero because the data cannot determine them: rows ``parameter,
+        x_m, gauss_markov_std``.
+    """
+
+    name: str
+    result: TrustRegionResult
+    names: list[str]
+    state: BridgeState
+    comparison: list[dict]
+    fields: dict
+    cost_function: Callable[[np.ndarray], float] | None = None
+    problem: ModalFitProblem | None = None
+    start: BridgeState | None = None
+    n_prior: int = 0
+    dropped: list = field(default_factory=list)
+
+    @property
+    def functions(self) -> DamageFunctions:
+        """The bending (E) damage functions."""
+        return self.fields["E"]
+
+    def columns(self, prop: str) -> list[int]:
+        """Indices into ``p`` of the multipliers of property ``prop``."""
+        start = 0 if prop == "E" else self.fields["E"].n_functions
+        return list(range(start, start + self.fields[prop].n_functions))
+
+    def multipliers(self, prop: str) -> np.ndarray:
+        """The identified multipliers of ``prop``."""
+        return self.result.p[self.columns(prop)]
+
+    def field(self, prop: str, x: Sequence[float]) -> np.ndarray:
+        """The identified correction of ``prop`` at coordinates ``x`` (m)."""
+        return self.fields[prop].field(self.multipliers(prop), x)
+
+
+def _as_fields(functions) -> dict:
+    if isinstance(functions, Mapping):
+        return {prop: functions[prop] for prop in PROPERTIES}
+    return {prop: functions for prop in PROPERTIES}
+
+
+def _setup(bridge: BridgeSetup, start: BridgeState, measured, fields, *, update_soil: bool, shapes: bool,
+           shape_weight: float, references=None):
+    parts = {prop: [ElementMatrices(em.dofs, (1.0 - a) * em.K, em.M) for em, a in zip(bridge.parts[prop], alpha)]
+             for prop, alpha in (("E", start.a_E), ("G", start.a_G))}
+    extra = {key: bridge.soil[key] * (start.soil[key] / getattr(bridge.params, key)) for key in bridge.soil} \
+        if update_soil else {}
+    linear, names = correction_model(start.system, parts, fields, extra)
+    problem = ModalFitProblem(linear, names, bridge.C, measured, shapes=shapes, shape_weight=shape_weight,
+                              references=references)
+    return problem, names, extra
+
+
+def select_functions(bridge: BridgeSetup, start: BridgeState, measured: Sequence[MeasuredMode], fields: dict, *,
+                     update_soil: bool, settings: Z24StudySettings) -> tuple[dict, list[dict]]:
+    """Hold at zero the damage functions the data cannot determine, worst first.
+
+    At the stage's start (``p = 0``) the Gauss–Markov standard deviation of every multiplier is
+    computed from the whitened Jacobian (the data's stated accuracy ``data_freq_std``,
+    ``data_shape_std``: it does not depend on ``shape_weight``).  While the largest exceeds
+    ``settings.resolution`` that function is held at zero and the rest recomputed.  Tie rule:
+    among standard deviations within a relative 1e-6 of the largest, the first in parameter
+    order (E before G, along the girder) is held (:func:`frfdd.ties.peak_index`).
+
+    Returns
+    -------
+    fields, dropped
+        The reduced functions and one row per held function (``parameter``, ``x_m``,
+        ``gauss_markov_std``) in the order held.
+    """
+    fields = dict(fields)
+    dropped: list[dict] = []
+    while True:
+        problem, names, _ = _setup(bridge, start, measured, fields, update_soil=update_soil, shapes=True,
+                                   shape_weight=settings.shape_weight)
+        _, J = problem(np.zeros(len(names)))
+        sigma = residual_noise_covariance(problem, freq_std=settings.data_freq_std, shape_std=settings.data_shape_std)
+        std = gauss_newton_covariance(J, sigma, names, resolution=settings.resolution).gauss_markov_std
+        n_damage = sum(fields[prop].n_functions for prop in PROPERTIES)
+        damage_std = np.nan_to_num(std[:n_damage], nan=np.inf)
+        if n_damage == 0 or damage_std.max() <= settings.resolution:
+            return fields, dropped
+        worst = int(peak_index(damage_std))
+        prop = "E" if worst < fields["E"].n_functions else "G"
+        local = worst if prop == "E" else worst - fields["E"].n_functions
+        node = fields[prop].free_nodes[local]
+        dropped.append({"parameter": f"{prop} at {fields[prop].nodes[node]:g} m", "x_m": float(fields[prop].nodes[node]),
+                        "property": prop, "gauss_markov_std": float(damage_std[worst])})
+        fields[prop] = fields[prop].holding([node])
+
+
+def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[MeasuredMode], *, update_soil: bool,
+              settings: Z24StudySettings, name: str, shapes: bool = True, tikhonov: float = 0.0,
+              functions: DamageFunctions | Mapping[str, DamageFunctions] | None = None, select: bool | None = None,
+              progress: Callable[[str], None] | None = None) -> StageResult:
+    """Update the girder (and optionally the soil) from ``start`` to the measured modes.
+
+    The reference values of the stage are ``start``'s: the identified multipliers ``p`` give
+    ``X = X_start (1 − N p)``.  With ``tikhonov > 0`` the residual gains ``√w · p`` (a zero
+    prior on the multipliers and on the soil factors' changes ``K/K_start − 1``).
+    ``functions``: one set for both properties or ``{"E": ..., "G": ...}`` (default: the
+    bridge's hats on ``n_damage_elements``).  ``select`` (default: ``settings.select_functions``
+    for a fit with shapes and no prior) holds the functions the data cannot determine
+    (:func:`select_functions`).
+    """
+    fields = _as_fields(functions or bridge.functions(settings.n_damage_elements))
+    if select is None:
+        select = settings.select_functions and shapes and tikhonov == 0.0
+    dropped: list[dict] = []
+    if select:
+        fields, dropped = select_functions(bridge, start, measured, fields, update_soil=update_soil, settings=settings)
+    problem, names, extra = _setup(bridge, start, measured, fields, update_soil=update_soil, shapes=shapes,
+                                   shape_weight=settings.shape_weight)
+    n_damage = sum(fields[prop].n_functions for prop in PROPERTIES)
+    lower = np.r_[np.full(n_damage, settings.lower), np.full(len(extra), settings.soil_bounds[0] - 1.0)]
+    upper = np.r_[np.full(n_damage, settings.upper), np.full(len(extra), settings.soil_bounds[1] - 1.0)]
+    weight = np.full(len(names), np.sqrt(tikhonov))
+    pairs_at: dict[bytes, list[dict]] = {}  # the pairing of every evaluated point, for the comparison
+
+    def fun(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r, J = problem(p)
+        pairs_at[np.asarray(p, dtype=float).tobytes()] = problem.last["pairs"]
+        if tikhonov > 0.0:
+            return np.r_[r, weight * p], np.vstack([J, np.diag(weight)])
+        return r, J
+
+    p0 = np.zeros(len(names))
+    result = trust_region_gauss_newton(fun, p0, lower=lower, upper=upper, radius=0.2, max_iter=settings.max_iter,
+                                       ftol=1e-10,
+                                       progress=(lambda line: progress(f"  {name}: {line}")) if progress else None)
+    before, after = pairs_at[p0.tobytes()], pairs_at[result.p.tobytes()]
+    n_E = fields["E"].n_functions
+    d_E = fields["E"].corrections(result.p[:n_E])
+    d_G = fields["G"].corrections(result.p[n_E:n_damage])
+    a_E = 1.0 - (1.0 - start.a_E) * (1.0 - d_E)
+    a_G = 1.0 - (1.0 - start.a_G) * (1.0 - d_G)
+    soil = dict(start.soil)
+    for k, key in enumerate(extra):
+        soil[key] = start.soil[key] * (1.0 + result.p[n_damage + k])
+    state = bridge.state(a_E, a_G, soil, name=name)
+    comparison = []
+    for m, b, a in zip(measured, before, after):
+        comparison.append({"mode": m.label, "measured_hz": m.freq, "before_hz": b["model_hz"], "after_hz": a["model_hz"],
+                           "before_error": b["model_hz"] / m.freq - 1.0, "after_error": a["model_hz"] / m.freq - 1.0,
+                           "mac_before": b["mac"], "mac_after": a["mac"]})
+
+    def cost_function(p: np.ndarray) -> float:
+        r, _ = fun(np.asarray(p, dtype=float))
+        return 0.5 * float(r @ r)
+
+    return StageResult(name, result, names, state, comparison, fields, cost_function, problem, start,
+                       len(names) if tikhonov > 0.0 else 0, dropped)
+
+
+def _free(stage: StageResult, settings: Z24StudySettings) -> np.ndarray:
+    """Multipliers not held at a bound (soil factors: their own bounds)."""
+    p = stage.result.p
+    n_damage = sum(stage.fields[prop].n_functions for prop in PROPERTIES)
+    lower = np.r_[np.full(n_damage, settings.lower), np.full(p.size - n_damage, settings.soil_bounds[0] - 1.0)]
+    upper = np.r_[np.full(n_damage, settings.upper), np.full(p.size - n_damage, settings.soil_bounds[1] - 1.0)]
+    return (p > lower + BOUND_TOLERANCE) & (p < upper - BOUND_TOLERANCE)
+
+
+def upstream_jacobian(bridge: BridgeSetup, earlier: StageResult, stage: StageResult) -> np.ndarray:
+    """``∂r/∂p_earlier``: how ``stage``'s final residuals move with the earlier stage's parameters.
+
+    ``stage`` starts from ``earlier``'s state, so its element stiffness is
+    ``K₀ (1 − a_start)(1 − N_earlier p_earlier)(1 − d)``; the derivative is that of a correction
+    model at ``stage``'s final state with parts ``K₀ (1 − a_start)(1 − d)`` and the earlier
+    stage's functions (and its soil groups).  Prior rows of ``stage`` get zeros.
+    """
+    final = {prop: stage.fields[prop].corrections(stage.multipliers(prop)) for prop in PROPERTIES}
+    before = earlier.start
+    parts = {prop: [ElementMatrices(em.dofs, (1.0 - a0) * (1.0 - d) * em.K, em.M)
+                    for em, a0, d in zip(bridge.parts[prop], getattr(before, f"a_{prop}"), final[prop])]
+             for prop in PROPERTIES}
+    n_damage = sum(earlier.fields[prop].n_functions for prop in PROPERTIES)
+    soil_names = earlier.names[n_damage:]
+    extra = {key: bridge.soil[key] * (before.soil[key] / getattr(bridge.params, key)) for key in soil_names}
+    linear, names = correction_model(stage.state.system, parts, earlier.fields, extra)
+    problem = ModalFitProblem(linear, names, bridge.C, stage.problem.measured, shapes=stage.problem.shapes,
+                              shape_weight=stage.problem.w_s, references=stage.problem.references)
+    _, J = problem(np.zeros(len(names)))
+    return np.vstack([J, np.zeros((stage.n_prior, J.shape[1]))])
+
+
+def stage_uncertainty(stage: StageResult, settings: Z24StudySettings, *,
+                      upstream: tuple[np.ndarray, ParameterUncertainty] | None = None) -> ParameterUncertainty:
+    """Posterior covariance of ``stage``'s parameters from its final Jacobian and the data's stated accuracy.
+
+    ``upstream``: ``(∂r/∂p_earlier, the earlier stage's uncertainty)`` to add the earlier
+    stage's error (:func:`upstream_jacobian`).
+    """
+    sigma = residual_noise_covariance(stage.problem, freq_std=settings.data_freq_std,
+                                      shape_std=settings.data_shape_std, n_prior=stage.n_prior)
+    extra = None if upstream is None else (upstream[0], upstream[1].covariance)
+    return gauss_newton_covariance(stage.result.jacobian, sigma, stage.names, free=_free(stage, settings),
+                                   resolution=settings.resolution, upstream=extra)
+
+
+def damage_peaks(stage: StageResult, grid: np.ndarray = FIELD_GRID) -> dict:
+    """Largest identified loss of each property and where it lies (m).
+
+    Tie rule: the first grid point (smallest x) whose loss lies within a relative 1e-6 of the
+    field's range of the largest (:func:`frfdd.ties.peak_index` on ``loss − min loss``).
+    """
+    peaks = {}
+    for prop, label in (("E", "bending"), ("G", "torsion")):
+        values = stage.field(prop, grid)
+        k = int(peak_index(values - values.min()))
+        peaks[f"{label}_peak_x"] = float(grid[k])
+        peaks[f"{label}_peak"] = float(values[k])
+    return peaks

@@ -1,0 +1,240 @@
+"""Posterior uncertainty and resolution of a least-squares modal fit (bridge paper, eqs 1–3, 20–21).
+
+The estimate ``p̂ = argmin ½‖r(p)‖²`` (``r`` the weighted residuals of a
+:class:`~frfdd.updating.ModalFitProblem`, perhaps with prior rows) moves, to first order, by
+``δp = −(JᵀJ)⁻¹ Jᵀ δr`` when the data move by ``δr``.  With ``Σ`` the covariance of the
+weighted residuals' noise this is the Gauss–Newton (sandwich) covariance
+
+``Cov p̂ = (JᵀJ)⁻¹ Jᵀ Σ J (JᵀJ)⁻¹``,
+
+which is ``(Jᵀ Σ⁻¹ J)⁻¹ = (J_aᵀ W J_a)⁻¹`` when the weights are the data's (``W = Σ_a⁻¹``, the
+Gauss–Markov choice of the paper's section 2.4).  Parameters held at a bound are set by the
+bound, not by the data: they are left out (their rows and columns are NaN).
+
+The noise of the residuals follows from the noise of the data (:func:`residual_noise_covariance`):
+
+* a frequency with relative standard deviation ``σ_f`` gives ``r_f = λ/λ̃ − 1`` a standard
+  deviation ``2 σ_f`` (times ``w_f``);
+* a shape whose components carry noise ``σ_s · max|φ̃|`` gives the ratios ``φ̃_l/φ̃_r`` the
+  covariance ``σ_s² ρ² (I + q qᵀ)``, ``q_l = φ̃_l/φ̃_r``, ``ρ = max|φ̃|/|φ̃_r|`` (times ``w_s²``):
+  the noise of the reference component is common to all ratios of a mode.
+
+What the data can resolve: the singular values ``s_i`` of the *whitened* Jacobian ``L⁻¹ J``
+(``Σ = L Lᵀ``, data rows only) give the standard deviation ``1/s_i`` of the best (Gauss–Markov)
+estimate along the right singular vector ``v_i``, in the parameters' own units.  A direction
+with ``1/s_i`` above ``resolution`` is one the data cannot determine; a parameter whose own
+posterior standard deviation is above ``resolution`` is reported as not determined.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from frfdd.errors import UpdateError
+
+__all__ = [
+    "DEFAULT_RESOLUTION",
+    "ParameterUncertainty",
+    "gauss_newton_covariance",
+    "residual_noise_covariance",
+]
+
+DEFAULT_RESOLUTION = 0.1
+"""Largest posterior standard deviation (parameter units: a correction factor, 10 points) of a
+parameter or direction that counts as determined by the data."""
+
+
+@dataclass(frozen=True, eq=False)
+class ParameterUncertainty:
+    """Posterior covariance and resolution of the parameters of a fit.
+
+    Attributes
+    ----------
+    names
+        Parameter names, in the order of ``p``.
+    covariance
+        Gauss–Newton (sandwich) covariance of the estimate, parameter units squared (n × n);
+        NaN in the rows and columns of parameters held at a bound.
+    free
+        Per parameter: not held at a bound (its value is set by the data).
+    singular_values
+        Of the whitened Jacobian restricted to the free parameters, descending (1/parameter unit).
+    directions
+        Right singular vectors (columns, over the free parameters, in ``names`` order).
+    resolution
+        The criterion: a standard deviation above it is "not determined".
+    gauss_markov_covariance
+        ``(J̃ᵀ J̃)⁻¹`` of the whitened Jacobian (free parameters; NaN elsewhere): the covariance of
+        the best estimate the data allow, whatever the weights used.
+    """
+
+    names: list[str]
+    covariance: np.ndarray
+    free: np.ndarray
+    singular_values: np.ndarray
+    directions: np.ndarray
+    resolution: float = DEFAULT_RESOLUTION
+    gauss_markov_covariance: np.ndarray | None = None
+
+    @property
+    def std(self) -> np.ndarray:
+        """Posterior standard deviation per parameter (NaN when held at a bound)."""
+        return np.sqrt(np.diag(self.covariance))
+
+    @property
+    def gauss_markov_std(self) -> np.ndarray:
+        """Standard deviation of the best (Gauss–Markov) estimate per parameter (NaN when held)."""
+        return np.sqrt(np.diag(self.gauss_markov_covariance))
+
+    @property
+    def determined(self) -> np.ndarray:
+        """Per parameter: free and with a posterior standard deviation within ``resolution``."""
+        with np.errstate(invalid="ignore"):
+            return self.free & (self.std <= self.resolution)
+
+    @property
+    def direction_std(self) -> np.ndarray:
+        """``1/s_i``: the standard deviation of the best estimate along each singular direction."""
+        with np.errstate(divide="ignore"):
+            return 1.0 / self.singular_values
+
+    def undetermined_directions(self, top: int = 3) -> list[dict]:
+        """The directions whose ``1/s_i`` exceeds ``resolution``: their std and largest components.
+
+        Tie rule for the components listed: by decreasing magnitude, then by parameter order
+        (a stable sort).
+        """
+        free_names = [name for name, keep in zip(self.names, self.free) if keep]
+        rows = []
+        for k in np.flatnonzero(self.direction_std > self.resolution):
+            v = self.directions[:, k]
+            v = v * (1.0 if v[int(np.argmax(np.abs(v) >= (1 - 1e-9) * np.abs(v).max()))] > 0 else -1.0)
+            order = np.argsort(-np.round(np.abs(v), 9), kind="stable")[:top]
+            rows.append({"std": float(self.direction_std[k]),
+                         "components": ", ".join(f"{v[i]:+.2f} {free_names[i]}" for i in order)})
+        return rows
+
+    def field_std(self, matrix: np.ndarray, columns: Sequence[int]) -> np.ndarray:
+        """Standard deviation of a linear field ``f = M p[columns]`` (e.g. a damage field on a grid).
+
+        Held parameters count as exact (zero variance).
+        """
+        cov = np.nan_to_num(self.covariance[np.ix_(columns, columns)], nan=0.0)
+        M = np.asarray(matrix, dtype=float)
+        return np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", M, cov, M), 0.0))
+
+
+def residual_noise_covariance(problem, *, freq_std: float, shape_std: float, n_prior: int = 0) -> np.ndarray:
+    """Covariance of the noise in ``problem``'s weighted residual vector (in its order).
+
+    Parameters
+    ----------
+    problem
+        A :class:`~frfdd.updating.ModalFitProblem` (its measured modes, weights, references).
+    freq_std
+        Relative standard deviation of a measured frequency (0.007 for 0.7 %).
+    shape_std
+        Standard deviation of a measured shape component, as a fraction of the shape's largest
+        component (0.02 for 2 %).
+    n_prior
+        Prior rows appended after the data rows (no noise).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(m, m)``, block-diagonal: per mode its frequency, then its shape ratios.
+    """
+    if freq_std < 0 or shape_std < 0:
+        raise UpdateError(f"noise standard deviations must be ≥ 0, got freq_std={freq_std}, shape_std={shape_std}")
+    blocks = []
+    for k, measured in enumerate(problem.measured):
+        blocks.append(np.array([[(problem.w_f * 2.0 * freq_std) ** 2]]))
+        if problem.shapes:
+            shape = np.asarray(measured.shape, dtype=float)
+            ref = problem.references[k]
+            q = np.delete(shape, ref) / shape[ref]
+            rho = np.abs(shape).max() / abs(shape[ref])
+            blocks.append((problem.w_s * shape_std * rho) ** 2 * (np.eye(q.size) + np.outer(q, q)))
+    m = sum(b.shape[0] for b in blocks) + n_prior
+    sigma = np.zeros((m, m))
+    start = 0
+    for b in blocks:
+        sigma[start:start + b.shape[0], start:start + b.shape[0]] = b
+        start += b.shape[0]
+    return sigma
+
+
+def gauss_newton_covariance(jacobian: np.ndarray, noise_covariance: np.ndarray, names: Sequence[str], *,
+                            free: Sequence[bool] | None = None, resolution: float = DEFAULT_RESOLUTION,
+                            upstream: tuple[np.ndarray, np.ndarray] | None = None) -> ParameterUncertainty:
+    """The posterior covariance of a least-squares estimate and the resolution of its data.
+
+    Parameters
+    ----------
+    jacobian
+        ``J`` of the weighted residuals at the estimate (m × n), prior rows included.
+    noise_covariance
+        ``Σ`` of the weighted residuals' noise (m × m); rows of zero variance (priors) are
+        treated as exact.
+    names
+        Parameter names (n).
+    free
+        Per parameter, whether it is free (default all); held ones are left out.
+    resolution
+        Largest standard deviation of a determined parameter or direction, parameter units.
+    upstream
+        ``(J_u, C_u)``: the residuals' Jacobian with respect to the parameters of an earlier
+        estimate the model was built on (m × n_u), and that estimate's covariance (n_u × n_u;
+        NaN entries count as exact).  Its error moves this estimate by ``−(JᵀJ)⁻¹Jᵀ J_u δu``,
+        independent of this stage's noise: ``(JᵀJ)⁻¹Jᵀ (Σ + J_u C_u J_uᵀ) J (JᵀJ)⁻¹``.
+
+    Raises
+    ------
+    UpdateError
+        For mismatched shapes.
+    """
+    J = np.asarray(jacobian, dtype=float)
+    sigma = np.asarray(noise_covariance, dtype=float)
+    m, n = J.shape
+    if sigma.shape != (m, m) or len(names) != n:
+        raise UpdateError(f"Jacobian {J.shape}, noise covariance {sigma.shape} and {len(names)} names do not match")
+    keep = np.ones(n, dtype=bool) if free is None else np.asarray(free, dtype=bool)
+    Jf = J[:, keep]
+    # A⁻¹ by the SVD of J: exact for the normal matrix, no squaring of the condition number
+    u, s, vt = np.linalg.svd(Jf, full_matrices=False)
+    tiny = s <= 1e-13 * max(s.max(initial=0.0), 1e-300)
+    with np.errstate(divide="ignore"):
+        s_inv = np.where(tiny, 0.0, 1.0 / s)
+    pinv = (vt.T * s_inv) @ u.T  # (JᵀJ)⁻¹Jᵀ
+    total = sigma
+    if upstream is not None:
+        J_u, C_u = (np.asarray(a, dtype=float) for a in upstream)
+        if J_u.shape[0] != m or C_u.shape != (J_u.shape[1],) * 2:
+            raise UpdateError(f"upstream Jacobian {J_u.shape} and covariance {C_u.shape} do not match {m} residuals")
+        total = sigma + J_u @ np.nan_to_num(C_u, nan=0.0) @ J_u.T
+    cov_free = pinv @ total @ pinv.T
+    if tiny.any():  # directions without any data: the parameters they touch have no finite variance
+        touched = np.any(np.abs(vt[tiny]) > 1e-12, axis=0)
+        cov_free[touched, :] = np.inf
+        cov_free[:, touched] = np.inf
+    covariance = np.full((n, n), np.nan)
+    covariance[np.ix_(keep, keep)] = cov_free
+    # resolution: the whitened Jacobian of the data rows
+    data = np.diag(sigma) > 0
+    L = np.linalg.cholesky(sigma[np.ix_(data, data)])
+    whitened = np.linalg.solve(L, Jf[data])
+    _, sw, vwt = np.linalg.svd(whitened, full_matrices=False)
+    with np.errstate(divide="ignore"):
+        gm_free = (vwt.T / sw**2) @ vwt
+    gauss_markov = np.full((n, n), np.nan)
+    gauss_markov[np.ix_(keep, keep)] = gm_free
+    # a stated sign for each direction: its largest component (the first within 1e-9) positive
+    for k in range(vwt.shape[0]):
+        row = vwt[k]
+        lead = int(np.argmax(np.abs(row) >= (1 - 1e-9) * np.abs(row).max()))
+        if row[lead] < 0:
+            vwt[k] = -row
+    return ParameterUncertainty(list(names), covariance, keep, sw, vwt.T, resolution, gauss_markov)

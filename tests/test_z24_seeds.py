@@ -1,0 +1,117 @@
+"""Posterior uncertainty, resolution and the seeds study of the bridge (issue 20)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from frfdd.errors import FrfddError, UpdateError
+from frfdd.studies import z24 as study
+from frfdd.studies.z24_seeds import realisation_seeds, run_seeds_study, secondary_losses
+from frfdd.updating import MeasuredMode
+from frfdd.updating.uncertainty import (
+    gauss_newton_covariance,
+    residual_noise_covariance,
+)
+
+
+def test_sandwich_covariance_matches_monte_carlo_of_a_weighted_linear_fit():
+    """A linear least-squares fit with weights that are not the data's: the sandwich covariance
+    predicts the spread of the estimate (2000 draws: within 10 %), and with the data's own
+    weights it is (Jᵀ Σ⁻¹ J)⁻¹."""
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(40, 3))
+    noise_std = np.r_[np.full(20, 0.1), np.full(20, 0.02)]
+    weights = np.r_[np.full(20, 1.0), np.full(20, 0.3)]  # not 1/σ
+    J = weights[:, None] * A
+    sigma = np.diag((weights * noise_std) ** 2)
+    u = gauss_newton_covariance(J, sigma, ["a", "b", "c"])
+    draws = rng.normal(size=(2000, 40)) * noise_std
+    estimates = np.linalg.lstsq(J, (weights * draws).T, rcond=None)[0].T
+    np.testing.assert_allclose(estimates.std(axis=0), u.std, rtol=0.1)
+    whitened = A / noise_std[:, None]
+    np.testing.assert_allclose(u.gauss_markov_covariance, np.linalg.inv(whitened.T @ whitened), rtol=1e-10)
+    assert np.all(u.gauss_markov_std <= u.std + 1e-15)  # Gauss–Markov is the least variance
+    # a parameter held at a bound is left out; an upstream error adds its propagated variance
+    held = gauss_newton_covariance(J, sigma, ["a", "b", "c"], free=[True, False, True])
+    assert np.isnan(held.std[1]) and not held.determined[1]
+    upstream = gauss_newton_covariance(J, sigma, ["a", "b", "c"], upstream=(J[:, :1], np.array([[0.01]])))
+    assert upstream.std[0] == pytest.approx(np.hypot(u.std[0], 0.1), rel=1e-9)
+    with pytest.raises(UpdateError, match="do not match"):
+        gauss_newton_covariance(J, sigma[:-1, :-1], ["a", "b", "c"])
+
+
+def test_shape_ratio_noise_covariance_matches_monte_carlo():
+    """Ratios to a noisy reference component: σ² (I + q qᵀ), checked by simulation."""
+
+    class Problem:  # the attributes of a ModalFitProblem the covariance reads
+        shape = np.array([1.0, 0.5, -0.8, 0.2])
+        measured = [MeasuredMode(3.0, shape)]
+        references = [0]
+        shapes, w_f, w_s = True, 1.0, 0.1
+
+    sigma = residual_noise_covariance(Problem, freq_std=0.007, shape_std=0.02)
+    assert sigma[0, 0] == pytest.approx((2 * 0.007) ** 2)
+    rng = np.random.default_rng(2)
+    noisy = Problem.shape + 0.02 * rng.normal(size=(20000, 4))
+    ratios = 0.1 * noisy[:, 1:] / noisy[:, :1]
+    np.testing.assert_allclose(np.cov(ratios.T), sigma[1:, 1:], atol=0.05 * sigma[1:, 1:].max())
+
+
+def test_realisation_seeds_are_deterministic_and_share_no_noise_draw():
+    seeds = realisation_seeds(1, 10)
+    assert seeds == list(range(1, 21, 2))
+    draws = set(seeds) | {s + 1 for s in seeds}  # stage 1 and stage 2 of every realisation
+    assert len(draws) == 20
+    with pytest.raises(FrfddError, match="integer >= 1"):
+        realisation_seeds(1, 0)
+
+
+def test_secondary_losses_are_judged_against_their_band():
+    s = study.Z24StudySettings()
+    x = np.linspace(0.0, 58.0, 581)
+    loss = 0.3 * np.clip(1 - np.abs(x - 44.0) / 6, 0, 1) + 0.15 * np.clip(1 - np.abs(x - 10.0) / 3, 0, 1)
+    wide, narrow = np.full_like(x, 0.1), np.full_like(x, 0.02)
+    assert [round(r["peak_x_m"], 1) for r in secondary_losses(x, loss, wide, s)] == [10.0]
+    assert not secondary_losses(x, loss, wide, s)[0]["significant"]  # 15 % ± 10 %: noise can do it
+    assert secondary_losses(x, loss, narrow, s)[0]["significant"]
+
+
+@pytest.fixture(scope="module")
+def single():
+    return study.run_simulated_study(study.Z24StudySettings(seed=1))
+
+
+def test_side_span_torsion_is_not_determined_and_is_reported(single):
+    """The cause of the torsion peaks at 50.75 m: the 4 vertical modes barely twist the side spans
+    (the pier walls and the abutment columns hold the twist), so the torsion hats at 7.25 and
+    50.75 m have a Gauss–Markov std of 0.24–0.30 (measured, seed 1) against 0.02–0.09 elsewhere:
+    they are held, not given a value."""
+    for stage in (single.stage1, single.stage2):
+        held = {row["parameter"]: row["gauss_markov_std"] for row in stage.dropped}
+        assert set(held) == {"G at 7.25 m", "G at 50.75 m"}
+        assert min(held.values()) > 0.2
+    u = single.uncertainty2
+    assert np.nanmax(u.gauss_markov_std) < 0.1  # what is left, the data determine
+    # the posterior band at the crack: the loss exceeds it (seed 1: 37.9 % ± 5.0 %, 23.0 % ± 4.8 %)
+    for prop in ("E", "G"):
+        loss, band = single.stage2.field(prop, study.FIELD_GRID), single.band[prop]
+        k = int(np.argmax(loss))
+        assert 0.02 < band[k] < 0.08 and loss[k] > 2 * band[k]
+
+
+@pytest.mark.slow
+def test_posterior_std_agrees_with_the_spread_over_ten_seeds():
+    """Issue 20: the single-run posterior std (stage 1's error propagated) against the empirical std
+    over 10 seeds, within a factor of 2 at the crack node and for every node the data determine
+    (posterior std ≤ 0.1).  Measured (seeds 1, 3, …, 19): bending 0.092 vs 0.114, torsion 0.069 vs
+    0.048 at 43.5 m; ratios 0.81–1.44 over the determined nodes.  About 60 s."""
+    seeds = run_seeds_study(study.Z24StudySettings(seed=1), 10)
+    rows = seeds.node_rows()
+    crack = [r for r in rows if r["x_m"] == 43.5]
+    assert len(crack) == 2 and all(0.5 <= r["std_ratio"] <= 2.0 for r in crack), crack
+    determined = [r for r in rows if r["posterior_std"] <= 0.1]
+    assert len(determined) >= 4 and all(0.5 <= r["std_ratio"] <= 2.0 for r in determined), determined
+    counts = seeds.counts()
+    # measured: 6 and 5 of 10 (before issue 20: 4 and 0 of 10 on seeds 1-10)
+    assert counts["bending_ok"] >= 5 and counts["torsion_ok"] >= 4 and counts["converged"] == 10
