@@ -5,7 +5,8 @@
   1e-9 (measured 2e-11, the pencil's own accuracy), the same vectors, and sensitivities to 1e-6.
 * The truss antiresonant update with ``antiresonance_method="modal"`` (default) and ``"pencil"``:
   the same iterations, pairs and active sets, values to 1e-8 (measured 5e-11).
-* The batched assembly of the truss derivatives against ``Model.assemble_parts``.
+* The grouped model's scatter of element entries onto a fixed pattern against ``Model.assemble_parts``
+  (with a rigid link and supports, so the constraint map is not a selection).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from frfdd.dynamics import antiresonance as ar
 from frfdd.dynamics.mac import mac
 from frfdd.sensitivity import antiresonance_sensitivities
 from frfdd.structures import fte
-from frfdd.structures.fte_parametric import FteParametricModel, _assemble_many
+from frfdd.structures.fte_parametric import FteParametricModel, _entry_map, _Pattern
 
 FRFS = [("41:ux", "81:ux"), ("42:uy", "81:ux"), ("81:ux", "81:ux"), ("84:uy", "81:ux")]
 BAND_HZ = 97.0
@@ -105,18 +106,35 @@ def test_two_masses_closed_form():
     np.testing.assert_allclose(z.right.T @ np.array([[0.5]]) @ z.right, [[1.0]], rtol=1e-13)
 
 
-def test_batched_derivative_assembly_equals_assemble_parts():
-    model = FteParametricModel()
-    values = {n: getattr(fte.INITIAL, n) * 1.03 for n in fte.UPDATE_PARAMETERS}
-    fe_model = model.model(values)
-    coords = fe_model.coordinates
-    beams = [(eid, e) for eid, e in fe_model.elements.items() if isinstance(e, fd.fe.elements.Beam)][:12]
-    groups = [[(eid, *e.matrices(coords)) for eid, e in beams[:7]], [],
-              [(eid, *e.arm_derivatives(coords)[0]) for eid, e in beams[4:]]]
-    for (dk, dm), group in zip(_assemble_many(fe_model, groups), groups):
-        K, M = fe_model.assemble_parts(group)
-        assert abs(dk - K).max() <= 1e-14 * max(abs(K).max(), 1e-300)
-        assert abs(dm - M).max() <= 1e-14 * max(abs(M).max(), 1e-300)
+def test_pattern_scatter_equals_assemble_parts_through_links_and_supports():
+    rng = np.random.default_rng(5)
+    model = fd.fe.Model()
+    material = fd.fe.Material(E=210e9, rho=7850.0)
+    section = fd.fe.Section(A=2e-4, Iy=1.7e-9, Iz=6.7e-9, J=5e-9)
+    for i, xyz in enumerate([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0.5), (1.2, 0.1, 0.3)]):
+        model.add_node(i + 1, xyz)
+    for a, b in ((1, 2), (2, 3), (3, 4), (4, 1), (2, 5)):
+        model.add_beam(a, b, material, section)
+    model.add_mass(5, 2.0, offset=(0.1, 0.0, 0.0))
+    model.add_rigid_link(3, 5)
+    model.fix(1)
+    model.fix(4, "ux uz")
+    t_map, dofs, node_row = model.constraint_map()
+    elements = model.elements
+    rows = [np.concatenate([np.arange(node_row[n], node_row[n] + 6) for n in elements[e].nodes]) for e in elements]
+    parts = []
+    for eid, idx in zip(elements, rows):
+        a, b = rng.standard_normal((2, idx.size, idx.size))
+        parts.append((eid, a + a.T, b @ b.T))
+    entry_map = _entry_map(t_map.tocsr(), rows)
+    pattern = _Pattern(len(dofs), [entry_map[0]])
+    scatter = pattern.scatter(*entry_map)
+    K = pattern.matrix(scatter @ np.concatenate([k.ravel() for _, k, _ in parts]))
+    M = pattern.matrix(scatter @ np.concatenate([m.ravel() for _, _, m in parts]))
+    K_ref, M_ref = model.assemble_parts(parts)
+    assert abs(K - K_ref).max() <= 1e-14 * abs(K_ref).max()
+    assert abs(M - M_ref).max() <= 1e-14 * abs(M_ref).max()
+    assert abs(K - K.T).max() == 0.0 and abs(M - M.T).max() == 0.0
 
 
 def test_fast_truss_update_takes_the_pencil_path_s_decisions_and_values():

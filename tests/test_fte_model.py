@@ -112,3 +112,27 @@ def test_parameters_by_mapping_and_unknown_name():
     assert model.elements[model.element_id("L1C0")].material.E == 50e9
     with pytest.raises(ModelError, match="E_X"):
         fte.build({"E_X": 1.0})
+
+
+def test_members_are_the_beams_build_adds_and_the_skeleton_is_the_rest():
+    damage = fte.Damage(removed=("D2F1",), half_area=("D3F0",))
+    params = fte.AS_BUILT
+    model = fte.build(params, damage)
+    beams = [e for e in model.elements.values() if e.name[0] in "LBD" and ":" not in e.name]
+    members = fte.members(params, damage)
+    assert [m.name for m in members] == [b.name for b in beams]
+    for member, beam in zip(members, beams):
+        assert (member.n1, member.n2, member.arms(params)) == (beam.n1, beam.n2, beam.arms)
+        assert member.material == beam.material and member.section == beam.section
+        assert set(member.tags) == beam.tags and member.kind in member.tags
+    assert [m.kind for m in members].count("diagonal") == 31
+    skeleton = fte.build(params, damage, beams=False)
+    assert not {e.name for e in skeleton.elements.values()} & {m.name for m in members}
+    assert len(skeleton.elements) == len(model.elements) - len(members)
+    full, rest = model.assemble(), skeleton.assemble()
+    assert full.labels == rest.labels
+    names = {m.name for m in members}
+    parts = [(eid, *b.matrices(model.coordinates)) for eid, b in model.elements.items() if b.name in names]
+    K_beams, M_beams = model.assemble_parts(parts)
+    assert abs(rest.K + K_beams - full.K).max() <= 1e-13 * abs(full.K).max()
+    assert abs(rest.M + M_beams - full.M).max() <= 1e-13 * abs(full.M).max()

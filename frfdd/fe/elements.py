@@ -18,16 +18,8 @@ from frfdd.fe.geometry import local_frame, rigid_offset
 from frfdd.fe.geometry import skew as _skew
 from frfdd.fe.properties import Material, Section
 
-__all__ = [
-    "beam_local_stiffness",
-    "beam_local_mass",
-    "local_length_derivatives",
-    "Beam",
-    "Rod",
-    "Spring",
-    "PointMass",
-    "Element",
-]
+__all__ = ["beam_local_stiffness", "beam_local_mass", "local_length_derivatives", "beam_local_batch", "Beam",
+           "BeamSet", "Rod", "Spring", "PointMass", "Element"]
 
 
 _XY_BENDING = [1, 5, 7, 11]  # v1 θz1 v2 θz2
@@ -39,29 +31,13 @@ _PAIR_K = np.array([[1.0, -1.0], [-1.0, 1.0]])
 _PAIR_M = np.array([[2.0, 1.0], [1.0, 2.0]]) / 6.0
 
 
-def _hermite_stiffness(L: float) -> np.ndarray:
-    return np.array([[12.0, 6 * L, -12.0, 6 * L], [6 * L, 4 * L * L, -6 * L, 2 * L * L],
-                     [-12.0, -6 * L, 12.0, -6 * L], [6 * L, 2 * L * L, -6 * L, 4 * L * L]]) / L**3
-
-
-def _hermite_mass(L: float) -> np.ndarray:
-    return np.array([[156.0, 22 * L, 54.0, -13 * L], [22 * L, 4 * L * L, 13 * L, -3 * L * L],
-                     [54.0, 13 * L, 156.0, -22 * L], [-13 * L, -3 * L * L, -22 * L, 4 * L * L]]) / 420.0
-
-
 def beam_local_stiffness(E: float, G: float, A: float, Iy: float, Iz: float, J: float, L: float) -> np.ndarray:
     """12×12 Euler–Bernoulli stiffness in local axes.
 
     DOF order ``u1 v1 w1 θx1 θy1 θz1 u2 v2 w2 θx2 θy2 θz2``; ``Iz`` acts in the x–y
     plane (``v``, ``θz``), ``Iy`` in the x–z plane (``w``, ``θy = −dw/dx``).
     """
-    k = np.zeros((12, 12))
-    k[_AXIAL] = (E * A / L) * _PAIR_K
-    k[_TWIST] = (G * J / L) * _PAIR_K
-    bending = _hermite_stiffness(L)
-    k[_XY] = E * Iz * bending
-    k[_XZ] = E * Iy * bending * _XZ_SIGNS
-    return k
+    return beam_local_batch(np.array([L]), np.array([[E * A, G * J, E * Iy, E * Iz, 0.0, 0.0]]))[0][0]
 
 
 def beam_local_mass(rho: float, A: float, Ip: float, L: float, lumped: bool = False) -> np.ndarray:
@@ -72,33 +48,61 @@ def beam_local_mass(rho: float, A: float, Ip: float, L: float, lumped: bool = Fa
     inertia of the section in bending).  Lumped: ``ρAL/2`` on each end's translations and
     ``ρ Ip L/2`` on each end's twist, nothing on the bending rotations.
     """
-    m = np.zeros((12, 12))
-    mass = rho * A * L
-    if lumped:
-        for i in (0, 1, 2, 6, 7, 8):
-            m[i, i] = mass / 2.0
-        m[3, 3] = m[9, 9] = rho * Ip * L / 2.0
-        return m
-    m[_AXIAL] = mass * _PAIR_M
-    m[_TWIST] = rho * Ip * L * _PAIR_M
-    bending = mass * _hermite_mass(L)
-    m[_XY] = bending
-    m[_XZ] = bending * _XZ_SIGNS
-    return m
+    return beam_local_batch(np.array([L]), np.array([[0.0, 0.0, 0.0, 0.0, rho * A, rho * Ip]]), lumped)[1][0]
+
+
+_HERMITE_K = np.array([[12.0, 6.0, -12.0, 6.0], [6.0, 4.0, -6.0, 2.0], [-12.0, -6.0, 12.0, -6.0],
+                       [6.0, 2.0, -6.0, 4.0]])
+_HERMITE_M = np.array([[156.0, 22.0, 54.0, -13.0], [22.0, 4.0, 13.0, -3.0], [54.0, 13.0, 156.0, -22.0],
+                       [-13.0, -3.0, -22.0, 4.0]])
+_HERMITE_Q = np.array([[0.0, 1.0, 0.0, 1.0], [1.0, 2.0, 1.0, 2.0]] * 2)  # entry = c L^q (/ L³ or / 420)
+_ALL = slice(None)
+
+
+def beam_local_batch(L: np.ndarray, coefficients: np.ndarray, lumped: np.ndarray | bool = False
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Local stiffness and mass of ``n`` beams at once, ``(n, 12, 12)`` each.
+
+    ``coefficients`` is ``(n, 6)``: ``EA`` (N), ``GJ``, ``EIy``, ``EIz`` (N·m²), ``ρA`` (kg/m) and
+    ``ρ Ip`` (kg·m); ``L`` the flexible lengths (m); ``lumped`` one flag or one per beam.  The
+    matrices are linear in the coefficients, so ``∂/∂c`` of either is this function at unit ``c``.
+    (:func:`beam_local_stiffness` and :func:`beam_local_mass` are this for one beam.)
+    """
+    L = np.asarray(L, float)
+    c = np.asarray(coefficients, float).reshape(L.size, 6)
+    col = lambda j: c[:, j, None, None]  # noqa: E731
+    Ln = L[:, None, None]
+    once, twice = np.minimum(_HERMITE_Q, 1.0), _HERMITE_Q - np.minimum(_HERMITE_Q, 1.0)
+    powers = (Ln ** once, Ln ** twice)  # c L L as (c L) L
+    k, m = np.zeros((L.size, 12, 12)), np.zeros((L.size, 12, 12))
+    k[(_ALL, *_AXIAL)] = col(0) / Ln * _PAIR_K
+    k[(_ALL, *_TWIST)] = col(1) / Ln * _PAIR_K
+    cube = np.array([length**3 for length in L.tolist()])[:, None, None]  # Python's pow, as the scalar forms had
+    bending = _HERMITE_K * powers[0] * powers[1] / cube
+    k[(_ALL, *_XY)] = col(3) * bending
+    k[(_ALL, *_XZ)] = col(2) * bending * _XZ_SIGNS
+    mass = col(4) * Ln
+    m[(_ALL, *_AXIAL)] = mass * _PAIR_M
+    m[(_ALL, *_TWIST)] = col(5) * Ln * _PAIR_M
+    bending = mass * (_HERMITE_M * powers[0] * powers[1] / 420.0)
+    m[(_ALL, *_XY)] = bending
+    m[(_ALL, *_XZ)] = bending * _XZ_SIGNS
+    lumped = np.broadcast_to(np.asarray(lumped, bool), L.shape)
+    if lumped.any():
+        diag = np.zeros((L.size, 12))
+        diag[:, [0, 1, 2, 6, 7, 8]] = (mass[:, 0, 0] / 2.0)[:, None]
+        diag[:, [3, 9]] = (col(5)[:, 0, 0] * L / 2.0)[:, None]
+        m[lumped] = diag[lumped, :, None] * np.eye(12)
+    return k, m
 
 
 # Powers of the flexible length L in each entry of the local matrices (entry = c · L^power):
 # their L-derivatives are entry · power / L.
 _STIFFNESS_POWER = np.zeros((12, 12))
-_STIFFNESS_POWER[np.ix_([0, 6], [0, 6])] = -1.0
-_STIFFNESS_POWER[np.ix_([3, 9], [3, 9])] = -1.0
-_HERMITE_STIFFNESS_POWER = np.array([[-3.0, -2.0, -3.0, -2.0], [-2.0, -1.0, -2.0, -1.0]] * 2)
-_STIFFNESS_POWER[np.ix_(_XY_BENDING, _XY_BENDING)] = _HERMITE_STIFFNESS_POWER
-_STIFFNESS_POWER[np.ix_(_XZ_BENDING, _XZ_BENDING)] = _HERMITE_STIFFNESS_POWER
+_STIFFNESS_POWER[_AXIAL] = _STIFFNESS_POWER[_TWIST] = -1.0
+_STIFFNESS_POWER[_XY] = _STIFFNESS_POWER[_XZ] = _HERMITE_Q - 3.0  # c L^q / L³
 _MASS_POWER = np.ones((12, 12))
-_HERMITE_MASS_POWER = np.array([[1.0, 2.0, 1.0, 2.0], [2.0, 3.0, 2.0, 3.0]] * 2)
-_MASS_POWER[np.ix_(_XY_BENDING, _XY_BENDING)] = _HERMITE_MASS_POWER
-_MASS_POWER[np.ix_(_XZ_BENDING, _XZ_BENDING)] = _HERMITE_MASS_POWER
+_MASS_POWER[_XY] = _MASS_POWER[_XZ] = _HERMITE_Q + 1.0  # ρAL · c L^q / 420
 
 
 def local_length_derivatives(k_local: np.ndarray, m_local: np.ndarray, L: float) -> tuple[np.ndarray, np.ndarray]:
@@ -223,22 +227,94 @@ class Beam(_Base):
 
         ``K = Tᵀ k(L) T`` with ``L = ℓ − d1 − d2`` and ``T`` linear in the arms
         (``u_end = u_node + θ_node × d e``), so
-        ``∂K/∂d = ∂Tᵀ k T + Tᵀ k ∂T − Tᵀ (∂k/∂L) T``, and the same for M.
+        ``∂K/∂d = ∂Tᵀ k T + Tᵀ k ∂T − Tᵀ (∂k/∂L) T``, and the same for M (``BeamSet``).
         """
-        e, _, flexible = self.geometry(coords)
-        k_local, m_local = self.local_matrices(coords)
-        dk_local, dm_local = local_length_derivatives(k_local, m_local, flexible)
-        frame = local_frame(e, None if self.reference is None else np.asarray(self.reference, float), self.label)
-        rotation = _block_rotation(frame, 4)
-        t = self.transformation(coords)
-        out = []
-        for end, sign in ((0, 1.0), (1, -1.0)):
-            d_arms = np.zeros((12, 12))
-            d_arms[6 * end:6 * end + 3, 6 * end + 3:6 * end + 6] = -sign * _skew(e)
-            dt = rotation @ d_arms
-            out.append(tuple(dt.T @ a @ t + t.T @ a @ dt - t.T @ da @ t
-                             for a, da in ((k_local, dk_local), (m_local, dm_local))))
-        return tuple(out)
+        beams, arms = BeamSet([self], coords), np.array([self.arms])
+        flexible = beams.flexible(arms)
+        t, (k, m) = beams.transformation(arms), beam_local_batch(flexible, BeamSet.coefficients([self]), self.lumped)
+        dk, dm = local_length_derivatives(k, m, flexible[:, None, None])
+        d_k, d_m = beams.arm_derivatives(t, k, dk), beams.arm_derivatives(t, m, dm)
+        return (d_k[0, 0], d_m[0, 0]), (d_k[0, 1], d_m[0, 1])
+
+
+class BeamSet:
+    """Many :class:`Beam` s formed together: arrays over a leading axis of ``n`` beams.
+
+    The geometry (axes, lengths, local frames) is fixed when the set is made; arm lengths
+    ``(n, 2)`` (m) and section coefficients ``(n, 6)`` (:func:`beam_local_batch`) are given per
+    call, so a parametric model forms every beam of a kind at a new point in a few array
+    operations, with the same transformation for the matrices and their arm derivatives.
+
+    Parameters
+    ----------
+    beams
+        The beams (their arms, materials and sections are not used: see :meth:`coefficients`).
+    coords
+        Node id → position, m.
+    """
+
+    def __init__(self, beams: Sequence[Beam], coords: Mapping[int, np.ndarray]):
+        beams = list(beams)
+        axis = np.array([coords[b.n2] - coords[b.n1] for b in beams], float).reshape(len(beams), 3)
+        self.length = np.linalg.norm(axis, axis=1)
+        if np.any(self.length <= 1e-12):
+            bad = beams[int(np.argmax(self.length <= 1e-12))]
+            raise GeometryError(f"{bad.label} between nodes {bad.n1} and {bad.n2} has zero length")
+        self.axis = axis / self.length[:, None]
+        self.labels = [b.label for b in beams]
+        self.lumped = np.array([b.lumped for b in beams], bool)
+        self.frames = np.array([local_frame(e, None if b.reference is None else np.asarray(b.reference, float),
+                                            b.label) for e, b in zip(self.axis, beams)]).reshape(len(beams), 3, 3)
+        self._frame_skew = self.frames @ np.array([_skew(e) for e in self.axis]).reshape(len(beams), 3, 3)
+
+    @staticmethod
+    def coefficients(beams: Sequence[Beam]) -> np.ndarray:
+        """``(n, 6)``: ``EA, GJ, EIy, EIz, ρA, ρ Ip`` of each beam's material and section (SI)."""
+        return np.array([[b.material.E * b.section.A, b.material.G * b.section.J, b.material.E * b.section.Iy,
+                          b.material.E * b.section.Iz, b.material.rho * b.section.A, b.material.rho * b.section.Ip]
+                         for b in beams], float).reshape(len(beams), 6)
+
+    def flexible(self, arms: np.ndarray) -> np.ndarray:
+        """Flexible lengths ``ℓ − d1 − d2`` (m) for arms ``(n, 2)``; refuses arms that leave none."""
+        arms = np.asarray(arms, float)
+        flexible = self.length - arms[:, 0] - arms[:, 1]
+        bad = np.flatnonzero(~(flexible > 1e-9 * self.length) | np.any(arms < 0.0, axis=1))
+        if bad.size:
+            b = int(bad[0])
+            raise GeometryError(f"{self.labels[b]}: arms {tuple(arms[b].tolist())} m leave no flexible length on "
+                                f"a member of {self.length[b]:.6g} m")
+        return flexible
+
+    def transformation(self, arms: np.ndarray) -> np.ndarray:
+        """``(n, 12, 12)`` maps from the nodes' global DOFs to the local end DOFs (:meth:`Beam.transformation`)."""
+        arms = np.asarray(arms, float)
+        t = np.zeros((self.length.size, 12, 12))
+        for b in range(4):
+            t[:, 3 * b:3 * b + 3, 3 * b:3 * b + 3] = self.frames
+        t[:, 0:3, 3:6] = -arms[:, 0, None, None] * self._frame_skew
+        t[:, 6:9, 9:12] = arms[:, 1, None, None] * self._frame_skew
+        return t
+
+    @staticmethod
+    def to_global(t: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """``Tᵀ a T`` for each beam, ``(n, 12, 12)``."""
+        return np.swapaxes(t, 1, 2) @ (a @ t)
+
+    def arm_derivatives(self, t: np.ndarray, a: np.ndarray, da: np.ndarray, at: np.ndarray | None = None
+                        ) -> np.ndarray:
+        """``∂(Tᵀ a T)/∂d_end`` ``(n, 2, 12, 12)`` of a local matrix ``a(L)`` with ``da = ∂a/∂L`` (``at = a T``
+        if formed already).  ``∂T/∂d1`` is ``−F [e]×`` in block (0, 1) and ``∂T/∂d2`` is ``F [e]×`` in
+        block (2, 3), so ``∂Tᵀ a T`` has three non-zero rows and ``Tᵀ a ∂T`` is its transpose.
+        """
+        at, tt = a @ t if at is None else at, np.swapaxes(t, 1, 2)
+        common = tt @ (da @ t)
+        fs_t = np.swapaxes(self._frame_skew, 1, 2)
+        out = np.empty((t.shape[0], 2, 12, 12))
+        for end, rows, source, sign in ((0, slice(3, 6), slice(0, 3), -1.0), (1, slice(9, 12), slice(6, 9), 1.0)):
+            x = np.zeros_like(at)
+            x[:, rows, :] = sign * (fs_t @ at[:, source, :])
+            out[:, end] = x + np.swapaxes(x, 1, 2) - common
+        return out
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,8 @@ __all__ = [
     "Damage",
     "FlexibleBase",
     "build",
+    "Member",
+    "members",
     "node_id",
     "diagonal_names",
     "diagonal_ends",
@@ -236,9 +238,100 @@ def diagonal_section(half_area: bool = False) -> Section:
     return Section.round_tube(DIAGONAL_OD, DIAGONAL_ID, name="diagonal")
 
 
+@dataclass(frozen=True)
+class Member:
+    """One beam member of the truss, as :func:`build` adds it.
+
+    Attributes
+    ----------
+    name
+        ``L{level}C{corner}``, ``B{level}C{corner}`` or the diagonal's ``D{b}F{f}``.
+    kind
+        ``longeron``, ``batten`` or ``diagonal``.
+    n1, n2
+        Master nodes at its ends.
+    material, section
+        At the parameters it was made for (Pa, kg/m³; m², m⁴).
+    arm_names
+        The :class:`Parameters` that set its two end arms (:func:`arm_parameters`).
+    tags
+        Its element tags.
+    """
+
+    name: str
+    kind: str
+    n1: int
+    n2: int
+    material: Material
+    section: Section
+    arm_names: tuple[str, str]
+    tags: tuple[str, ...]
+
+    def arms(self, params: Parameters) -> tuple[float, float]:
+        """The two arm lengths at ``params``, m."""
+        return (getattr(params, self.arm_names[0]), getattr(params, self.arm_names[1]))
+
+
+def _parameters(params: Parameters | Mapping[str, float] | None) -> Parameters:
+    if params is None:
+        return INITIAL
+    if isinstance(params, Parameters):
+        return params
+    return INITIAL.with_values(**dict(params))
+
+
+def members(params: Parameters | Mapping[str, float] | None = None, damage: Damage | None = None, *,
+            diagonal_modulus_factors: Mapping[str, float] | None = None, modulus_factor: float = 1.0,
+            n_bays: int = N_BAYS) -> list[Member]:
+    """The beam members of :func:`build` (same arguments), in the order it adds them.
+
+    >>> [(m.name, m.kind, m.arm_names) for m in members()[::40]]
+    [('L1C0', 'longeron', ('d_L', 'd_L')), ('B3C0', 'batten', ('d_RB', 'd_B')), ('D5F0', 'diagonal', ('d_MP', 'd_K'))]
+    """
+    p = _parameters(params)
+    damage = UNDAMAGED if damage is None else damage
+    factors = dict(diagonal_modulus_factors or {})
+    names = diagonal_names(n_bays)
+    unknown = set(factors) - set(names)
+    if unknown:
+        raise ModelError(f"diagonal_modulus_factors: {sorted(unknown)} are not diagonals")
+    missing = [n for n in damage.members if n not in set(names)]
+    if missing:
+        raise ModelError(f"damage {damage.label!r}: {missing} are not diagonals of a {n_bays}-bay truss")
+    aluminium = Material(E=p.E_L * modulus_factor, name="longeron aluminium", **ALUMINIUM)
+    batten_material = Material(E=70e9 * modulus_factor, name="batten aluminium", **ALUMINIUM)
+    longeron = Section(**LONGERON_SECTION, name="longeron")
+    batten = Section(A=BATTEN_AREA, Iy=p.I_batt, Iz=p.I_batt, J=BATTEN_J, name="batten")
+    full_diagonal, half_diagonal = diagonal_section(), diagonal_section(half_area=True)
+    out = []
+    for level in range(1, n_bays + 1):
+        for c in range(4):
+            name = f"L{level}C{c}"
+            out.append(Member(name, "longeron", node_id(level - 1, c), node_id(level, c), aluminium, longeron,
+                              arm_parameters(name, n_bays), ("longeron", f"bay{level}")))
+    for level in range(1, n_bays + 1):
+        for c in range(4):
+            name = f"B{level}C{c}"
+            out.append(Member(name, "batten", node_id(level, c), node_id(level, (c + 1) % 4), batten_material,
+                              batten, arm_parameters(name, n_bays), ("batten", f"level{level}")))
+    materials: dict[float, Material] = {}  # one per modulus factor
+    for name in names:
+        if name in damage.removed:
+            continue
+        factor = factors.get(name, 1.0)
+        if factor not in materials:
+            materials[factor] = Material(E=POLYCARBONATE["E"] * factor * modulus_factor, nu=POLYCARBONATE["nu"],
+                                         rho=POLYCARBONATE["rho"], name="polycarbonate")
+        material = materials[factor]
+        section = half_diagonal if name in damage.half_area else full_diagonal
+        out.append(Member(name, "diagonal", *diagonal_ends(name), material, section, arm_parameters(name, n_bays),
+                          ("diagonal", f"bay{name[1:name.index('F')]}")))
+    return out
+
+
 def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage | None = None, *,
           base: FlexibleBase | None = None, diagonal_modulus_factors: Mapping[str, float] | None = None,
-          modulus_factor: float = 1.0, n_bays: int = N_BAYS) -> Model:
+          modulus_factor: float = 1.0, n_bays: int = N_BAYS, beams: bool = True) -> Model:
     """Build the truss model.
 
     Parameters
@@ -256,6 +349,10 @@ def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage
     n_bays
         Bays (8 for the spec's truss; other values build the parametric N-bay truss of the
         scale benchmarks, mid-plate at bay ``n_bays // 2``).
+    beams
+        ``False`` leaves the members out: nodes, supports, masses and base springs only (the
+        fixed part of :class:`~frfdd.structures.fte_parametric.FteParametricModel`; the members
+        are :func:`members`).
 
     Returns
     -------
@@ -264,56 +361,24 @@ def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage
         diagonals by their ``D{b}F{f}`` name) and tagged ``longeron``/``batten``/``diagonal``
         and ``bay{b}``; end masses are tagged with their diagonal's name.
     """
-    if params is None:
-        p = INITIAL
-    elif isinstance(params, Parameters):
-        p = params
-    else:
-        p = INITIAL.with_values(**dict(params))
+    p = _parameters(params)
     damage = UNDAMAGED if damage is None else damage
-    factors = dict(diagonal_modulus_factors or {})
-    unknown = set(factors) - set(diagonal_names(n_bays))
-    if unknown:
-        raise ModelError(f"diagonal_modulus_factors: {sorted(unknown)} are not diagonals")
-
-    missing = [n for n in damage.members if n not in set(diagonal_names(n_bays))]
-    if missing:
-        raise ModelError(f"damage {damage.label!r}: {missing} are not diagonals of a {n_bays}-bay truss")
+    specs = members(p, damage, diagonal_modulus_factors=diagonal_modulus_factors, modulus_factor=modulus_factor,
+                    n_bays=n_bays)
     model = Model(name=f"FTE truss ({damage.label})")
     for level in range(n_bays + 1):
         for c, (x, y) in enumerate(CORNERS):
             model.add_node(node_id(level, c), (x, y, BAY_HEIGHT * level))
-
-    aluminium = Material(E=p.E_L * modulus_factor, name="longeron aluminium", **ALUMINIUM)
-    batten_material = Material(E=70e9 * modulus_factor, name="batten aluminium", **ALUMINIUM)
-    longeron = Section(**LONGERON_SECTION, name="longeron")
-    batten = Section(A=BATTEN_AREA, Iy=p.I_batt, Iz=p.I_batt, J=BATTEN_J, name="batten")
-    full_diagonal, half_diagonal = diagonal_section(), diagonal_section(half_area=True)
-
-    for level in range(1, n_bays + 1):
-        for c in range(4):
-            model.add_beam(node_id(level - 1, c), node_id(level, c), aluminium, longeron,
-                           arms=tuple(getattr(p, arm) for arm in arm_parameters(f"L{level}C{c}", n_bays)), name=f"L{level}C{c}", tags=("longeron", f"bay{level}"))
-    for level in range(1, n_bays + 1):
-        for c in range(4):
-            c2 = (c + 1) % 4
-            arms = tuple(getattr(p, arm) for arm in arm_parameters(f"B{level}C{c}", n_bays))
-            model.add_beam(node_id(level, c), node_id(level, c2), batten_material, batten, arms=arms,
-                           name=f"B{level}C{c}", tags=("batten", f"level{level}"))
-    for name in diagonal_names(n_bays):
-        if name in damage.removed:
+    for member in specs:
+        if beams:
+            model.add_beam(member.n1, member.n2, member.material, member.section, arms=member.arms(p),
+                           name=member.name, tags=member.tags)
+        if member.kind != "diagonal":
             continue
-        bay = int(name[1:name.index("F")])
-        lower, upper = diagonal_ends(name)
-        l_level = (lower - 1) // 10
-        arms = tuple(getattr(p, arm) for arm in arm_parameters(name, n_bays))
-        material = Material(E=POLYCARBONATE["E"] * factors.get(name, 1.0) * modulus_factor,
-                            nu=POLYCARBONATE["nu"], rho=POLYCARBONATE["rho"], name="polycarbonate")
-        section = half_diagonal if name in damage.half_area else full_diagonal
-        model.add_beam(lower, upper, material, section, arms=arms, name=name, tags=("diagonal", f"bay{bay}"))
+        lower, upper, name = member.n1, member.n2, member.name
         axis = model.coords(upper) - model.coords(lower)
         e = axis / np.linalg.norm(axis)
-        if l_level > 0:
+        if (lower - 1) // 10 > 0:
             model.add_mass(lower, DIAGONAL_END_MASS, offset=p.d_M * e, name=f"{name}:m1", tags=(name, "end-mass"))
         model.add_mass(upper, DIAGONAL_END_MASS, offset=-p.d_M * e, name=f"{name}:m2", tags=(name, "end-mass"))
 
