@@ -121,8 +121,14 @@ def _build_parser() -> argparse.ArgumentParser:
     studies = study.add_subparsers(dest="study", metavar="STUDY")
     fte = studies.add_parser("fte", help="the 6-m truss study: update, catalogue, detection (Tables 1-3)")
     fte.add_argument("--output", "-o", default="frfdd-output/fte", help="output folder (default: %(default)s)")
-    fte.add_argument("--quick", action="store_true", help="a reduced run for CI (3 test sets per configuration)")
-    fte.add_argument("--sets", type=_POSITIVE_INT, default=None, help="test sets per configuration (default 100)")
+    fte.add_argument("--quick", action="store_true",
+                     help="a reduced run for CI (2 realisations, 3 test sets per configuration in each draw)")
+    fte.add_argument("--sets", type=_POSITIVE_INT, default=None,
+                     help="test sets per configuration in each draw of the as-built structure (default 20; "
+                          "--realisations 5 --sets 100 is the spec's full protocol)")
+    fte.add_argument("--realisations", type=_POSITIVE_INT, default=None, metavar="K",
+                     help="independent realisations of the as-built structure (scatter and re-assembly seeds) "
+                          "over which Table 3 is reported as mean, min and a 95 %% interval (default 5)")
     fte.add_argument("--n-jobs", type=_POSITIVE_INT, default=None,
                      help="worker processes for the test sets (default 2)")
     fte.add_argument("--test-seed", type=_SEED, default=None, help="seed of the test sets (default 1000)")
@@ -139,6 +145,9 @@ def _build_parser() -> argparse.ArgumentParser:
     bridge.add_argument("--seed", type=_SEED, default=None, help="seed of the simulated noise (default 1)")
     bridge.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
                         help="any setting of frfdd.studies.z24.Z24StudySettings, e.g. shape_weight=0.2 (repeatable)")
+    bridge.add_argument("--seeds", type=_POSITIVE_INT, default=0, metavar="N",
+                        help="also run the simulated study on N noise realisations (seeds SEED, SEED+2, ...) and "
+                             "report the spread of the identified damage (default: none)")
     catalogue = commands.add_parser("catalogue", help="build, inspect and verify damage catalogues (HDF5)")
     catalogue_commands = catalogue.add_subparsers(dest="catalogue_command", metavar="ACTION")
     build = catalogue_commands.add_parser("build", help="build or resume a catalogue from a TOML specification")
@@ -382,10 +391,11 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.command in (None, "info"):
         print(f"frfdd {_version()}")
         print("commands (each takes --threads N before it: BLAS threads of this process, default 1):")
-        print("  frfdd study fte [--quick] [--output DIR] [--sets N] [--n-jobs N] [--seed N] [--noise EPS]")
+        print("  frfdd study fte [--quick] [--output DIR] [--sets N] [--realisations K] [--n-jobs N] [--seed N]")
+        print("        [--noise EPS]")
         print("        [--as-built NAME=VALUE ...]   the truss study: update, catalogue, detection (Tables 1-3)")
         print("  frfdd study fte-update [same options]   the truss updating study (Tables 1-2)")
-        print("  frfdd study z24 [--output DIR] [--seed N] [--set NAME=VALUE ...]   the bridge study")
+        print("  frfdd study z24 [--output DIR] [--seed N] [--seeds N] [--set NAME=VALUE ...]   the bridge study")
         print("  frfdd catalogue build SPEC.toml [--n-jobs N] [--backend loky|dask] [--scheduler ADDR]")
         print("  frfdd catalogue info FILE | frfdd catalogue verify FILE")
         print("  frfdd detect --catalogue FILE --measured DIR [--frfs common|driving|OUT/IN,...] [--top N]")
@@ -401,8 +411,8 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
             settings = FteStudySettings.quick() if args.quick else FteStudySettings()
             detection = settings.detection
-            for option, field_name in (("sets", "sets_per_configuration"), ("n_jobs", "n_jobs"),
-                                       ("test_seed", "test_seed")):
+            for option, field_name in (("sets", "sets_per_configuration"), ("realisations", "realisations"),
+                                       ("n_jobs", "n_jobs"), ("test_seed", "test_seed")):
                 if getattr(args, option) is not None:
                     detection = detection.with_values(**{field_name: getattr(args, option)})
             settings = settings.with_values(update=_update_settings(args), detection=detection)
@@ -435,7 +445,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 except ValueError as error:
                     raise UsageExit(f"--set {name}: {error}") from None
                 settings = settings.with_values(**{name: value})
-            run_z24_study(args.output, settings, progress=say)  # its last line names the report
+            run_z24_study(args.output, settings, seeds=args.seeds, progress=say)  # its last line names the report
             return 0
         parser.parse_args(["study", "--help"])
     return 2

@@ -57,7 +57,9 @@ def test_study_fte_writes_report_tables_and_plots(fte_study):
                  "table1_parameters.md", "table2_frf_cost.csv", "table2_frf_cost.md", "update_report.md",
                  "identified_modes.csv", "identified_antiresonances.csv", "pairs_ar.csv", "update_frf_41ux.png",
                  "fte_catalogue.h5", "table3.csv", "table3.md", "confusions.csv", "accuracy_by_category.png",
-                 "confusion_curve_fit_2dp.png", "truss_D3F1-50.png", "detection_report.md", "detection_summary.json"):
+                 "confusion_curve_fit_2dp.png", "truss_D3F1-50.png", "detection_report.md", "detection_summary.json",
+                 "table3_spread.csv", "table3_spread.md", "table3_per_realisation.csv", "table3_default_draw.md",
+                 "confusions_default_draw.csv"):
         assert (fte_study / name).is_file(), name
     summary = json.loads((fte_study / "summary.json").read_text())
     assert summary["spec_max_abs_diff_pct"] < 0.01
@@ -68,7 +70,8 @@ def test_study_fte_writes_report_tables_and_plots(fte_study):
 
 def test_quick_study_scores_every_detector_on_every_test_set(fte_study):
     detection = json.loads((fte_study / "summary.json").read_text())["detection"]
-    assert detection["n_test_sets"] == 113 * 3
+    assert detection["n_test_sets"] == 113 * 3 * 3  # the default draw and 2 realisations (--quick)
+    assert detection["n_test_sets_per_draw"] == 113 * 3
     names = set(detection["accuracy"])
     for sensors in ("2 driving points", "16 FRFs"):
         assert {f"curve-fit, {sensors}", f"shift, {sensors}", f"classifier, {sensors}"} <= names
@@ -79,6 +82,41 @@ def test_quick_study_scores_every_detector_on_every_test_set(fte_study):
     assert detection["accuracy"]["curve-fit, 2 driving points, calibration catalogue"]["100%"] >= 90.0
     table = (fte_study / "table3.md").read_text()
     assert "92.6" in table and "76.1" in table  # the paper's numbers beside ours
+
+
+def test_table3_is_reported_over_realisations_with_the_default_draw_as_a_detail(fte_study):
+    detection = json.loads((fte_study / "detection_summary.json").read_text())
+    realisations = detection["realisations"]
+    assert realisations["k"] == 2 and len(realisations["per_realisation"]) == 2
+    assert "t-interval" in realisations["interval"] and "Wilson" in realisations["interval"]
+    seeds = {(r["scatter_seed"], r["reassembly_seed"]) for r in realisations["per_realisation"]}
+    assert len(seeds) == 2 and (2002, 2003) not in seeds
+    assert (detection["default_draw"]["scatter_seed"], detection["default_draw"]["reassembly_seed"]) == (2002, 2003)
+    for name, figures in realisations["summary_pct"].items():
+        assert set(figures) >= {"overall", "undamaged", "50%", "100%", "double", "false alarm", "missed damage"}
+        for figure, spread in figures.items():
+            assert len(spread["values"]) == 2
+            assert spread["min"] <= spread["mean"] <= spread["max"]
+            assert spread["low"] <= spread["mean"] <= spread["high"] and 0.0 <= spread["low"]
+            assert spread["high"] <= 100.0
+        per = realisations["per_realisation"]
+        overall = [r["accuracy"][name]["overall"] for r in per]
+        assert figures["overall"]["values"] == pytest.approx(overall)
+        false_alarm = [r["error_rates_pct"][name]["false_alarm"] for r in per]
+        assert figures["false alarm"]["mean"] == pytest.approx(sum(false_alarm) / 2)
+        assert detection["accuracy"][name]["overall"] == pytest.approx(figures["overall"]["mean"])
+    table = (fte_study / "table3.md").read_text()
+    assert "over 2 realisations" in table and "95 % interval" in table
+    header = table.splitlines()[2]
+    for column in ("overall tests %", "50% tests %", "false alarm %", "missed damage %", "paper overall %"):
+        assert column in header
+    row = next(line for line in table.splitlines() if line.startswith("| classifier, 2 driving points |"))
+    assert " min " in row and " max " in row and "[" in row
+    report = (fte_study / "detection_report.md").read_text()
+    assert "Over 2 realisations" in report and "Detail: the default draw alone" in report
+    assert "Table 3 over 2 realisations" in (fte_study / "report.md").read_text()
+    confusions = (fte_study / "confusions.csv").read_text().splitlines()
+    assert confusions[0] == "detector,true,identified,count,realisations,per realisation"
 
 
 def test_both_updates_beat_the_initial_model_on_used_and_held_out_data(fte_study):
@@ -133,3 +171,14 @@ def test_every_setting_can_be_overridden_from_the_command_line():
                          ("detection.n_jobs=two", "invalid literal"), ("detection", "SECTION.NAME=VALUE")):
         with pytest.raises(SystemExit, match=message):
             _apply_overrides(FteStudySettings(), [bad])
+
+
+def test_sets_and_realisations_options_reach_the_study(monkeypatch, tmp_path):
+    import frfdd.studies.fte as fte_study
+
+    seen = {}
+    monkeypatch.setattr(fte_study, "run_fte_study", lambda output, settings, progress=None: seen.update(s=settings))
+    assert main(["study", "fte", "--realisations", "3", "--sets", "7", "-o", str(tmp_path / "out")]) == 0
+    assert seen["s"].detection.realisations == 3 and seen["s"].detection.sets_per_configuration == 7
+    assert main(["study", "fte", "--quick", "--realisations", "4", "-o", str(tmp_path / "out")]) == 0
+    assert seen["s"].detection.realisations == 4 and seen["s"].detection.sets_per_configuration == 3

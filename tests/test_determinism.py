@@ -286,7 +286,7 @@ def test_detection_study_is_the_same_on_one_and_two_workers(tmp_path):
 
     rig_settings = RigSettings()
     baseline_set = VirtualRig(rig_settings).measure(fte.UNDAMAGED, 1, seed=1)[0]
-    settings = DetectionSettings(sets_per_configuration=2, training_per_case=4, n_jobs=1)
+    settings = DetectionSettings(sets_per_configuration=2, training_per_case=4, n_jobs=1, realisations=2)
     one = run_detection_study(tmp_path / "one", rig_settings, fte.INITIAL, fd.ModalDamping(0.01), baseline_set,
                               settings)
     two = run_detection_study(tmp_path / "two", rig_settings, fte.INITIAL, fd.ModalDamping(0.01), baseline_set,

@@ -3,6 +3,7 @@
 Construction only: no study is run here.
 """
 
+import sys
 from dataclasses import fields, replace
 
 import pytest
@@ -13,11 +14,13 @@ from frfdd.structures import fte, fte_rig
 from frfdd.structures.fte_rig import RigSettings
 from frfdd.studies import fte as fte_study
 from frfdd.studies import fte_detect, fte_update
-from frfdd.studies import z24 as z24_study
 from frfdd.studies.fte import FteStudySettings
 from frfdd.studies.fte_detect import DetectionSettings
 from frfdd.studies.fte_update import UpdateStudySettings
 from frfdd.studies.z24 import Z24StudySettings
+
+#: The bridge's rules, from the module that defines its settings class (wherever it lives).
+_Z24_CHECKS = vars(sys.modules[Z24StudySettings.__module__])["_Z24_CHECKS"]
 
 NAN = float("nan")
 INF = float("inf")
@@ -59,6 +62,10 @@ MALFORMED = [
     (DetectionSettings, {"n_jobs": 0}, "detection.n_jobs = 0: must be an integer >= 1"),
     (DetectionSettings, {"n_jobs": -1}, "detection.n_jobs = -1: must be an integer >= 1"),
     (DetectionSettings, {"sets_per_configuration": 0}, "detection.sets_per_configuration = 0: must be an integer >= 1"),
+    (DetectionSettings, {"realisations": 0}, "detection.realisations = 0: must be an integer >= 1"),
+    (DetectionSettings, {"realisations": 2.5}, "detection.realisations = 2.5: must be an integer >= 1"),
+    (DetectionSettings, {"realisations": True}, "detection.realisations = True: must be an integer >= 1"),
+    (DetectionSettings, {"realisations": "5"}, "detection.realisations = '5': must be an integer >= 1"),
     (DetectionSettings, {"test_seed": -5}, "detection.test_seed = -5: must be an integer >= 0"),
     (DetectionSettings, {"training_seed": "1"}, "detection.training_seed = '1': must be an integer >= 0"),
     (DetectionSettings, {"training_per_case": 1}, "detection.training_per_case = 1: must be an integer >= 2"),
@@ -132,7 +139,7 @@ def test_there_are_enough_cases_and_every_class_has_some():
                                          (UpdateStudySettings, fte_update._UPDATE_CHECKS),
                                          (DetectionSettings, fte_detect._DETECTION_CHECKS),
                                          (FteStudySettings, fte_study._FTE_CHECKS),
-                                         (Z24StudySettings, z24_study._Z24_CHECKS)])
+                                         (Z24StudySettings, _Z24_CHECKS)])
 def test_every_field_has_a_rule(kind, table):
     assert list(table) == [f.name for f in fields(kind)]
 
@@ -164,6 +171,7 @@ def _refused_by_the_command(argv, output, capsys):
 @pytest.mark.parametrize("override, fragment", [
     ("detection.n_jobs=0", "detection.n_jobs = 0: must be an integer >= 1"),
     ("detection.sets_per_configuration=0", "detection.sets_per_configuration = 0: must be an integer >= 1"),
+    ("detection.realisations=0", "detection.realisations = 0: must be an integer >= 1"),
     ("detection.training_per_case=1", "detection.training_per_case = 1: must be an integer >= 2"),
     ("rig.noise=-0.5", "rig.noise = -0.5: must be a finite number >= 0"),
     ("rig.fmin=60", "rig.fmin = 60.0, rig.fmax = 56.0: must satisfy fmin < fmax"),
@@ -173,6 +181,25 @@ def test_the_truss_study_command_refuses_a_bad_setting_before_any_work(override,
     output = tmp_path / "out"
     err = _refused_by_the_command(["study", "fte", "--quick", "--set", override, "-o", str(output)], output, capsys)
     assert fragment in err
+
+
+@pytest.mark.parametrize("value", ["0", "-2", "two", "1.5"])
+def test_the_truss_study_command_refuses_a_bad_number_of_realisations(value, tmp_path, capsys):
+    output = tmp_path / "out"
+    with pytest.raises(SystemExit) as refused:
+        main(["study", "fte", "--quick", "--realisations", value, "-o", str(output)])
+    assert refused.value.code == 2
+    err = capsys.readouterr().err
+    assert "--realisations" in err and value in err
+    assert not output.exists()
+
+
+def test_the_realisations_option_and_setting_reach_the_detection_settings():
+    from frfdd.cli import _apply_overrides
+
+    assert DetectionSettings().realisations == 5 and DetectionSettings().sets_per_configuration == 20
+    assert FteStudySettings.quick().detection.realisations == 2
+    assert _apply_overrides(FteStudySettings(), ["detection.realisations=3"]).detection.realisations == 3
 
 
 def test_the_update_study_command_refuses_a_bad_rig_setting(tmp_path, capsys):

@@ -68,6 +68,27 @@ class Evaluation:
         """Fraction of a category's test sets identified correctly."""
         return self.tests_correct[category] / self.tests_total[category] if self.tests_total[category] else float("nan")
 
+    def counts(self) -> dict[str, tuple[int, int]]:
+        """Every figure of the table as ``(counted, out of)``: the sets or configurations behind each rate.
+
+        Keys: ``"overall"`` and each category (test sets correct), ``"configs <category>"``
+        (configurations correct by majority), ``"false alarm"`` (healthy sets called damaged)
+        and ``"missed damage"`` (damaged sets called healthy).  For pooling over realisations
+        (``frfdd.detect.intervals.spread_over_realisations``).
+
+        Examples
+        --------
+        >>> e = evaluate(["u", "u", "d", "d"], ["d", "u", "d", "d"], {"u": "undamaged", "d": "100%"})
+        >>> e.counts()["overall"], e.counts()["false alarm"], e.counts()["configs undamaged"]
+        ((3, 4), (1, 2), (0, 1))
+        """
+        out = {"overall": (sum(self.tests_correct.values()), sum(self.tests_total.values()))}
+        out.update({c: (self.tests_correct[c], self.tests_total[c]) for c in self.categories})
+        out.update({f"configs {c}": (self.configs_correct[c], self.configs_total[c]) for c in self.categories})
+        out["false alarm"] = (self.false_alarms, self.healthy_total)
+        out["missed damage"] = (self.missed, self.damaged_total)
+        return out
+
     def rows(self) -> list[dict]:
         """Table 3 form: one row per category plus the overall one."""
         out = [{"category": c, "tests_pct": 100 * self.category_accuracy(c),

@@ -13,8 +13,27 @@ __all__ = ["plot_accuracy_by_category", "plot_confusion", "plot_members_3d"]
 
 
 def plot_accuracy_by_category(accuracy: Mapping[str, Mapping[str, float]], path: str | Path,
-                              paper: Mapping[str, Mapping[str, float]] | None = None) -> Path:
-    """Grouped bars: detector → category → % of tests correct (paper values as black ticks)."""
+                              paper: Mapping[str, Mapping[str, float]] | None = None, *,
+                              intervals: Mapping[str, Mapping[str, tuple[float, float]]] | None = None,
+                              points: Mapping[str, Mapping[str, Sequence[float]]] | None = None,
+                              title: str = "") -> Path:
+    """Grouped bars: detector → category → % of tests correct (paper values as black ticks).
+
+    Parameters
+    ----------
+    accuracy
+        Detector → category → % of test sets correct (the bars; over realisations: the mean).
+    path
+        PNG file to write.
+    paper
+        Detector → category → the paper's %, drawn as black ticks where given.
+    intervals
+        Detector → category → ``(low, high)`` %, drawn as whiskers (``nan`` ends are left out).
+    points
+        Detector → category → the % of each realisation, drawn as dots on the bar.
+    title
+        Figure title (default: a description of the bars and ticks).
+    """
     plt = pyplot()
     detectors = list(accuracy)
     categories = list(next(iter(accuracy.values())))
@@ -22,8 +41,20 @@ def plot_accuracy_by_category(accuracy: Mapping[str, Mapping[str, float]], path:
     width = 0.8 / len(detectors)
     x = np.arange(len(categories))
     for k, name in enumerate(detectors):
+        xs = x + (k - (len(detectors) - 1) / 2) * width
         values = [accuracy[name][c] for c in categories]
-        ax.bar(x + (k - (len(detectors) - 1) / 2) * width, values, width, label=name)
+        ax.bar(xs, values, width, label=name)
+        if intervals and name in intervals:
+            ends = np.array([intervals[name].get(c, (np.nan, np.nan)) for c in categories], dtype=float)
+            shown = np.all(np.isfinite(ends), axis=1)
+            if np.any(shown):
+                mean = np.array(values)[shown]
+                ax.errorbar(xs[shown], mean, yerr=[mean - ends[shown, 0], ends[shown, 1] - mean], fmt="none",
+                            ecolor="k", elinewidth=0.8, capsize=2)
+        if points and name in points:
+            for j, c in enumerate(categories):
+                ys = np.asarray(points[name].get(c, ()), dtype=float)
+                ax.plot(np.full(ys.size, xs[j]), ys, ".", color="0.25", ms=3)
     for k, name in enumerate(detectors):
         if paper and name in paper:
             for j, c in enumerate(categories):
@@ -33,7 +64,8 @@ def plot_accuracy_by_category(accuracy: Mapping[str, Mapping[str, float]], path:
     ax.set_xticks(x, categories)
     ax.set_ylabel("test sets identified correctly [%]")
     ax.set_ylim(0, 105)
-    ax.set_title("Damage detection accuracy by category (black: the paper's, where it gives one)")
+    ax.set_title(title or "Damage detection accuracy by category (black: the paper's, where it gives one)",
+                 fontsize=9)
     ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.1))
     ax.grid(True, axis="y", alpha=0.3)
     path = Path(path)

@@ -17,6 +17,8 @@ from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
+import scipy.linalg
+from scipy import sparse
 
 from frfdd.dynamics import FRF, ModalDamping, frf, modes
 from frfdd.fe.elements import Spring
@@ -158,12 +160,79 @@ class RigSettings:
 
 @dataclass(frozen=True, eq=False)
 class _Configuration:
+    """A configuration of one draw: dense elastic stiffness (N/m) with its diagonals' factors, and the template."""
+
     label: str
-    stiffness_elastic: object
-    stiffness_springs: object
-    mass: object
-    dofs: object
+    elastic: np.ndarray
+    template: "_Template"
     reassembly: dict[str, float]
+
+
+@dataclass(frozen=True, eq=False)
+class _Template:
+    """A configuration's matrices with every diagonal at its nominal modulus, and each diagonal's own stiffness.
+
+    A beam's stiffness is linear in its Young's modulus (``G = E / (2 (1 + ν))`` follows it) and its
+    mass does not depend on it, so the elastic stiffness with diagonal factors ``f_d`` is
+    ``K_E(1) + Σ_d (f_d − 1) K_d`` exactly: one model build per configuration serves every
+    scatter and re-assembly draw (held to the direct build in ``tests/test_realisations.py``).
+    ``K_d`` are kept as the flat positions of their entries in the dense matrix (``positions``,
+    ``values``) and each diagonal's slice of them (``names``, ``bounds``).
+    """
+
+    elastic: np.ndarray   # dense, N/m (diagonals at factor 1, springs out)
+    springs: np.ndarray   # dense, the base springs, N/m and N·m/rad
+    mass: np.ndarray      # dense, kg and kg·m²
+    dofs: object
+    names: tuple[str, ...]
+    bounds: np.ndarray    # diagonal i owns positions[bounds[i]:bounds[i + 1]]
+    positions: np.ndarray
+    values: np.ndarray
+
+    def stiffness(self, factors: dict[str, float]) -> np.ndarray:
+        """Dense elastic stiffness with diagonal ``name`` at ``factors[name]`` × its nominal modulus."""
+        scale = np.array([factors[name] - 1.0 for name in self.names])
+        out = self.elastic.copy().ravel()
+        out += np.bincount(self.positions, weights=np.repeat(scale, np.diff(self.bounds)) * self.values,
+                           minlength=out.size)
+        out = out.reshape(self.elastic.shape)
+        return 0.5 * (out + out.T)
+
+
+#: Templates of the configurations last used (any rig of the same as-built values and base).
+_TEMPLATES: dict[tuple[str, str, str], _Template] = {}
+_TEMPLATES_KEPT = 16
+
+
+def _template(as_built: fte.Parameters, base: fte.FlexibleBase | None, damage: fte.Damage) -> _Template:
+    key = (repr(as_built), repr(base), repr(damage))
+    if key not in _TEMPLATES:
+        model = fte.build(as_built, damage, base=base)
+        springs = [eid for eid, el in model.elements.items() if isinstance(el, Spring)]
+        elastic = model.assemble(stiffness_factors={eid: 0.0 for eid in springs})
+        n = elastic.n_dof
+        spring_k = np.zeros((n, n))
+        for eid in springs:
+            part = model.element_matrices(eid)
+            spring_k[np.ix_(part.dofs, part.dofs)] += part.K
+        diagonal_names = set(fte.diagonal_names())
+        names, positions, values, bounds = [], [], [], [0]
+        for eid, element in model.elements.items():
+            if getattr(element, "name", None) in diagonal_names:
+                part = model.element_matrices(eid)
+                dofs = np.asarray(part.dofs)
+                names.append(element.name)
+                positions.append((dofs[:, None] * n + dofs[None, :]).ravel())
+                values.append(np.asarray(part.K).ravel())
+                bounds.append(bounds[-1] + dofs.size**2)
+        while len(_TEMPLATES) >= _TEMPLATES_KEPT:
+            _TEMPLATES.pop(next(iter(_TEMPLATES)))
+        _TEMPLATES[key] = _Template(elastic.K.toarray(), spring_k, elastic.M.toarray(), elastic.dofs, tuple(names),
+                                    np.array(bounds), np.concatenate(positions) if positions else np.zeros(0, int),
+                                    np.concatenate(values) if values else np.zeros(0))
+    else:
+        _TEMPLATES[key] = _TEMPLATES.pop(key)  # most recently used last
+    return _TEMPLATES[key]
 
 
 def _label_key(label: str) -> int:
@@ -218,21 +287,22 @@ class VirtualRig:
     def _configuration(self, damage: fte.Damage, reassembly: bool = True) -> _Configuration:
         key = f"{damage.label}|{reassembly}"
         if key not in self._configurations:
-            factors = dict(self.scatter)
-            extra = self.reassembly_factors(damage) if reassembly else {n: 1.0 for n in factors}
-            factors = {name: factors[name] * extra[name] for name in factors}
-            model = fte.build(self.settings.as_built, damage, base=self.settings.base, diagonal_modulus_factors=factors)
-            springs = [eid for eid, el in model.elements.items() if isinstance(el, Spring)]
-            full = model.assemble()
-            elastic = model.assemble(stiffness_factors={eid: 0.0 for eid in springs}) if springs else full
-            self._configurations[key] = _Configuration(damage.label, elastic.K, full.K - elastic.K, full.M,
-                                                       full.dofs, extra)
+            extra = self.reassembly_factors(damage) if reassembly else {n: 1.0 for n in self.scatter}
+            template = _template(self.settings.as_built, self.settings.base, damage)
+            elastic = template.stiffness({name: self.scatter[name] * extra[name] for name in self.scatter})
+            self._configurations[key] = _Configuration(damage.label, elastic, template, extra)
         return self._configurations[key]
+
+    def forget(self, damage: fte.Damage) -> None:
+        """Drop the cached matrices and modes of a configuration (a study visits each once per rig)."""
+        for key in (f"{damage.label}|True", f"{damage.label}|False", f"reduced|{damage.label}"):
+            self._configurations.pop(key, None)
 
     def true_system(self, damage: fte.Damage, modulus_factor: float = 1.0, reassembly: bool = True) -> System:
         """The as-built system of a configuration with all moduli × ``modulus_factor``."""
         c = self._configuration(damage, reassembly)
-        return System(M=c.mass, K=modulus_factor * c.stiffness_elastic + c.stiffness_springs, dofs=c.dofs,
+        stiffness = sparse.csr_matrix(modulus_factor * c.elastic + c.template.springs)
+        return System(M=sparse.csr_matrix(c.template.mass), K=stiffness, dofs=c.template.dofs,
                       name=f"as-built truss ({damage.label})")
 
     def _frf(self, system: System, system_modes, damping: ModalDamping) -> FRF:
@@ -251,18 +321,20 @@ class VirtualRig:
         """
         key = f"reduced|{damage.label}"
         if key not in self._configurations:
-            system = self.true_system(damage)
             c = self._configuration(damage)
-            all_modes = modes(system)
-            n_basis = min(self.n_basis, all_modes.n_modes)
-            phi = all_modes.shapes[:, :n_basis]
-            springs = phi.T @ (c.stiffness_springs @ phi)
-            out_idx, in_idx = system.indices(list(fte.OUTPUTS)), system.indices(list(fte.INPUTS))
-            rest = all_modes.shapes[:, n_basis:]
-            high = all_modes.omega2[n_basis:]
+            # all modes of the (small, dense) configuration: M-orthonormal shapes, ω² ascending; a
+            # basis of a repeated eigenvalue may be any, as the FRFs below sum over it
+            t = c.template
+            omega2, shapes = scipy.linalg.eigh(c.elastic + t.springs, t.mass, driver="gvd", check_finite=False)
+            n_basis = min(self.n_basis, omega2.size)
+            phi = shapes[:, :n_basis]
+            springs = phi.T @ (t.springs @ phi)
+            out_idx, in_idx = t.dofs.indices(list(fte.OUTPUTS)), t.dofs.indices(list(fte.INPUTS))
+            rest = shapes[:, n_basis:]
+            high = omega2[n_basis:]
             residual = (rest[out_idx] / high) @ rest[in_idx].T
             residual2 = (rest[out_idx] / high**2) @ rest[in_idx].T
-            self._configurations[key] = {"omega2": all_modes.omega2[:n_basis], "springs": springs,
+            self._configurations[key] = {"omega2": omega2[:n_basis], "springs": springs,
                                          "phi_out": phi[out_idx], "phi_in": phi[in_idx], "residual": residual,
                                          "residual2": residual2}
         return self._configurations[key]

@@ -66,8 +66,9 @@ class FteStudySettings:
 
     @classmethod
     def quick(cls) -> "FteStudySettings":
-        """A reduced run for CI: 3 test sets per configuration, 8 training samples per case."""
-        return cls(detection=DetectionSettings(sets_per_configuration=3, training_per_case=8))
+        """A reduced run for CI: 2 realisations, 3 test sets per configuration in each draw, 8 training
+        samples per case."""
+        return cls(detection=DetectionSettings(sets_per_configuration=3, realisations=2, training_per_case=8))
 
     @property
     def rig(self) -> RigSettings:
@@ -199,10 +200,15 @@ def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = No
         f"Bounds: AR update — {update['ar']['bound_note']}; non-AR update — {update['non_ar']['bound_note']}.",
         "",
         markdown_table(cost_rows, digits=2),
-        "## Damage detection (Table 3; details in detection_report.md)",
-        markdown_table([{"detector": name, **{k: v for k, v in acc.items()}}
-                        for name, acc in detection["accuracy"].items()], digits=1),
-        "Paper: curve fit 92.6 %, pattern classifier 76.1 % of tests.",
+        f"## Damage detection (Table 3 over {settings.detection.realisations} realisations of the as-built "
+        "structure; details in detection_report.md)",
+        "Each cell: mean [95 % interval] min over the realisations, % of test sets (false alarm and missed "
+        "damage: max).",
+        "",
+        markdown_table(detection["table3"], digits=1),
+        "Paper: curve fit 92.6 %, pattern classifier 76.1 % of tests. The default draw alone: "
+        + ", ".join(f"{name} {acc['overall']:.1f} %" for name, acc in detection["default_draw"]["accuracy"].items())
+        + " of tests (table3_default_draw.md).",
         "",
         f"Run time {elapsed:.1f} s.",
     ]

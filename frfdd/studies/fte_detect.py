@@ -20,12 +20,14 @@ import numpy as np
 from frfdd.catalogue import Catalogue, CatalogueSpec, FteCatalogue, build_catalogue
 from frfdd.detect import (
     CurveFitMatcher,
+    Evaluation,
     NearestRegionClassifier,
     augment_log_magnitudes,
     evaluate,
     log_magnitude_features,
     pair_indices,
 )
+from frfdd.detect.intervals import INTERVAL_METHOD, Spread
 from frfdd.dynamics import ModalDamping
 from frfdd.studies.tables import markdown_table, write_table
 from frfdd.structures import fte
@@ -36,6 +38,20 @@ from frfdd.settings_checks import (
     number_in,
 )
 from frfdd.structures.fte_rig import RigSettings, VirtualRig, damage_labels
+from frfdd.studies.fte_realisations import (
+    configurations_per_draw,
+    confusion_rows,
+    Draw,
+    default_draw,
+    draw_record,
+    draw_rows,
+    per_draw_table,
+    pooled_confusions,
+    realisation_draws,
+    realisation_table,
+    spread_table,
+    summarise,
+)
 
 __all__ = ["DetectionSettings", "run_detection_study", "PAPER_TABLE3"]
 
@@ -53,6 +69,7 @@ SENSOR_SETS = {"2 driving points": list(fte.DRIVING_POINTS), "16 FRFs": None}
 #: The rules of :class:`DetectionSettings` (one per field).
 _DETECTION_CHECKS: dict[str, SettingCheck] = {
     "sets_per_configuration": integer_at_least(1),
+    "realisations": integer_at_least(1),
     "test_seed": integer_at_least(0),
     "training_seed": integer_at_least(0),
     "training_per_case": integer_at_least(2),  # the classifier's within-case scatter needs two samples
@@ -71,9 +88,19 @@ class DetectionSettings:
     Attributes
     ----------
     sets_per_configuration
-        Test sets per configuration (the paper: 100, so 11,300 in all).
+        Test sets per configuration in each draw of the as-built structure (the paper: 100 on its
+        one structure, 11,300 in all).  The default, 20, spreads the paper's 100 over the five
+        realisations to keep the study's time; ``sets_per_configuration=100, realisations=5`` is
+        the full protocol of ``shared/specs/fte-study.md`` §3.
+    realisations
+        K, the independent realisations of the as-built structure (scatter and re-assembly
+        seeds derived from the rig's, ``frfdd.studies.fte_realisations.realisation_draws``)
+        over which every figure of Table 3 is reported as mean, min and a 95 % interval.  The
+        rig's own draw (the *default draw*) is tested too, with as many sets, and reported as a
+        detail outside the statistics.
     test_seed, training_seed
-        Seeds of the test sets and of the classifier's training variability (independent).
+        Seeds of the test sets (of the default draw; each realisation derives its own) and of
+        the classifier's training variability (independent).
     training_per_case
         Augmented training samples per catalogue case.
     n_components
@@ -94,7 +121,8 @@ class DetectionSettings:
         out of its range: the message names it as ``detection.<name>``, with the value and the range.
     """
 
-    sets_per_configuration: int = 100
+    sets_per_configuration: int = 20
+    realisations: int = 5
     test_seed: int = 1000
     training_seed: int = 2000
     training_per_case: int = 30
@@ -112,7 +140,9 @@ class DetectionSettings:
         return replace(self, **values)
 
 
+#: Rigs of the draws a worker measures on (one per draw; dropped all at once past the limit).
 _RIGS: dict[str, VirtualRig] = {}
+_RIGS_KEPT = 64
 
 
 def fit_longeron_modulus(first_frequency: float, params: fte.Parameters = fte.INITIAL) -> fte.Parameters:
@@ -133,7 +163,8 @@ def fit_longeron_modulus(first_frequency: float, params: fte.Parameters = fte.IN
 def _rig(settings: RigSettings) -> VirtualRig:
     key = repr(settings)
     if key not in _RIGS:
-        _RIGS.clear()
+        if len(_RIGS) >= _RIGS_KEPT:
+            _RIGS.clear()
         _RIGS[key] = VirtualRig(settings)
     return _RIGS[key]
 
@@ -146,28 +177,46 @@ def _features(data: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def _predict(detectors: dict, baseline: dict[str, np.ndarray], data: np.ndarray) -> dict[str, list[str]]:
+    """Every detector's label for each set of ``data`` ``(n_sets, n_freq, n_out, n_in)``.
+
+    ``baseline``: sensor set → the shift method's measured baseline features, one row per set
+    (or one row for all).
+    """
     features = _features(data)
     out = {}
     for name, (kind, sensors, detector) in detectors.items():
         x = features[sensors]
         if kind == "shift":
-            x = x - baseline[sensors][None, :]
+            x = x - np.atleast_2d(baseline[sensors])
         out[name] = [str(p) for p in detector.predict(x)]
     return out
 
 
-def _test_task(rig_settings: RigSettings, state_indices: list[int], n_sets: int, seed: int, detectors: dict,
-               baseline: dict[str, np.ndarray]) -> list[tuple[int, dict[str, list[str]]]]:
+def _test_task(rigs: list[RigSettings], seeds: list[int], baselines: list[dict[str, np.ndarray]],
+               state_indices: list[int], n_sets: int, detectors: dict) -> list[tuple[int, int, dict[str, list[str]]]]:
+    """Test sets of some configurations on every draw: ``(draw, configuration, predictions)``.
+
+    Configuration by configuration, so that its model is built once for all draws
+    (:class:`~frfdd.structures.fte_rig.VirtualRig` shares it); every set's seed depends on the
+    draw, the configuration and the set only, never on the chunking or the worker.
+    """
     from threadpoolctl import threadpool_limits
 
     states = fte.damage_states()
     with threadpool_limits(limits=1):
-        rig = _rig(rig_settings)
         results = []
         for index in state_indices:
-            sets = rig.measure(states[index], n_sets, seed=seed)
-            data = np.stack([s.frf.data for s in sets])
-            results.append((index, _predict(detectors, baseline, data)))
+            data, rows = [], []
+            for rig_settings, seed, baseline in zip(rigs, seeds, baselines):
+                rig = _rig(rig_settings)
+                data += [s.frf.data for s in rig.measure(states[index], n_sets, seed=seed)]
+                rig.forget(states[index])  # each (draw, configuration) is visited once
+                rows.append(baseline)
+            # one prediction per detector for the sets of all draws (each set against its draw's baseline)
+            per_set = {k: np.repeat(np.stack([np.asarray(b[k]) for b in rows]), n_sets, axis=0) for k in rows[0]}
+            predicted = _predict(detectors, per_set, np.stack(data))
+            for d in range(len(rigs)):
+                results.append((d, index, {name: p[d * n_sets:(d + 1) * n_sets] for name, p in predicted.items()}))
         return results
 
 
@@ -175,7 +224,18 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
                         damping: ModalDamping, baseline_set, settings: DetectionSettings | None = None,
                         progress: Callable[[str], None] | None = None,
                         calibration_params: fte.Parameters | None = None) -> dict:
-    """Build the catalogue of ``params``, test every detector on virtual test sets, write Table 3.
+    """Build the catalogue of ``params``, test every detector on K realisations of the structure, write Table 3.
+
+    Test sets come from the default draw (``rig_settings`` as given) and from
+    ``settings.realisations`` realisations (``frfdd.studies.fte_realisations``), each with
+    ``settings.sets_per_configuration`` sets per configuration; every figure of Table 3 is
+    reported as mean, min, max and a 95 % interval over the realisations
+    (``frfdd.detect.intervals``), the default draw's table beside it as a detail.
+    Outputs: ``table3`` (over the realisations), ``table3_spread`` (every figure, numbers),
+    ``table3_per_realisation``, ``table3_default_draw``, ``confusions`` (over the realisations,
+    with the count in each), ``confusions_default_draw`` (CSV and Markdown each),
+    ``accuracy_by_category.png``, ``confusion_curve_fit_2dp.png``, ``truss_<shown>.png``,
+    ``detection_report.md`` and ``detection_summary.json``.
 
     Parameters
     ----------
@@ -186,13 +246,22 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
     params, damping
         The updated model and its identified damping (catalogue).
     baseline_set
-        A measured undamaged set (:class:`~frfdd.measure.MeasuredFRF`), the shift method's baseline.
+        A measured undamaged set (:class:`~frfdd.measure.MeasuredFRF`) of the default draw, the shift
+        method's baseline there (each realisation measures its own).
     settings
         :class:`DetectionSettings`.
     calibration_params
         If given, a second catalogue of this model (the spec's calibration: clamped, ``E_L``
         fitted to the first frequency) is matched by the paper's method as a check of the
         virtual test and the matcher.
+
+    Returns
+    -------
+    dict
+        What ``detection_summary.json`` holds: top-level ``accuracy``, ``configurations_correct``
+        and ``error_rates_pct`` are means over the realisations (%); ``realisations`` holds their
+        seeds, the spread of every figure (``summary_pct``: mean, min, max, low, high, values) and
+        each realisation's figures; ``default_draw`` the default draw's.
     """
     settings = settings or DetectionSettings()
     say = progress or (lambda message: None)
@@ -246,69 +315,164 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
     t_training = time.perf_counter() - started - t_catalogue
 
     n_sets = settings.sets_per_configuration
-    say(f"[detect 3/4] {n_sets} test sets × {len(labels)} configurations on {settings.n_jobs} worker(s)")
     states = fte.damage_states()
+    draws = [default_draw(rig_settings, settings.test_seed),
+             *realisation_draws(rig_settings, settings.test_seed, settings.realisations)]
+    baselines = [baseline]
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):  # as in the workers: the same numbers whatever the threads
+        for draw in draws[1:]:  # the shift method's baseline: a measured undamaged set of that structure
+            measured = VirtualRig(draw.rig).measure(fte.UNDAMAGED, 1, seed=draw.baseline_seed)[0]
+            baselines.append({k: v[0] for k, v in _features(measured.frf.data).items()})
+    say(f"[detect 3/4] {n_sets} test sets × {len(labels)} configurations × {len(draws)} draws of the as-built "
+        f"structure (the default draw and {settings.realisations} realisations) on {settings.n_jobs} worker(s)")
     chunks = [list(range(k, min(k + settings.configurations_per_task, len(states))))
               for k in range(0, len(states), settings.configurations_per_task)]
-    args = (n_sets, settings.test_seed, detectors, baseline)
-    predictions: dict[int, dict[str, list[str]]] = {}
+    args = ([d.rig for d in draws], [d.test_seed for d in draws], baselines)
     if settings.n_jobs == 1:
-        results = (_test_task(rig_settings, chunk, *args) for chunk in chunks)
+        results = (_test_task(*args, chunk, n_sets, detectors) for chunk in chunks)
     else:
         from joblib import Parallel, delayed
 
         results = Parallel(n_jobs=settings.n_jobs, return_as="generator_unordered")(
-            delayed(_test_task)(rig_settings, chunk, *args) for chunk in chunks)
+            delayed(_test_task)(*args, chunk, n_sets, detectors) for chunk in chunks)
+    predictions: dict[tuple[int, int], dict[str, list[str]]] = {}
     t0 = time.perf_counter()
     for batch in results:
-        for index, per_detector in batch:
-            predictions[index] = per_detector
-        done = len(predictions)
-        rate = done * n_sets / (time.perf_counter() - t0)
+        for d, index, per_detector in batch:
+            predictions[(d, index)] = per_detector
+        done = len(predictions) // len(draws)
+        rate = len(predictions) * n_sets / (time.perf_counter() - t0)
         say(f"  configurations {done}/{len(states)} ({rate:.0f} test sets/s)")
     t_tests = time.perf_counter() - t0
 
-    say("[detect 4/4] Table 3, confusions, plots")
+    say("[detect 4/4] Table 3 over the realisations, the default draw, confusions, plots")
     true = [states[i].label for i in range(len(states)) for _ in range(n_sets)]
-    evaluations = {}
-    predicted_all = {}
-    for name in detectors:
-        predicted = [p for i in range(len(states)) for p in predictions[i][name]]
-        predicted_all[name] = predicted
-        evaluations[name] = evaluate(true, predicted, category_of, CATEGORIES)
-    table = []
-    for name, e in evaluations.items():
-        row = {"detector": name}
-        for c in CATEGORIES:
-            row[f"{c} tests %"] = 100 * e.category_accuracy(c)
-            row[f"{c} configs"] = f"{e.configs_correct[c]}/{e.configs_total[c]}"
-        row["overall tests %"] = 100 * e.accuracy
-        row["false alarm %"] = 100 * e.false_alarm_rate
-        row["missed damage %"] = 100 * e.missed_damage_rate
-        row["paper overall %"] = PAPER_TABLE3.get(name, {}).get("overall_tests_pct", "")
-        row["paper configs (u/50/100/double)"] = " ".join(PAPER_TABLE3[name][c] for c in CATEGORIES) \
-            if name in PAPER_TABLE3 else ""
-        table.append(row)
-    write_table(table, out / "table3", f"Table 3: detection accuracy, {n_sets} test sets per configuration", digits=1)
-    confusion_rows = []
-    for name, e in evaluations.items():
-        for t, p, n in e.confusions[:10]:
-            confusion_rows.append({"detector": name, "true": t, "identified": p, "count": n})
-    write_table(confusion_rows, out / "confusions", "Most frequent mistakes per detector (top 10)")
+    predicted = [{name: [p for i in range(len(states)) for p in predictions[(d, i)][name]] for name in detectors}
+                 for d in range(len(draws))]
+    evaluations = [{name: evaluate(true, by_detector[name], category_of, CATEGORIES) for name in detectors}
+                   for by_detector in predicted]
+    outcome = _Outcome(draws, evaluations, summarise(evaluations[1:]))
+    table = realisation_table(outcome.summary, CATEGORIES, PAPER_TABLE3)
+    k = settings.realisations
+    title = (f"Table 3 over {k} realisations of the as-built structure ({n_sets} test sets per configuration "
+             f"each): % of test sets, mean [95 % interval] and min (error rates: max)")
+    write_table(table, out / "table3", title, digits=1)
+    write_table(spread_table(outcome.summary, CATEGORIES, PAPER_TABLE3), out / "table3_spread",
+                f"Every figure of Table 3 over {k} realisations, per cent ({INTERVAL_METHOD})", digits=2)
+    write_table(per_draw_table(draws, evaluations, CATEGORIES), out / "table3_per_realisation",
+                "Table 3 of each draw: the default draw (a detail, outside the statistics) and each realisation",
+                digits=1)
+    default_rows = draw_rows(evaluations[0], CATEGORIES, PAPER_TABLE3)
+    write_table(default_rows, out / "table3_default_draw",
+                f"Table 3 of the default draw alone (scatter seed {rig_settings.scatter_seed}, re-assembly seed "
+                f"{rig_settings.reassembly_seed}, {n_sets} test sets per configuration)", digits=1)
+    write_table(pooled_confusions(evaluations[1:]), out / "confusions",
+                f"Most frequent mistakes per detector over {k} realisations (top 10; count per realisation)")
+    write_table(confusion_rows(evaluations[0]), out / "confusions_default_draw",
+                "Most frequent mistakes per detector, default draw (top 10)")
+    _plots(out, outcome, predicted, true, labels, params, settings, predictions)
 
+    elapsed = time.perf_counter() - started
+    summary = _summary(outcome, settings, n_sets, table)
+    summary.update({
+        "catalogue": {"path": cat_path.name, "size_mb": cat_path.stat().st_size / 1e6,
+                      "cases_per_s": report.cases_per_second},
+        "calibration_E_L": None if calibration_params is None else calibration_params.E_L,
+        "times_s": {"catalogue": t_catalogue, "training": t_training, "tests": t_tests, "total": elapsed},
+    })
+    (out / "detection_summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    report_lines = [
+        "# FTE truss: damage detection (Table 3)",
+        "",
+        f"{len(states) * n_sets} test sets ({n_sets} per configuration) on each of {k} realisations of the "
+        f"as-built structure and on the default draw, {summary['n_test_sets']} in all; classifier trained on "
+        f"{settings.training_per_case} augmented samples per case (seed {settings.training_seed}).",
+        "",
+        f"## Over {k} realisations: mean [95 % interval] min (false alarm and missed damage: max), % of test sets",
+        "",
+        markdown_table(table, digits=1),
+        f"Interval: {INTERVAL_METHOD}. Realisations (scatter, re-assembly, test seeds): "
+        + "; ".join(f"{d.name} {d.rig.scatter_seed}, {d.rig.reassembly_seed}, {d.test_seed}" for d in draws[1:]) + ".",
+        "",
+        "Paper (curve fit / classifier, configurations correct): undamaged 1/1 and 1/1, 50 % 16/32 and 2/32, "
+        "100 % 32/32 and 31/32, double 48/48 and 45/48; 92.6 % and 76.1 % of tests.",
+        "",
+        f"## Detail: the default draw alone (scatter seed {rig_settings.scatter_seed}, re-assembly seed "
+        f"{rig_settings.reassembly_seed}, test seed {settings.test_seed})",
+        "",
+        markdown_table(default_rows, digits=1),
+        f"Times: catalogue {t_catalogue:.1f} s, training {t_training:.1f} s, test sets {t_tests:.1f} s.",
+    ]
+    (out / "detection_report.md").write_text("\n".join(report_lines) + "\n")
+    return summary
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    """The scored draws: default first, then the realisations, and the spread over the realisations."""
+
+    draws: list[Draw]
+    evaluations: list[dict[str, Evaluation]]
+    summary: dict[str, dict[str, Spread]]
+
+
+def _summary(outcome: _Outcome, settings: DetectionSettings, n_sets: int, table: list[dict]) -> dict:
+    """``detection_summary.json`` without catalogue and times; the top-level figures are realisation means."""
+    means = outcome.summary
+    n_states = len(fte.damage_states())
+
+    def configurations(s: Spread) -> str:
+        n = configurations_per_draw(s)
+        return f"{s.mean * n:.1f}/{n}"
+
+    return {
+        "settings": asdict(settings), "n_test_sets": n_states * n_sets * len(outcome.draws),
+        "n_test_sets_per_draw": n_states * n_sets,
+        "accuracy": {name: {**{c: 100 * f[c].mean for c in CATEGORIES}, "overall": 100 * f["overall"].mean}
+                     for name, f in means.items()},
+        "configurations_correct": {name: {c: configurations(f[f"configs {c}"]) for c in CATEGORIES}
+                                   for name, f in means.items()},
+        "error_rates_pct": {name: {"false_alarm": 100 * f["false alarm"].mean,
+                                   "missed_damage": 100 * f["missed damage"].mean} for name, f in means.items()},
+        "realisations": {
+            "k": settings.realisations, "interval": INTERVAL_METHOD,
+            "seeds": "child i of numpy SeedSequence([rig.scatter_seed, rig.reassembly_seed]) and of "
+                     "SeedSequence([detection.test_seed]), spawn_key (i,)",
+            "summary_pct": {name: {figure: s.as_dict(100.0) for figure, s in f.items()} for name, f in means.items()},
+            "per_realisation": [draw_record(d, e, CATEGORIES)
+                                for d, e in zip(outcome.draws[1:], outcome.evaluations[1:])],
+            "confusions": pooled_confusions(outcome.evaluations[1:]),
+        },
+        "default_draw": draw_record(outcome.draws[0], outcome.evaluations[0], CATEGORIES),
+        "table3": table,
+        "paper": PAPER_TABLE3,
+    }
+
+
+def _plots(out: Path, outcome: _Outcome, predicted: list[dict[str, list[str]]], true: list[str], labels: list[str],
+           params: fte.Parameters, settings: DetectionSettings, predictions: dict) -> None:
+    """Accuracy by category over the realisations, the paper method's pooled confusions, the truss of one set."""
     from frfdd.plot import plot_accuracy_by_category, plot_confusion, plot_members_3d
 
-    accuracy = {name: {**{c: 100 * e.category_accuracy(c) for c in CATEGORIES}, "overall": 100 * e.accuracy}
-                for name, e in evaluations.items()}
+    keys = [*CATEGORIES, "overall"]
+    accuracy = {name: {c: 100 * f[c].mean for c in keys} for name, f in outcome.summary.items()}
+    intervals = {name: {c: (100 * f[c].low, 100 * f[c].high) for c in keys} for name, f in outcome.summary.items()}
+    points = {name: {c: [100 * v for v in f[c].values] for c in keys} for name, f in outcome.summary.items()}
     paper = {name: {"overall": v["overall_tests_pct"]} for name, v in PAPER_TABLE3.items()}
-    plot_accuracy_by_category(accuracy, out / "accuracy_by_category.png", paper)
+    plot_accuracy_by_category(accuracy, out / "accuracy_by_category.png", paper, intervals=intervals, points=points,
+                              title=f"Detection accuracy over {settings.realisations} realisations "
+                                    "(bars: mean, whiskers: 95 % interval, dots: realisations, black: the paper)")
     paper_method = "curve-fit, 2 driving points"
-    plot_confusion(true, predicted_all[paper_method], labels, out / "confusion_curve_fit_2dp.png",
-                   title=f"{paper_method}: identified vs true configuration")
+    pooled_predicted = [p for by_detector in predicted[1:] for p in by_detector[paper_method]]
+    plot_confusion(true * (len(predicted) - 1), pooled_predicted, labels, out / "confusion_curve_fit_2dp.png",
+                   title=f"{paper_method}: identified vs true configuration, {settings.realisations} realisations")
+    states = fte.damage_states()
     shown = settings.shown_configuration  # a configuration label: checked by DetectionSettings
     k = labels.index(shown)
-    best = max(evaluations, key=lambda name: evaluations[name].accuracy)
-    identified = predictions[k][best][0]
+    best = max(outcome.summary, key=lambda name: outcome.summary[name]["overall"].mean)
+    identified = predictions[(0, k)][best][0]
     model = fte.build(params)
     members = {}
     for eid, element in model.elements.items():
@@ -317,33 +481,4 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
     by_label = {s.label: s for s in states}
     plot_members_3d(members, list(by_label[shown].members), list(by_label[identified].members) if identified in by_label
                     else [], out / f"truss_{shown}.png",
-                    title=f"{best}: test set 1 of {shown} identified as {identified}")
-
-    elapsed = time.perf_counter() - started
-    summary = {
-        "settings": asdict(settings), "n_test_sets": len(true), "catalogue": {
-            "path": cat_path.name, "size_mb": cat_path.stat().st_size / 1e6, "cases_per_s": report.cases_per_second},
-        "accuracy": accuracy,
-        "configurations_correct": {name: {c: f"{e.configs_correct[c]}/{e.configs_total[c]}" for c in CATEGORIES}
-                                   for name, e in evaluations.items()},
-        "error_rates_pct": {name: {"false_alarm": 100 * e.false_alarm_rate, "missed_damage": 100 * e.missed_damage_rate}
-                            for name, e in evaluations.items()},
-        "paper": PAPER_TABLE3,
-        "calibration_E_L": None if calibration_params is None else calibration_params.E_L,
-        "times_s": {"catalogue": t_catalogue, "training": t_training, "tests": t_tests, "total": elapsed},
-    }
-    (out / "detection_summary.json").write_text(json.dumps(summary, indent=2, default=float))
-    report_lines = [
-        "# FTE truss: damage detection (Table 3)",
-        "",
-        f"{len(true)} test sets ({n_sets} per configuration, seed {settings.test_seed}); classifier trained on "
-        f"{settings.training_per_case} augmented samples per case (seed {settings.training_seed}).",
-        "",
-        markdown_table(table, digits=1),
-        "Paper (curve fit / classifier, configurations correct): undamaged 1/1 and 1/1, 50 % 16/32 and 2/32, "
-        "100 % 32/32 and 31/32, double 48/48 and 45/48; 92.6 % and 76.1 % of tests.",
-        "",
-        f"Times: catalogue {t_catalogue:.1f} s, training {t_training:.1f} s, test sets {t_tests:.1f} s.",
-    ]
-    (out / "detection_report.md").write_text("\n".join(report_lines) + "\n")
-    return summary
+                    title=f"{best}: test set 1 of {shown} (default draw) identified as {identified}")
