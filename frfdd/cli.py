@@ -164,7 +164,15 @@ def _build_parser() -> argparse.ArgumentParser:
         sub.add_argument("file")
     detect = commands.add_parser("detect", help="match measured FRFs (UFF 58 files) against a catalogue")
     detect.add_argument("--catalogue", required=True, help="catalogue file (HDF5) from frfdd catalogue build")
-    detect.add_argument("--measured", required=True, nargs="+", help="UFF files or folders holding one measured set")
+    source = detect.add_mutually_exclusive_group(required=True)
+    source.add_argument("--measured", nargs="+", help="UFF files or folders holding one measured set of FRFs")
+    source.add_argument("--measured-time", nargs="+", metavar="PATH",
+                        help="UFF files or folders of force and response time histories (function type 1): "
+                             "H1 FRFs are estimated on the catalogue's lines (needs --nperseg)")
+    detect.add_argument("--nperseg", type=_POSITIVE_INT, default=None,
+                        help="samples per Welch segment for --measured-time (resolution fs/N)")
+    detect.add_argument("--overlap", type=float, default=0.5, help="Welch segment overlap in [0, 1) (default 0.5)")
+    detect.add_argument("--window", default="hann", help="Welch window (scipy.signal.get_window name, default hann)")
     detect.add_argument("--frfs", default="common",
                         help="'common' (every FRF in both, default), 'driving' (driving points), or "
                              "'OUT/IN,OUT/IN' such as 81:ux/81:ux,82:uy/82:uy")
@@ -255,60 +263,60 @@ def _update_settings(args: argparse.Namespace):
 def _detect(args: argparse.Namespace) -> int:
     import csv
 
-    from frfdd.catalogue import Catalogue, CatalogueError
-    from frfdd.detect import CurveFitMatcher, log_magnitude_features, pair_indices
-    from frfdd.dofs import format_dof
-    from frfdd.dynamics import FRF
-    from frfdd.io import read_uff, resample
-    from frfdd.io.uff import same_lines
+    from frfdd.catalogue import Catalogue
+    from frfdd.detect.matching import rank_catalogue
 
+    if args.measured_time is None and args.nperseg is not None:
+        raise UsageExit("--nperseg is for --measured-time (time histories); --measured files hold FRFs already")
     try:
         catalogue = Catalogue.open(args.catalogue)
-        measured = read_uff(args.measured).frf
-        quantity = catalogue.attrs.get("quantity", "accelerance")
-        if measured.quantity != quantity:
-            measured = measured.to(quantity)
-        if same_lines(measured.freqs, catalogue.freqs):
-            measured = FRF(catalogue.freqs, measured.data, measured.outputs, measured.inputs, measured.quantity)
+        if args.measured_time is not None:
+            measured, note = _h1_from_time_files(args, catalogue)
         else:
-            if not args.resample:
-                raise FrfddError(f"measured lines ({measured.freqs.size}, {measured.freqs[0]:g}–{measured.freqs[-1]:g} Hz)"
-                                 f" differ from the catalogue's ({catalogue.freqs.size}, {catalogue.freqs[0]:g}–"
-                                 f"{catalogue.freqs[-1]:g} Hz); pass --resample to interpolate onto the catalogue's")
-            measured = resample(measured, catalogue.freqs)
-        cat_pairs = {(o, i) for o in catalogue.outputs for i in catalogue.inputs}
-        meas_pairs = [(format_dof(o), format_dof(i)) for o in measured.outputs for i in measured.inputs]
-        if args.frfs == "common":
-            pairs = [p for p in meas_pairs if p in cat_pairs]
-        elif args.frfs == "driving":
-            pairs = [p for p in meas_pairs if p in cat_pairs and p[0] == p[1]]
-        else:
-            pairs = [tuple(format_dof(x) for x in item.split("/")) for item in args.frfs.split(",") if item.strip()]
-        missing = [p for p in pairs if p not in cat_pairs or p not in meas_pairs]
-        if missing or not pairs:
-            raise FrfddError(f"FRFs {missing or pairs} are not in both the catalogue and the measured files")
-        data = catalogue.load()
-        ok = ~catalogue.failed
-        labels = [label for label, good in zip(catalogue.labels, ok) if good]
-        matcher = CurveFitMatcher(log_magnitude_features(data[ok], pair_indices(catalogue.outputs, catalogue.inputs,
-                                                                                  pairs)), labels)
-        test = log_magnitude_features(measured.data, pair_indices(measured.outputs, measured.inputs, pairs))
-        ranked = matcher.rank(test, top=len(labels))[0]
-    except (FrfddError, CatalogueError) as error:
+            from frfdd.io import read_uff
+
+            measured, note = read_uff(args.measured).frf, ""
+        ranking = rank_catalogue(catalogue, measured, frfs=args.frfs, resample_lines=args.resample)
+    except FrfddError as error:
         print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
         return 2
-    category = {c.label: c.category for c in catalogue.cases}
-    print(f"{len(pairs)} FRFs × {catalogue.freqs.size} lines against {len(labels)} cases of {args.catalogue}")
+    if note:
+        print(note)
+    print(f"{len(ranking.frfs)} FRFs × {ranking.n_lines} lines against {len(ranking.labels)} cases of {args.catalogue}")
     print(f"{'rank':>4}  {'case':<14} {'category':<10} {'cost (eq 11)':>12}")
-    for k, (label, cost) in enumerate(zip(ranked.labels[:args.top], ranked.costs[:args.top])):
-        print(f"{k + 1:>4}  {label:<14} {category[label]:<10} {cost:12.3f}")
+    for row in ranking.rows(args.top):
+        print(f"{row['rank']:>4}  {row['case']:<14} {row['category']:<10} {row['cost']:12.3f}")
     if args.csv:
         with open(args.csv, "w", newline="") as handle:
             writer = csv.writer(handle)
             writer.writerow(["rank", "case", "category", "cost"])
-            writer.writerows([k + 1, label, category[label], repr(float(cost))]
-                             for k, (label, cost) in enumerate(zip(ranked.labels, ranked.costs)))
+            writer.writerows([r["rank"], r["case"], r["category"], repr(r["cost"])] for r in ranking.rows())
     return 0
+
+
+def _h1_from_time_files(args: argparse.Namespace, catalogue) -> tuple:
+    """H1 FRFs on the catalogue's lines from UFF time histories, and a line saying how they were estimated."""
+    import numpy as np
+
+    from frfdd.io import read_uff_time
+
+    if args.nperseg is None:
+        raise UsageExit("--measured-time needs --nperseg N (samples per Welch segment; resolution fs/N)")
+    if not 0.0 <= args.overlap < 1.0:
+        raise UsageExit(f"--overlap must lie in [0, 1), got {args.overlap:g}")
+    histories = read_uff_time(args.measured_time)
+    spacing = float(np.min(np.diff(catalogue.freqs))) if catalogue.freqs.size > 1 else float("inf")
+    resolution = histories.fs / args.nperseg
+    if resolution > spacing:
+        smallest = int(np.ceil(histories.fs / spacing))
+        raise UsageExit(f"--nperseg {args.nperseg}: resolution {resolution:.4g} Hz is coarser than the catalogue's "
+                        f"line spacing {spacing:.4g} Hz; use --nperseg {smallest} or more")
+    measured = histories.h1(args.nperseg, freqs=catalogue.freqs, overlap=args.overlap, window=args.window)
+    coherence = measured.coherence
+    note = (f"H1 from {len(histories.inputs)} force(s) and {len(histories.outputs)} response(s): fs {histories.fs:g} Hz, "
+            f"resolution {resolution:.4g} Hz, {measured.n_avg} averages; multiple coherence min {coherence.min():.3f}, "
+            f"median {np.median(coherence):.3f}")
+    return measured.frf, note
 
 
 def _catalogue(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:

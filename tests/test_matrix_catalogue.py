@@ -122,3 +122,47 @@ def test_truss_specs_refuse_the_matrix_keys(tmp_path):
     (tmp_path / "c.toml").write_text('[catalogue]\nstructure = "fte"\ninputs = ["1:ux"]\n')
     with pytest.raises(SpecError, match="are not truss inputs"):
         load_spec(tmp_path / "c.toml")
+
+
+def test_detect_from_raw_time_histories_ranks_the_true_case_first(folder, capsys):
+    """Periodic random forces through the exact FRFs of a damaged case, written as UFF time files:
+    ``frfdd detect --measured-time`` estimates H1 on the catalogue's lines and ranks that case first."""
+    from frfdd.io import TimeHistories, write_uff_time
+
+    (folder / "beam.toml").write_text(SPEC.replace("fmin = 2.0", "fmin = 5.0"))
+    assert main(["catalogue", "build", str(folder / "beam.toml")]) == 0
+    built = Catalogue.open(folder / "beam.h5")
+    # FFT lines of the test coincide with the catalogue's 60 lines (5–300 Hz in steps of 5 Hz)
+    step = float(built.freqs[1] - built.freqs[0])
+    nperseg = 256
+    fs = step * nperseg
+    true = next(c for c in built.cases if c.label == "middle@0.6")
+    reference = TaggedModelCatalogue(tagged_beam(), built.cases)
+    lines = np.fft.rfftfreq(nperseg, 1 / fs)[1:]
+    base = Baseline(reference.baseline(), lines, ["8:uy"], ["4:uy", "8:uy"], fd.ModalDamping(0.02), quantity="receptance")
+    H = base.resolve(reference.case_system(true))  # (n_lines, 2, 1) receptance at every FFT line but 0 Hz
+    rng = np.random.default_rng(4)
+    periods = 12
+    spectrum = np.zeros(nperseg // 2 + 1, complex)
+    spectrum[1:] = np.exp(2j * np.pi * rng.random(lines.size))
+    force = np.tile(np.fft.irfft(spectrum, nperseg), periods)
+    response = np.stack([np.tile(np.fft.irfft(np.concatenate([[0], H[:, o, 0]]) * spectrum, nperseg), periods)
+                         for o in range(2)], axis=1)
+    start = lines.searchsorted(built.freqs[0] - 1e-9)
+    assert np.allclose(lines[start:start + built.freqs.size], built.freqs)
+    histories = TimeHistories(force[:, None], response, fs, inputs=["8:uy"], outputs=["4:uy", "8:uy"],
+                              quantity="receptance")
+    (folder / "run").mkdir()
+    write_uff_time(histories, folder / "run" / "test.uff", binary=True)
+    capsys.readouterr()
+    assert main(["detect", "--catalogue", str(folder / "beam.h5"), "--measured-time", str(folder / "run"),
+                 "--nperseg", str(nperseg), "--window", "boxcar", "--overlap", "0", "--top", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "H1 from 1 force(s) and 2 response(s)" in out and "12 averages" in out
+    first = next(line for line in out.splitlines() if line.strip().startswith("1 "))
+    assert "middle@0.6" in first
+    for extra, message in (([], "--measured-time needs --nperseg"),
+                           (["--nperseg", "64"], "is coarser than the catalogue's line spacing 5 Hz; use --nperseg 256 or more")):
+        with pytest.raises(SystemExit) as refused:
+            main(["detect", "--catalogue", str(folder / "beam.h5"), "--measured-time", str(folder / "run"), *extra])
+        assert refused.value.code == 2 and message in capsys.readouterr().err

@@ -10,7 +10,7 @@ from frfdd.catalogue.build import BuildReport, CatalogueSpec, build_catalogue, r
 from frfdd.catalogue.scenarios import (
     Case,
     CaseDelta,
-    CatalogueError,
+    CatalogueError,  # noqa: F401  (documented in frfdd.errors)
     Change,
     TaggedModelCatalogue,
     combine_blocks,
@@ -33,7 +33,6 @@ __all__ = [
     "Case",
     "Change",
     "CaseDelta",
-    "CatalogueError",
     "TaggedModelCatalogue",
     "combine_blocks",
     "single_cases",

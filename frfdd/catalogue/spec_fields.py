@@ -1,5 +1,5 @@
 """Value checks of catalogue specifications: one :class:`Field` per key, each with a check that
-returns the value to use or raises :class:`SpecValueError` saying what is valid."""
+returns the value to use or raises ``SpecValueError`` saying what is valid."""
 
 from __future__ import annotations
 

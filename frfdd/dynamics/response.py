@@ -171,3 +171,31 @@ class FRF:
     def __repr__(self) -> str:
         return (f"<FRF {self.quantity}: {self.freqs.size} lines {self.freqs[0]:g}–{self.freqs[-1]:g} Hz, "
                 f"{len(self.outputs)} outputs × {len(self.inputs)} inputs>")
+
+
+def same_lines(a: np.ndarray, b: np.ndarray, fraction: float = 1e-3) -> bool:
+    """Whether two grids are the same lines: equal counts, each within ``fraction`` of the line spacing.
+
+    ASCII UFF stores frequencies to six digits (pyuff's E13.5), so a grid read back differs from
+    the written one in the last digits; a different grid differs by a good part of a spacing.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.size != b.size:
+        return False
+    spacing = np.min(np.diff(b)) if b.size > 1 else max(abs(b[0]), 1.0)
+    return bool(np.max(np.abs(a - b)) <= fraction * spacing)
+
+
+def resample(frf: FRF, freqs: Sequence[float]) -> FRF:
+    """FRFs on another grid (Hz) by linear interpolation of real and imaginary parts (explicitly, never silently).
+
+    The new lines must lie within the old band.
+    """
+    new = np.asarray(freqs, dtype=float)
+    if new.min() < frf.freqs[0] - 1e-12 or new.max() > frf.freqs[-1] + 1e-12:
+        raise FrequencyGridError(f"cannot resample to {new.min():g}–{new.max():g} Hz outside the measured "
+                                 f"{frf.freqs[0]:g}–{frf.freqs[-1]:g} Hz")
+    flat = frf.data.reshape(frf.freqs.size, -1)
+    out = np.stack([np.interp(new, frf.freqs, flat[:, j].real) + 1j * np.interp(new, frf.freqs, flat[:, j].imag)
+                    for j in range(flat.shape[1])], axis=1)
+    return FRF(new, out.reshape(new.size, *frf.data.shape[1:]), frf.outputs, frf.inputs, frf.quantity)

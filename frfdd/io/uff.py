@@ -30,13 +30,13 @@ from files are compared line by line to a thousandth of the line spacing (:func:
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
 
 from frfdd.dofs import COMPONENTS, format_dof
-from frfdd.dynamics.response import FRF
+from frfdd.dynamics.response import FRF, resample, same_lines  # noqa: F401  (resample: public as frfdd.io.resample)
 from frfdd.errors import FrequencyGridError
 from frfdd.io.uff_units import (
     QUANTITY_CODES,
@@ -322,31 +322,3 @@ def _check_abscissa(x: np.ndarray, where: str) -> None:
     j = int(np.flatnonzero(steps <= 0)[0]) + 1
     raise UFFError(f"{where}: abscissa is not strictly increasing: line {j} is {x[j]:g} Hz after "
                    f"{x[j - 1]:g} Hz at line {j - 1}")
-
-
-def same_lines(a: np.ndarray, b: np.ndarray, fraction: float = 1e-3) -> bool:
-    """Whether two grids are the same lines: equal counts, each within ``fraction`` of the line spacing.
-
-    ASCII UFF stores frequencies to six digits (pyuff's E13.5), so a grid read back differs from
-    the written one in the last digits; a different grid differs by a good part of a spacing.
-    """
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if a.size != b.size:
-        return False
-    spacing = np.min(np.diff(b)) if b.size > 1 else max(abs(b[0]), 1.0)
-    return bool(np.max(np.abs(a - b)) <= fraction * spacing)
-
-
-def resample(frf: FRF, freqs: Sequence[float]) -> FRF:
-    """FRFs on another grid (Hz) by linear interpolation of real and imaginary parts (explicitly, never silently).
-
-    The new lines must lie within the old band.
-    """
-    new = np.asarray(freqs, dtype=float)
-    if new.min() < frf.freqs[0] - 1e-12 or new.max() > frf.freqs[-1] + 1e-12:
-        raise FrequencyGridError(f"cannot resample to {new.min():g}–{new.max():g} Hz outside the measured "
-                                 f"{frf.freqs[0]:g}–{frf.freqs[-1]:g} Hz")
-    flat = frf.data.reshape(frf.freqs.size, -1)
-    out = np.stack([np.interp(new, frf.freqs, flat[:, j].real) + 1j * np.interp(new, frf.freqs, flat[:, j].imag)
-                    for j in range(flat.shape[1])], axis=1)
-    return FRF(new, out.reshape(new.size, *frf.data.shape[1:]), frf.outputs, frf.inputs, frf.quantity)

@@ -11,7 +11,7 @@ ordinate (record 9) says what it measures:
   (receptance, mobility, accelerance).
 
 Values are converted to SI (N, N·m, m, m/s, m/s², rad, …) with the factors of
-:mod:`frfdd.io.uff_units`; without a unit label the length and force factors of a units dataset
+``frfdd.io.uff_units``; without a unit label the length and force factors of a units dataset
 164 earlier in the file apply, and SI without one.  A negative direction flips the sign.  The
 abscissa must be time (specific data type 17, or 0/1; label ``s``, ``ms`` or ``us``), equally
 spaced: an even abscissa is read from its start and increment fields, an uneven one must be

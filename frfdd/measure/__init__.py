@@ -13,7 +13,7 @@ from frfdd.measure.extraction import (
     identify_antiresonances,
     identify_modes,
 )
-from frfdd.measure.time_data import ExcitationError, TimeDataError, h1_from_time, random_error
+from frfdd.measure.time_data import ExcitationError, TimeDataError, h1_from_time, random_error  # noqa: F401  (errors: frfdd.errors)
 
 __all__ = [
     "MeasuredFRF",
@@ -28,6 +28,4 @@ __all__ = [
     "cmif_peaks",
     "h1_from_time",
     "random_error",
-    "TimeDataError",
-    "ExcitationError",
 ]

@@ -6,7 +6,13 @@ Knows nothing of element types: a model is any callable ``{name: value} → Syst
 from frfdd.updating.damage_functions import DamageFunctions, UniformFunction
 from frfdd.updating.modal_fit import MeasuredMode, ModalFitProblem, correction_model
 from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets, track_pairs
-from frfdd.updating.parameters import LinearMatrixModel, Parameter, ParametricModel, UpdateError, matrix_derivatives
+from frfdd.updating.parameters import (  # noqa: F401  (UpdateError: documented in frfdd.errors)
+    LinearMatrixModel,
+    Parameter,
+    ParametricModel,
+    UpdateError,
+    matrix_derivatives,
+)
 from frfdd.updating.penalty import CloseEigenvalueWarning, UpdateResult, penalty_update
 from frfdd.updating.trust_region import TrustRegionResult, trust_region_gauss_newton
 from frfdd.updating.targets import AntiresonanceTarget, FrequencyTarget, antiresonance_targets, frequency_targets
@@ -16,7 +22,6 @@ __all__ = [
     "ParametricModel",
     "LinearMatrixModel",
     "matrix_derivatives",
-    "UpdateError",
     "FrequencyTarget",
     "AntiresonanceTarget",
     "frequency_targets",
