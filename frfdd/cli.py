@@ -44,6 +44,16 @@ class _Parser(argparse.ArgumentParser):
         raise UsageExit(f"{message} (see '{self.prog} --help')")
 
 
+def _workers(text: str) -> int | str:
+    """An argparse ``type=`` for ``--n-jobs`` of a build: an integer >= 1 or ``auto``."""
+    if text == "auto":
+        return "auto"
+    try:
+        return _POSITIVE_INT(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1 or 'auto', got {text!r}") from None
+
+
 def _integer_at_least(minimum: int) -> Callable[[str], int]:
     """An argparse ``type=``: an integer >= ``minimum``."""
 
@@ -153,8 +163,9 @@ def _build_parser() -> argparse.ArgumentParser:
     build = catalogue_commands.add_parser("build", help="build or resume a catalogue from a TOML specification")
     build.add_argument("spec", help="catalogue specification (TOML), e.g. catalogues/fte.toml")
     build.add_argument("--output", "-o", default=None, help="catalogue file (default: the spec's [catalogue] output)")
-    build.add_argument("--n-jobs", type=_POSITIVE_INT, default=None,
-                       help="worker processes (default: the spec's n_jobs)")
+    build.add_argument("--n-jobs", type=_workers, default=None,
+                       help="worker processes, or 'auto' (the first batch is timed and the count chosen from it; "
+                            "default: the spec's n_jobs)")
     build.add_argument("--batch-size", type=_POSITIVE_INT, default=None, help="cases per task")
     build.add_argument("--method", choices=("woodbury", "resolve"), default=None, help="synthesis path")
     build.add_argument("--backend", choices=("loky", "dask"), default=None, help="parallel backend")
@@ -344,6 +355,8 @@ def _catalogue(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
             print(f"{report.path}: {report.n_cases} cases ({report.n_resumed} resumed, {report.n_computed} computed, "
                   f"{report.n_failed} failed) in {report.elapsed_s:.1f} s, {report.cases_per_second:.1f} cases/s, "
                   f"{size:.2f} MB")
+            if report.plan:
+                print(f"workers chosen: {report.plan}")
             return 0
         if args.catalogue_command in ("info", "verify"):
             catalogue = Catalogue.open(args.file)

@@ -55,8 +55,10 @@ def folder(tmp_path: Path) -> Path:
 
 def test_a_catalogue_of_your_own_structure_builds_from_the_command_line(folder, capsys):
     """The CLI build of a saved FE model equals a direct re-solve of the FE model, case by case."""
-    assert main(["catalogue", "build", str(folder / "beam.toml")]) == 0
-    assert "11 cases" in capsys.readouterr().out  # undamaged + 2 levels × (2 targets + 3 pairs)
+    assert main(["catalogue", "build", str(folder / "beam.toml"), "--n-jobs", "auto"]) == 0
+    out = capsys.readouterr().out
+    assert "11 cases" in out  # undamaged + 2 levels × (2 targets + 3 pairs)
+    assert "workers chosen: 1 worker: 3 cases" in out  # 8 timed in the first batch
     built = Catalogue.open(folder / "beam.h5")
     labels = [c.label for c in built.cases]
     assert labels[:3] == ["undamaged", "E3@0.2", "middle@0.2"] and "E5+E7@0.6" in labels
