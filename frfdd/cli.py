@@ -220,33 +220,50 @@ def _coerce(text: str, current):
     return text
 
 
-def _apply_overrides(settings, overrides: list[str]):
-    """``section.name=value`` on the study's settings (sections: rig, update, detection)."""
+def _with_setting(target, name: str, text: str, key: str):
+    """``target`` (a settings dataclass) with its field ``name`` set from the text ``text``; the one
+    ``--set`` parser of the studies (``key`` is what the user typed, for the messages)."""
     from dataclasses import fields, replace
+
+    known = {f.name for f in fields(target)}
+    if name not in known:
+        raise UsageExit(f"--set {key}: no setting {name!r} (known: {', '.join(sorted(known))})")
+    current = getattr(target, name)
+    if isinstance(current, str):
+        try:  # a text setting that also takes a number (e.g. shape_weight = "noise" or 0.2)
+            value: object = float(text)
+        except ValueError:
+            value = text
+    else:
+        try:
+            value = _coerce(text, current)
+        except ValueError as error:
+            raise UsageExit(f"--set {key}: {error}") from None
+    return replace(target, **{name: value})  # the settings check the value (a FrfddError names it)
+
+
+def _apply_overrides(settings, overrides: list[str], sections: tuple[str, ...] | None = ("rig", "update", "detection")):
+    """``SECTION.NAME=VALUE`` on a study's settings (``sections``), or ``NAME=VALUE`` when ``sections`` is None."""
+    from dataclasses import replace
 
     for item in overrides:
         key, sep, text = item.partition("=")
-        section, dot, name = key.strip().partition(".")
+        key, text = key.strip(), text.strip()
+        if sections is None:
+            if not sep:
+                raise UsageExit(f"--set takes NAME=VALUE, got {item!r}")
+            settings = _with_setting(settings, key, text, key)
+            continue
+        section, dot, name = key.partition(".")
         if not sep or not dot:
             raise UsageExit(f"--set takes SECTION.NAME=VALUE, got {item!r}")
+        if section not in sections:
+            raise UsageExit(f"--set {key}: section must be {', '.join(sections[:-1])} or {sections[-1]}")
         if section == "rig":
-            target = settings.update.rig
-        elif section in ("update", "detection"):
-            target = getattr(settings, section)
-        else:
-            raise UsageExit(f"--set {key}: section must be rig, update or detection")
-        known = {f.name for f in fields(target)}
-        if name not in known:
-            raise UsageExit(f"--set {key}: no setting {name!r} in {section} (known: {', '.join(sorted(known))})")
-        try:
-            value = _coerce(text.strip(), getattr(target, name))
-        except ValueError as error:
-            raise UsageExit(f"--set {key}: {error}") from None
-        changed = replace(target, **{name: value})
-        if section == "rig":
+            changed = _with_setting(settings.update.rig, name, text, key)
             settings = replace(settings, update=replace(settings.update, rig=changed))
         else:
-            settings = replace(settings, **{section: changed})
+            settings = replace(settings, **{section: _with_setting(getattr(settings, section), name, text, key)})
     return settings
 
 
@@ -447,25 +464,12 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             print(f"report in {args.output}/update_report.md")
             return 0
         if args.study == "z24":
-            from dataclasses import fields
-
             from frfdd.studies.z24 import Z24StudySettings, run_z24_study
 
             settings = Z24StudySettings()
             if args.seed is not None:
                 settings = settings.with_values(seed=args.seed)
-            known = {f.name: getattr(settings, f.name) for f in fields(settings)}
-            for item in args.overrides:
-                name, sep, text = item.partition("=")
-                name = name.strip()
-                if not sep or name not in known:
-                    raise UsageExit(f"--set takes NAME=VALUE with NAME one of {', '.join(sorted(known))}; "
-                                    f"got {item!r}")
-                try:
-                    value = _coerce(text.strip(), known[name])
-                except ValueError as error:
-                    raise UsageExit(f"--set {name}: {error}") from None
-                settings = settings.with_values(**{name: value})
+            settings = _apply_overrides(settings, args.overrides, sections=None)
             run_z24_study(args.output, settings, seeds=args.seeds, progress=say)  # its last line names the report
             return 0
         parser.parse_args(["study", "--help"])

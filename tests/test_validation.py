@@ -257,7 +257,7 @@ CLI_CASES: list[tuple[str, list[str], str]] = [
     ("z24-seed-negative", ["study", "z24", "--seed", "-1"], "argument --seed: must be an integer >= 0"),
     ("z24-seed-float", ["study", "z24", "--seed", "1.5"], "argument --seed: must be an integer >= 0, got '1.5'"),
     ("z24-set-unknown", ["study", "z24", "--output", "{tmp}/z24", "--set", "shape_wieght=0.2"],
-     "--set takes NAME=VALUE with NAME one of bending_loss"),
+     "--set shape_wieght: no setting 'shape_wieght' (known: bending_loss"),
     ("z24-set-bad-value", ["study", "z24", "--output", "{tmp}/z24", "--set", "max_iter=many"], "--set max_iter:"),
     ("fte-set-unknown", ["study", "fte", "--output", "{tmp}/fte", "--set", "detection.foo=1"], "no setting 'foo'"),
     ("fte-set-section", ["study", "fte", "--output", "{tmp}/fte", "--set", "plot.x=1"],
