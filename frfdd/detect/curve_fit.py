@@ -9,7 +9,26 @@ import numpy as np
 
 from frfdd.ties import MINIMUM_TIE, first_minimum
 
-__all__ = ["CurveFitMatcher", "Match"]
+__all__ = ["CurveFitMatcher", "Match", "log_magnitude_misfit"]
+
+
+def log_magnitude_misfit(measured_logs: np.ndarray, model_logs: np.ndarray) -> float:
+    """``Σ (log10|H_e| − log10|H_m|)²`` over every entry: the log-magnitude misfit of the truss
+    paper's eq 10 (a model against measured FRFs) and eq 11 (a catalogue case against a test set).
+
+    :meth:`CurveFitMatcher.costs` evaluates the same sum for many pairs at once in expanded form
+    (``‖t‖² + ‖f‖² − 2 t·f``); this direct form is the reference (and the more accurate one).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> float(log_magnitude_misfit(np.array([0.0, 1.0]), np.array([0.5, 1.0])))
+    0.25
+    """
+    a, b = np.asarray(measured_logs, dtype=float), np.asarray(model_logs, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"log-magnitudes of shapes {a.shape} and {b.shape} cannot be compared")
+    return float(np.sum((a - b) ** 2))
 
 
 @dataclass(frozen=True)
@@ -25,7 +44,8 @@ class Match:
 
 
 class CurveFitMatcher:
-    """Match test sets against catalogue cases by ``J = Σ (log|H_e| − log|H_cat|)²``.
+    """Match test sets against catalogue cases by ``J = Σ (log|H_e| − log|H_cat|)²``
+    (:func:`log_magnitude_misfit`, evaluated for all pairs at once).
 
     Parameters
     ----------

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from frfdd.detect.curve_fit import log_magnitude_misfit
 from frfdd.dynamics import FRF, ModalDamping, frf, modes
 from frfdd.measure import identify_antiresonances, identify_modes
 from frfdd.studies.tables import markdown_table, write_table
@@ -113,10 +114,11 @@ class UpdateOutcome:
 
 
 def frf_cost(measured: FRF, model: FRF) -> float:
-    """Eq 10: ``Σ_j Σ_i (log10|H_e| − log10|H_m|)²`` over all lines and FRFs of ``measured``."""
+    """Eq 10: ``Σ_j Σ_i (log10|H_e| − log10|H_m|)²`` over all lines and FRFs of ``measured``
+    (:func:`frfdd.detect.curve_fit.log_magnitude_misfit`, the misfit of eq 11 too)."""
     measured.check_same_grid(model)
     model = model.select(measured.outputs, measured.inputs)
-    return float(np.sum((measured.log_magnitude() - model.log_magnitude()) ** 2))
+    return log_magnitude_misfit(measured.log_magnitude(), model.log_magnitude())
 
 
 def identified_targets(measured, *, natural_std: float, antiresonance_std: float, fmin: float, fmax: float
