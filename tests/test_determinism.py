@@ -216,8 +216,10 @@ def test_truss_antiresonant_update_is_the_same_on_one_and_two_threads(truss_upda
 
 # ------------------------------------------------------------------ the bridge
 def test_bridge_crack_zone_stages_are_the_same_on_one_and_two_threads():
-    """The simulated two-stage bridge update: the same trust-region decisions and values to 2e-8
-    (measured: 4.6e-9 absolute in the multipliers, 1e-9 relative in the damage peaks).  The floor
+    """The simulated two-stage bridge update (default: noise weights, whitened shapes, joint
+    refinement): the same trust-region decisions of both stages and of the joint refinement, and
+    values to 2e-8 (measured before the joint refinement: 4.6e-9 absolute in the multipliers,
+    1e-9 relative in the damage peaks).  The floor
     is the eigenvectors' round-off after refinement (~1e-10 for the modes at 13.5 Hz), which the
     Gauss–Newton steps carry into the multipliers."""
     from frfdd.studies.z24 import BridgeSetup, run_simulated_study
@@ -228,13 +230,15 @@ def test_bridge_crack_zone_stages_are_the_same_on_one_and_two_threads():
         with threadpool_limits(threads):
             studies[threads] = run_simulated_study(bridge=bridge)
     a, b = studies[1], studies[2]
-    for stage in ("stage1", "stage2"):
-        ra, rb = getattr(a, stage).result, getattr(b, stage).result
+    pairs = [(getattr(a, stage), getattr(b, stage)) for stage in ("stage1", "stage2")]
+    pairs += list(zip(a.sequential, b.sequential))  # the stages apart, before the joint refinement
+    for sa, sb in pairs:
+        ra, rb = sa.result, sb.result
         assert ra.iterations == rb.iterations and ra.message == rb.message
         assert [h["accepted"] for h in ra.history] == [h["accepted"] for h in rb.history]
         assert [h["held"] for h in ra.history] == [h["held"] for h in rb.history]
         np.testing.assert_allclose(ra.p, rb.p, rtol=0, atol=2e-8)  # measured 4.6e-9
-        pa, pb = getattr(a, stage).comparison, getattr(b, stage).comparison
+        pa, pb = sa.comparison, sb.comparison
         assert [round(r["after_hz"], 6) for r in pa] == [round(r["after_hz"], 6) for r in pb]
     for key, value in a.peaks.items():
         assert value == pytest.approx(b.peaks[key], rel=2e-8)

@@ -82,7 +82,7 @@ MALFORMED = [
     (Z24StudySettings, {"seed": -1}, "seed = -1: must be an integer >= 0"),
     (Z24StudySettings, {"freq_noise": -0.007}, "freq_noise = -0.007: must be a finite number >= 0"),
     (Z24StudySettings, {"shape_noise": NAN}, "shape_noise = nan: must be a finite number >= 0"),
-    (Z24StudySettings, {"shape_weight": -0.1}, "shape_weight = -0.1: must be a finite number >= 0"),
+    (Z24StudySettings, {"shape_weight": -0.1}, "shape_weight = -0.1: must be 'noise' or a finite number >= 0"),
     (Z24StudySettings, {"n_damage_elements": 1}, "n_damage_elements = 1: must be an integer >= 2"),
     (Z24StudySettings, {"crack_centre": 80.0}, "crack_centre = 80.0: must be a finite number in [0, 58]"),
     (Z24StudySettings, {"crack_half_width": 0.0}, "crack_half_width = 0.0: must be a finite number > 0"),
@@ -211,4 +211,4 @@ def test_the_update_study_command_refuses_a_bad_rig_setting(tmp_path, capsys):
 def test_the_bridge_study_command_refuses_a_bad_setting(tmp_path, capsys):
     output = tmp_path / "out"
     err = _refused_by_the_command(["study", "z24", "--set", "shape_weight=-1", "-o", str(output)], output, capsys)
-    assert "shape_weight = -1.0: must be a finite number >= 0" in err
+    assert "shape_weight = -1.0: must be 'noise' or a finite number >= 0" in err

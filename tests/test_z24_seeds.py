@@ -11,7 +11,9 @@ from frfdd.studies.z24_seeds import realisation_seeds, run_seeds_study, secondar
 from frfdd.updating import MeasuredMode
 from frfdd.updating.uncertainty import (
     gauss_newton_covariance,
+    maximum_likelihood_shape_weight,
     residual_noise_covariance,
+    shape_whitening,
 )
 
 
@@ -56,6 +58,15 @@ def test_shape_ratio_noise_covariance_matches_monte_carlo():
     noisy = Problem.shape + 0.02 * rng.normal(size=(20000, 4))
     ratios = 0.1 * noisy[:, 1:] / noisy[:, :1]
     np.testing.assert_allclose(np.cov(ratios.T), sigma[1:, 1:], atol=0.05 * sigma[1:, 1:].max())
+    # whitened, the ratios' noise is independent with std σ_s (the maximum-likelihood weighting)
+    (T,) = shape_whitening([Problem.shape], [0])
+    np.testing.assert_allclose(np.cov(T @ (ratios / 0.1).T), 0.02**2 * np.eye(3), atol=0.05 * 0.02**2)
+    Problem.shape_transforms = [T]
+    whitened = residual_noise_covariance(Problem, freq_std=0.007, shape_std=0.02)
+    np.testing.assert_allclose(whitened[1:, 1:], (0.1 * 0.02) ** 2 * np.eye(3), atol=1e-15)
+    assert maximum_likelihood_shape_weight(0.007, 0.02) == pytest.approx(0.7)
+    with pytest.raises(UpdateError, match="> 0"):
+        maximum_likelihood_shape_weight(0.007, 0.0)
 
 
 def test_realisation_seeds_are_deterministic_and_share_no_noise_draw():
@@ -92,20 +103,26 @@ def test_side_span_torsion_is_not_determined_and_is_reported(single):
         assert set(held) == {"G at 7.25 m", "G at 50.75 m"}
         assert min(held.values()) > 0.2
     u = single.uncertainty2
-    assert np.nanmax(u.gauss_markov_std) < 0.1  # what is left, the data determine
-    # the posterior band at the crack: the loss exceeds it (seed 1: 37.9 % ± 5.0 %, 23.0 % ± 4.8 %)
+    # what is left the data determine, but for the torsion at 29 m once the reference's error is
+    # included (joint posterior, seed 1: 0.11; 0.03–0.07 elsewhere): it is reported as such
+    undetermined = [name for name, ok in zip(single.stage2.names, u.determined) if not ok]
+    assert undetermined == ["G3"] and 0.1 < u.gauss_markov_std[single.stage2.names.index("G3")] < 0.15
+    assert np.nanmax(np.delete(u.gauss_markov_std, single.stage2.names.index("G3"))) < 0.08
+    # the posterior band at the crack: the loss exceeds it (seed 1: 38.4 % ± 2.8 %, 18.1 % ± 3.3 %;
+    # with w_s = 0.1, no whitening and stages apart: 37.9 % ± 5.0 %, 23.0 % ± 4.8 %)
     for prop in ("E", "G"):
         loss, band = single.stage2.field(prop, study.FIELD_GRID), single.band[prop]
         k = int(np.argmax(loss))
-        assert 0.02 < band[k] < 0.08 and loss[k] > 2 * band[k]
+        assert 0.015 < band[k] < 0.05 and loss[k] > 2 * band[k]
 
 
 @pytest.mark.slow
 def test_posterior_std_agrees_with_the_spread_over_ten_seeds():
-    """Issue 20: the single-run posterior std (stage 1's error propagated) against the empirical std
-    over 10 seeds, within a factor of 2 at the crack node and for every node the data determine
-    (posterior std ≤ 0.1).  Measured (seeds 1, 3, …, 19): bending 0.092 vs 0.114, torsion 0.069 vs
-    0.048 at 43.5 m; ratios 0.81–1.44 over the determined nodes.  About 60 s."""
+    """Issue 20: the single-run posterior std (joint fit: the reference's error included) against
+    the empirical std over 10 seeds, within a factor of 2 at the crack node and for every node the
+    data determine (posterior std ≤ 0.1).  Measured (seeds 1, 3, …, 19, default pipeline):
+    bending 0.034 vs 0.029, torsion 0.041 vs 0.033 at 43.5 m (w_s = 0.1, stages apart: 0.092
+    vs 0.114 and 0.069 vs 0.048).  About 130 s."""
     seeds = run_seeds_study(study.Z24StudySettings(seed=1), 10)
     rows = seeds.node_rows()
     crack = [r for r in rows if r["x_m"] == 43.5]
@@ -113,5 +130,6 @@ def test_posterior_std_agrees_with_the_spread_over_ten_seeds():
     determined = [r for r in rows if r["posterior_std"] <= 0.1]
     assert len(determined) >= 4 and all(0.5 <= r["std_ratio"] <= 2.0 for r in determined), determined
     counts = seeds.counts()
-    # measured: 6 and 5 of 10 (before issue 20: 4 and 0 of 10 on seeds 1-10)
-    assert counts["bending_ok"] >= 5 and counts["torsion_ok"] >= 4 and counts["converged"] == 10
+    # measured: 9 and 7 of 10 (w_s = 0.1, stages apart: 6 and 5; before issue 20: 4 and 0 on seeds 1-10);
+    # torsion misses are a bias of the 7.25 m mesh (noise-free data give 20.9 % for the true 24 %)
+    assert counts["bending_ok"] >= 8 and counts["torsion_ok"] >= 6 and counts["converged"] == 10

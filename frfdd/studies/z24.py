@@ -49,6 +49,8 @@ from frfdd.studies.z24_stages import (
     damage_peaks,
     run_stage,
     simulated_modes,
+    joint_uncertainty,
+    run_joint,
     stage_uncertainty,
     upstream_jacobian,
 )
@@ -118,6 +120,9 @@ class SimulatedStudy:
     band
         ``"E"`` / ``"G"`` → posterior standard deviation of the identified loss on
         :data:`FIELD_GRID` (fraction).
+    sequential
+        With ``settings.joint``: the two stages as fitted one after the other, before the joint
+        refinement (``stage1``/``stage2`` are then the refined ones); else None.
     """
 
     reference_truth: BridgeState
@@ -129,6 +134,7 @@ class SimulatedStudy:
     uncertainty1: ParameterUncertainty | None = None
     uncertainty2: ParameterUncertainty | None = None
     band: dict | None = None
+    sequential: tuple[StageResult, StageResult] | None = None
 
 
 def run_simulated_study(settings: Z24StudySettings | None = None, *, bridge: BridgeSetup | None = None,
@@ -159,14 +165,23 @@ def run_simulated_study(settings: Z24StudySettings | None = None, *, bridge: Bri
         progress("bridge, simulated stage 2: 4 vertical modes, up to 14 unknowns")
     stage2 = run_stage(bridge, stage1.state, measured_damaged, update_soil=False, settings=s, name="stage 2",
                        progress=progress)
-    uncertainty1 = stage_uncertainty(stage1, s)
-    uncertainty2 = stage_uncertainty(stage2, s, upstream=(upstream_jacobian(bridge, stage1, stage2), uncertainty1))
+    sequential = None
+    if s.joint:
+        if progress:
+            progress("bridge, simulated stages 1 + 2 refined jointly")
+        sequential = (stage1, stage2)
+        stage1, stage2, joint = run_joint(bridge, stage1, stage2, s, progress=progress)
+        uncertainty1, uncertainty2 = joint_uncertainty(stage1, stage2, joint, s)
+    else:
+        uncertainty1 = stage_uncertainty(stage1, s)
+        uncertainty2 = stage_uncertainty(stage2, s, upstream=(upstream_jacobian(bridge, stage1, stage2),
+                                                              uncertainty1))
     band = {prop: uncertainty2.field_std(stage2.fields[prop].field_matrix(FIELD_GRID), stage2.columns(prop))
             for prop in PROPERTIES}
     true_peaks = {"bending_peak_x": s.crack_centre, "bending_peak": s.bending_loss,
                   "torsion_peak_x": s.crack_centre, "torsion_peak": s.torsion_loss}
     return SimulatedStudy(reference, damaged, stage1, stage2, damage_peaks(stage2), true_peaks, uncertainty1,
-                          uncertainty2, band)
+                          uncertainty2, band, sequential)
 
 
 def _band_at(study: SimulatedStudy, prop: str) -> float:

@@ -126,7 +126,8 @@ def write_report(out: Path, summary: dict, check, modal_rows, peaks, paper_rows,
         "",
         "Posterior std of each multiplier from the final Jacobian and the data's stated accuracy "
         f"({100 * summary['settings']['data_freq_std']:g} % frequencies, {100 * summary['settings']['data_shape_std']:g} % "
-        "shapes), the Gauss–Newton sandwich for the weights used; stage 2 includes stage 1's error. "
+        "shapes), the Gauss–Newton sandwich for the weights used; stage 2 includes stage 1's error "
+        "(from the joint fit's Jacobian, or propagated to first order when the stages are fitted apart). "
         f"A function whose Gauss–Markov std exceeds {summary['settings']['resolution']:g} is held and reported as "
         "not determined.",
         "",
@@ -206,11 +207,37 @@ def findings(study: SimulatedStudy, settings) -> list[str]:
                        else "within 2σ: not significant, noise can produce it")
             lines.append(f"  - secondary loss {100 * row['loss']:.0f} % ± {100 * row['std']:.0f} % at "
                          f"{row['peak_x_m']:.1f} m: {verdict}.")
+    lines += weighting_lines(study, settings)
     for stage_ in (study.stage1, study.stage2):
         for held in stage_.dropped:
             lines.append(f"- {stage_.name}: {held['parameter']} not determined by the data (Gauss–Markov std "
                          f"{held['gauss_markov_std']:.2f} > {settings.resolution:g}): held at the reference value, "
                          "no loss can be claimed or excluded there.")
+    return lines
+
+
+def weighting_lines(study: SimulatedStudy, settings) -> list[str]:
+    """How the residuals were weighted and, for the data's own weights, the discrepancy check:
+    the final cost of each stage against ``½ m (2 σ_f)²``, its expected value when the noise
+    model holds (chi-square, relative std ``√(2/m)``)."""
+    from frfdd.studies.z24_settings import NOISE_WEIGHT
+
+    w = settings.shape_weight_value
+    how = (f"the maximum-likelihood weight w_s = 2σ_f/σ_s = {w:.3g} of the stated accuracy"
+           if settings.shape_weight == NOISE_WEIGHT else f"w_s = {w:g} as set (the data's own weight is "
+           f"{2 * settings.data_freq_std / settings.data_shape_std:.3g})")
+    lines = [f"- weighting: {how}; shape ratios {'whitened for their common reference noise' if settings.whiten_shapes else 'weighted one by one (eq 21)'}"
+             f"; {'both stages refined jointly (the damaged data inform the reference)' if settings.joint else 'stages fitted one after the other'}."]
+    if settings.shape_weight == NOISE_WEIGHT and settings.whiten_shapes:
+        for stage in (study.stage1, study.stage2):
+            m = stage.result.residual.size
+            expected = 0.5 * m * (2.0 * settings.data_freq_std) ** 2
+            lines.append(f"  - {stage.name}: final cost {stage.result.cost:.4g} against {expected:.4g} expected from "
+                         f"the noise model (ratio {stage.result.cost / expected:.2f}; ±{np.sqrt(2.0 / m):.2f} by chance)"
+                         ": the stated accuracy and the misfit agree." if abs(stage.result.cost / expected - 1.0)
+                         <= 3.0 * np.sqrt(2.0 / m) else
+                         f"  - {stage.name}: final cost {stage.result.cost:.4g} against {expected:.4g} expected "
+                         f"(ratio {stage.result.cost / expected:.2f}): the stated accuracy does not describe the misfit.")
     return lines
 
 

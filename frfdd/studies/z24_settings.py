@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, replace
+from typing import Any
 
 from frfdd.errors import ModelError
 from frfdd.settings_checks import (
@@ -15,8 +17,28 @@ from frfdd.settings_checks import (
     number_in,
 )
 from frfdd.structures import z24
+from frfdd.updating.uncertainty import maximum_likelihood_shape_weight
 
-__all__ = ["Z24StudySettings"]
+__all__ = ["NOISE_WEIGHT", "Z24StudySettings"]
+
+NOISE_WEIGHT = "noise"
+"""The ``shape_weight`` that follows from the data's stated accuracy (maximum likelihood)."""
+
+
+def _as_weight(value: Any) -> float | None:
+    """A finite number >= 0 from a number or its text (the CLI passes text), else None."""
+    if isinstance(value, bool):
+        return None
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) and number >= 0.0 else None
+
+
+_SHAPE_WEIGHT = SettingCheck(f"{NOISE_WEIGHT!r} or a finite number >= 0",
+                             lambda v: v == NOISE_WEIGHT or _as_weight(v) is not None,
+                             lambda v: v if v == NOISE_WEIGHT else _as_weight(v))
 
 #: The rules of :class:`Z24StudySettings` (one per field).  Multipliers act as ``X = X₀ (1 − a)``,
 #: so ``a`` (and a loss) must stay below 1.
@@ -24,7 +46,9 @@ _Z24_CHECKS: dict[str, SettingCheck] = {
     "seed": integer_at_least(0),
     "freq_noise": number_in(0.0),
     "shape_noise": number_in(0.0),
-    "shape_weight": number_in(0.0),
+    "shape_weight": _SHAPE_WEIGHT,
+    "whiten_shapes": instance_of(bool),
+    "joint": instance_of(bool),
     "n_damage_elements": integer_at_least(2),  # the outer nodes are held: two elements leave one free
     "crack_centre": number_in(0.0, sum(z24.SPANS)),
     "crack_half_width": number_in(0.0, lower_open=True),
@@ -57,7 +81,25 @@ class Z24StudySettings:
         Relative frequency noise and shape noise (of the largest component) of the simulated
         data, standard deviations.
     shape_weight
-        ``w_s`` of eq 21 (frequencies have 1).
+        ``w_s`` of eq 21 (frequencies have ``w_f = 1``).  ``"noise"`` (the default): the
+        maximum-likelihood weight of the data's stated accuracy, ``w_s = 2 σ_f / σ_s``
+        (``σ_f = data_freq_std``, ``σ_s = data_shape_std``; 0.7 for 0.7 % and 2 %), which gives
+        a shape residual the noise of a frequency residual (``r_f = λ/λ̃ − 1`` has ``2 σ_f``):
+        with ``whiten_shapes`` every residual then carries independent noise of one standard
+        deviation, the least-squares estimate is the maximum-likelihood (Gauss–Markov) one and
+        the expected final cost is the discrepancy level ``½ m (2 σ_f)²``.  A number (e.g. the
+        paper's 0.1) overrides it.
+    whiten_shapes
+        Weight each mode's shape ratios by ``T = L⁻¹``, ``L Lᵀ = ρ² (I + q qᵀ)`` (the ratios'
+        noise covariance, :func:`frfdd.updating.uncertainty.shape_whitening`): the noise of the
+        reference component, common to all of a mode's ratios, is taken out.  False: each ratio
+        weighted alone, as the paper's eq 21.
+    joint
+        After the two stages, refine both together (:mod:`frfdd.studies.z24_joint`): one
+        least-squares fit of the reference data by the reference model and of the damaged data
+        by the damaged model (reference × damage), so the damaged data inform the reference
+        (the soil in particular) and the damage's posterior carries the reference's error
+        exactly rather than as a propagated first-order term.
     n_damage_elements
         Damage elements over the girder; the outer nodes are held at zero.
     crack_centre, crack_half_width, bending_loss, torsion_loss
@@ -95,7 +137,9 @@ class Z24StudySettings:
     seed: int = 1
     freq_noise: float = 0.007
     shape_noise: float = 0.02
-    shape_weight: float = 0.1
+    shape_weight: float | str = NOISE_WEIGHT
+    whiten_shapes: bool = True
+    joint: bool = True
     n_damage_elements: int = 8
     crack_centre: float = 44.0
     crack_half_width: float = 6.0
@@ -115,6 +159,13 @@ class Z24StudySettings:
 
     def __post_init__(self) -> None:
         check_settings(self, "", _Z24_CHECKS, _Z24_RELATIONS)
+
+    @property
+    def shape_weight_value(self) -> float:
+        """``w_s`` as a number: :attr:`shape_weight`, or the maximum-likelihood weight for ``"noise"``."""
+        if self.shape_weight == NOISE_WEIGHT:
+            return maximum_likelihood_shape_weight(self.data_freq_std, self.data_shape_std)
+        return float(self.shape_weight)
 
     def with_values(self, **values) -> Z24StudySettings:
         """A copy with some settings replaced."""

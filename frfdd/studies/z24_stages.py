@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from frfdd.dynamics.modes import modes as compute_modes
+from frfdd.errors import UpdateError
 from frfdd.fe.model import ElementMatrices
 from frfdd.structures.z24_states import BridgeSetup, BridgeState
 from frfdd.studies.z24_settings import Z24StudySettings
@@ -29,10 +30,12 @@ from frfdd.updating import (
     correction_model,
     trust_region_gauss_newton,
 )
+from frfdd.updating.modal_fit import ProductCorrectionModel
 from frfdd.updating.uncertainty import (
     ParameterUncertainty,
     gauss_newton_covariance,
     residual_noise_covariance,
+    shape_whitening,
 )
 
 __all__ = [
@@ -41,6 +44,7 @@ __all__ = [
     "VERTICAL_MODES",
     "StageResult",
     "damage_peaks",
+    "run_joint",
     "run_stage",
     "select_functions",
     "simulated_modes",
@@ -132,15 +136,29 @@ def _as_fields(functions) -> dict:
     return {prop: functions for prop in PROPERTIES}
 
 
+def shape_transforms(measured: Sequence[MeasuredMode], settings: Z24StudySettings) -> list[np.ndarray] | None:
+    """The whitening of each mode's shape ratios (``settings.whiten_shapes``), references at the
+    largest measured component (the first of equal ones, ``numpy.argmax``), else None."""
+    if not settings.whiten_shapes:
+        return None
+    return shape_whitening([m.shape for m in measured], reference_points(measured))
+
+
+def reference_points(measured: Sequence[MeasuredMode]) -> list[int]:
+    """Per mode, the index of its largest measured component (the first of equal ones)."""
+    return [int(np.argmax(np.abs(m.shape))) for m in measured]
+
+
 def _setup(bridge: BridgeSetup, start: BridgeState, measured, fields, *, update_soil: bool, shapes: bool,
-           shape_weight: float, references=None):
+           settings: Z24StudySettings):
     parts = {prop: [ElementMatrices(em.dofs, (1.0 - a) * em.K, em.M) for em, a in zip(bridge.parts[prop], alpha)]
              for prop, alpha in (("E", start.a_E), ("G", start.a_G))}
     extra = {key: bridge.soil[key] * (start.soil[key] / getattr(bridge.params, key)) for key in bridge.soil} \
         if update_soil else {}
     linear, names = correction_model(start.system, parts, fields, extra)
-    problem = ModalFitProblem(linear, names, bridge.C, measured, shapes=shapes, shape_weight=shape_weight,
-                              references=references)
+    problem = ModalFitProblem(linear, names, bridge.C, measured, shapes=shapes,
+                              shape_weight=settings.shape_weight_value, references=reference_points(measured),
+                              shape_transforms=shape_transforms(measured, settings) if shapes else None)
     return problem, names, extra
 
 
@@ -165,7 +183,7 @@ def select_functions(bridge: BridgeSetup, start: BridgeState, measured: Sequence
     dropped: list[dict] = []
     while True:
         problem, names, _ = _setup(bridge, start, measured, fields, update_soil=update_soil, shapes=True,
-                                   shape_weight=settings.shape_weight)
+                                   settings=settings)
         _, J = problem(np.zeros(len(names)))
         sigma = residual_noise_covariance(problem, freq_std=settings.data_freq_std, shape_std=settings.data_shape_std)
         std = gauss_newton_covariance(J, sigma, names, resolution=settings.resolution).gauss_markov_std
@@ -203,7 +221,7 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
     if select:
         fields, dropped = select_functions(bridge, start, measured, fields, update_soil=update_soil, settings=settings)
     problem, names, extra = _setup(bridge, start, measured, fields, update_soil=update_soil, shapes=shapes,
-                                   shape_weight=settings.shape_weight)
+                                   settings=settings)
     n_damage = sum(fields[prop].n_functions for prop in PROPERTIES)
     lower = np.r_[np.full(n_damage, settings.lower), np.full(len(extra), settings.soil_bounds[0] - 1.0)]
     upper = np.r_[np.full(n_damage, settings.upper), np.full(len(extra), settings.soil_bounds[1] - 1.0)]
@@ -272,7 +290,8 @@ def upstream_jacobian(bridge: BridgeSetup, earlier: StageResult, stage: StageRes
     extra = {key: bridge.soil[key] * (before.soil[key] / getattr(bridge.params, key)) for key in soil_names}
     linear, names = correction_model(stage.state.system, parts, earlier.fields, extra)
     problem = ModalFitProblem(linear, names, bridge.C, stage.problem.measured, shapes=stage.problem.shapes,
-                              shape_weight=stage.problem.w_s, references=stage.problem.references)
+                              shape_weight=stage.problem.w_s, references=stage.problem.references,
+                              shape_transforms=stage.problem.shape_transforms)
     _, J = problem(np.zeros(len(names)))
     return np.vstack([J, np.zeros((stage.n_prior, J.shape[1]))])
 
@@ -289,6 +308,102 @@ def stage_uncertainty(stage: StageResult, settings: Z24StudySettings, *,
     extra = None if upstream is None else (upstream[0], upstream[1].covariance)
     return gauss_newton_covariance(stage.result.jacobian, sigma, stage.names, free=_free(stage, settings),
                                    resolution=settings.resolution, upstream=extra)
+
+
+def _bounds(fields: dict, n_soil: int, settings: Z24StudySettings) -> tuple[np.ndarray, np.ndarray]:
+    n_damage = sum(fields[prop].n_functions for prop in PROPERTIES)
+    return (np.r_[np.full(n_damage, settings.lower), np.full(n_soil, settings.soil_bounds[0] - 1.0)],
+            np.r_[np.full(n_damage, settings.upper), np.full(n_soil, settings.soil_bounds[1] - 1.0)])
+
+
+def _joint_stage(bridge: BridgeSetup, stage: StageResult, p: np.ndarray, r: np.ndarray, J: np.ndarray,
+                 joint: TrustRegionResult, start: BridgeState, problem: ModalFitProblem) -> StageResult:
+    """``stage`` with the jointly refined multipliers ``p`` (residuals ``r``, Jacobian ``J``)."""
+    n_E = stage.fields["E"].n_functions
+    n_damage = n_E + stage.fields["G"].n_functions
+    d = {"E": stage.fields["E"].corrections(p[:n_E]), "G": stage.fields["G"].corrections(p[n_E:n_damage])}
+    soil = dict(start.soil)
+    for k, key in enumerate(stage.names[n_damage:]):
+        soil[key] = start.soil[key] * (1.0 + p[n_damage + k])
+    state = bridge.state(1.0 - (1.0 - start.a_E) * (1.0 - d["E"]), 1.0 - (1.0 - start.a_G) * (1.0 - d["G"]), soil,
+                         name=stage.name)
+    comparison = [{**row, "after_hz": pair["model_hz"], "after_error": pair["model_hz"] / row["measured_hz"] - 1.0,
+                   "mac_after": pair["mac"]} for row, pair in zip(stage.comparison, problem.last["pairs"])]
+    result = TrustRegionResult(p, 0.5 * float(r @ r), joint.converged, joint.iterations, joint.history, r, J,
+                               joint.wall_time, f"joint refinement: {joint.message}")
+    return StageResult(stage.name, result, list(stage.names), state, comparison, stage.fields, None, problem, start,
+                       0, stage.dropped)
+
+
+def run_joint(bridge: BridgeSetup, stage1: StageResult, stage2: StageResult, settings: Z24StudySettings, *,
+              progress: Callable[[str], None] | None = None) -> tuple[StageResult, StageResult, TrustRegionResult]:
+    """Both stages refined together: ``min ½‖r₁(p₁)‖² + ½‖r₂(p₁, p₂)‖²`` from the sequential result.
+
+    ``r₁`` is stage 1's residual (reference data, reference model ``p₁``); ``r₂`` that of the
+    damaged data against the damaged model ``a = 1 − (1 − a₀)(1 − N₁p₁)(1 − N₂p₂)``
+    (:class:`~frfdd.updating.modal_fit.ProductCorrectionModel`, the soil of ``p₁``), with the
+    stages' own functions, weights and bounds.  The damaged data thereby inform the reference
+    (the soil, which stage 2 alone keeps fixed, in particular), and the Jacobian
+    ``[[J₁, 0], [J₂₁, J₂]]`` gives the posterior of both together.
+
+    Returns
+    -------
+    stage1, stage2, joint
+        The stages with the refined multipliers (``result.jacobian``: each stage's block) and
+        the joint trust-region result (parameters ``p₁`` then ``p₂``).
+    """
+    n_damage2 = sum(stage2.fields[prop].n_functions for prop in PROPERTIES)
+    if stage1.n_prior or stage2.n_prior or stage2.start is not stage1.state or len(stage2.names) != n_damage2:
+        raise UpdateError("run_joint: needs two stages without a prior, the second started from the first's state "
+                          "and without soil factors of its own")
+    start = stage1.start
+    p1, p2 = stage1.result.p, stage2.result.p
+    n1, n2 = p1.size, p2.size
+    n_damage1 = sum(stage1.fields[prop].n_functions for prop in PROPERTIES)
+    soil_names = stage1.names[n_damage1:]
+    extra = {key: bridge.soil[key] * (start.soil[key] / getattr(bridge.params, key)) for key in soil_names}
+    base = bridge.state(np.zeros_like(start.a_E), np.zeros_like(start.a_G), start.soil).system
+    model = ProductCorrectionModel(base, bridge.parts, {"E": 1.0 - start.a_E, "G": 1.0 - start.a_G},
+                                   [("", stage1.fields), ("d", stage2.fields)], extra)
+    names = list(stage1.names) + [f"d{name}" for name in stage2.names]
+    if sorted(names) != sorted(model.names):
+        raise UpdateError(f"run_joint: the stages' parameters {names} differ from the model's {model.names}")
+    problem1 = stage1.problem
+    problem2 = ModalFitProblem(model, names, bridge.C, stage2.problem.measured, shapes=stage2.problem.shapes,
+                               shape_weight=stage2.problem.w_s, references=stage2.problem.references,
+                               shape_transforms=stage2.problem.shape_transforms)
+
+    def fun(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r1, J1 = problem1(p[:n1])
+        r2, J2 = problem2(p)
+        return np.r_[r1, r2], np.block([[J1, np.zeros((J1.shape[0], n2))], [J2]])
+
+    lower1, upper1 = _bounds(stage1.fields, len(soil_names), settings)
+    lower2, upper2 = _bounds(stage2.fields, 0, settings)
+    joint = trust_region_gauss_newton(fun, np.r_[p1, p2], lower=np.r_[lower1, lower2], upper=np.r_[upper1, upper2],
+                                      radius=0.05, max_iter=settings.max_iter, ftol=1e-10,
+                                      progress=(lambda line: progress(f"  joint: {line}")) if progress else None)
+    p = joint.p
+    r1, J1 = problem1(p[:n1])  # both evaluated at the result: their pairings for the comparison
+    r2, J2 = problem2(p)
+    one = _joint_stage(bridge, stage1, p[:n1], r1, J1, joint, start, problem1)
+    two = _joint_stage(bridge, stage2, p[n1:], r2, J2[:, n1:], joint, one.state, problem2)
+    return one, two, joint
+
+
+def joint_uncertainty(stage1: StageResult, stage2: StageResult, joint: TrustRegionResult,
+                      settings: Z24StudySettings) -> tuple[ParameterUncertainty, ParameterUncertainty]:
+    """Posterior of the joint estimate (:func:`run_joint`), split into its two stages' parameters."""
+    sigma = [residual_noise_covariance(stage.problem, freq_std=settings.data_freq_std,
+                                       shape_std=settings.data_shape_std) for stage in (stage1, stage2)]
+    m1 = sigma[0].shape[0]
+    total = np.zeros((m1 + sigma[1].shape[0],) * 2)
+    total[:m1, :m1], total[m1:, m1:] = sigma
+    free = np.r_[_free(stage1, settings), _free(stage2, settings)]
+    full = gauss_newton_covariance(joint.jacobian, total, stage1.names + [f"d{n}" for n in stage2.names], free=free,
+                                   resolution=settings.resolution)
+    n1 = len(stage1.names)
+    return full.subset(range(n1), stage1.names), full.subset(range(n1, len(full.names)), stage2.names)
 
 
 def damage_peaks(stage: StageResult, grid: np.ndarray = FIELD_GRID) -> dict:

@@ -26,14 +26,17 @@ from frfdd.dynamics.mac import mac
 from frfdd.dynamics.modes import modes as compute_modes
 from frfdd.dynamics.response import TWO_PI
 from frfdd.fe.model import stiffness_sum
-from frfdd.sensitivity import eigenvalue_sensitivities, mode_shape_sensitivities
+from frfdd.sensitivity import (
+    MatrixDerivative,
+    eigenvalue_sensitivities,
+    mode_shape_sensitivities,
+)
 from frfdd.system import System
 from frfdd.ties import best_assignment
 from frfdd.updating.damage_functions import DamageFunctions
 from frfdd.updating.parameters import LinearMatrixModel, UpdateError
 
-__all__ = ["MeasuredMode", "ModalFitProblem", "correction_model"]
-
+__all__ = ["MeasuredMode", "ModalFitProblem", "ProductCorrectionModel", "correction_model"]
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,100 @@ def correction_model(base: System, element_parts: Mapping[str, Sequence], functi
     return LinearMatrixModel(base, parts), names
 
 
+class ProductCorrectionModel:
+    """Corrections that compose: ``a_e = 1 − c_e Π_g (1 − (N_g p_g)_e)`` per property, exact derivatives.
+
+    ``K(p, q) = K₀ − Σ_X Σ_e a_e^X K_e^X + Σ_k q_k K_k``: group ``g`` (e.g. the reference
+    state's functions, then the damage's) multiplies the property by ``1 − N_g p_g``; ``c_e``
+    is the factor the groups act on (``1 − a_start``).  With one group it is
+    :func:`correction_model` around the start; with two it is the damaged state of a
+    two-stage update as a function of both stages' multipliers.
+
+    Parameters
+    ----------
+    base
+        The system whose element parts are ``K_e^X`` (all ``a = 0``).
+    element_parts
+        Property → per element, an object with ``dofs`` and ``K`` (the property's part).
+    start
+        Property → ``c_e`` per element (dimensionless).
+    groups
+        ``(prefix, {property: DamageFunctions})`` per group; names ``f"{prefix}{property}{j+1}"``.
+    extra_parts
+        Further parameter name → stiffness matrix its value ``q`` adds ``q K_k`` of (N/m).
+    """
+
+    def __init__(self, base: System, element_parts: Mapping[str, Sequence], start: Mapping[str, Sequence[float]],
+                 groups: Sequence[tuple[str, Mapping[str, DamageFunctions]]],
+                 extra_parts: Mapping[str, object] | None = None):
+        self.base = base
+        self.parts = {prop: list(elements) for prop, elements in element_parts.items()}
+        self.start = {prop: np.asarray(start[prop], dtype=float) for prop in self.parts}
+        self.groups = [(prefix, {prop: functions[prop] for prop in self.parts}) for prefix, functions in groups]
+        self.extra = {name: sp.csr_matrix(matrix) for name, matrix in (extra_parts or {}).items()}
+        self.names: list[str] = []
+        for prefix, functions in self.groups:
+            for prop in self.parts:
+                N = functions[prop].matrix
+                if N.shape[0] != len(self.parts[prop]) or self.start[prop].shape != (N.shape[0],):
+                    raise UpdateError(f"property {prop!r}: {len(self.parts[prop])} elements, "
+                                      f"{self.start[prop].size} start factors, damage functions for {N.shape[0]}")
+                self.names += [f"{prefix}{prop}{j + 1}" for j in range(N.shape[1])]
+        self.names += list(self.extra)
+        if len(set(self.names)) != len(self.names):
+            raise UpdateError(f"ProductCorrectionModel: repeated parameter names in {self.names}")
+
+    def _factors(self, values: Mapping[str, float]) -> dict[str, list[np.ndarray]]:
+        """Property → per group, ``1 − N_g p_g`` per element."""
+        unknown = set(values) - set(self.names)
+        if unknown:
+            raise UpdateError(f"ProductCorrectionModel: unknown parameter(s) {sorted(unknown)}")
+        out: dict[str, list[np.ndarray]] = {}
+        for prop in self.parts:
+            rows = []
+            for prefix, functions in self.groups:
+                N = functions[prop].matrix
+                p = np.array([values.get(f"{prefix}{prop}{j + 1}", 0.0) for j in range(N.shape[1])])
+                rows.append(1.0 - N @ p)
+            out[prop] = rows
+        return out
+
+    def __call__(self, values: Mapping[str, float]) -> System:
+        factors = self._factors(values)
+        n = self.base.n_dof
+        K = self.base.K.copy()
+        for prop, elements in self.parts.items():
+            a = 1.0 - self.start[prop] * np.prod(factors[prop], axis=0)
+            K = K - stiffness_sum(elements, a, n)
+        for name, matrix in self.extra.items():
+            K = K + values.get(name, 0.0) * matrix
+        return System(M=self.base.M, K=K, dofs=self.base.dofs, name=self.base.name)
+
+    def derivatives(self, values: Mapping[str, float], names: Sequence[str]) -> list[MatrixDerivative]:
+        """``∂K/∂p_gj = −Σ_e N_g[e, j] c_e Π_{h≠g} (1 − N_h p_h)_e K_e``; ``∂K/∂q_k = K_k``."""
+        factors = self._factors(values)
+        n = self.base.n_dof
+        zero = sp.csr_matrix((n, n))
+        columns: dict[str, tuple[str, int, np.ndarray]] = {}
+        for g, (prefix, functions) in enumerate(self.groups):
+            for prop in self.parts:
+                others = np.prod([f for h, f in enumerate(factors[prop]) if h != g], axis=0) \
+                    if len(self.groups) > 1 else np.ones(len(self.parts[prop]))
+                N = functions[prop].matrix
+                for j in range(N.shape[1]):
+                    columns[f"{prefix}{prop}{j + 1}"] = (prop, j, self.start[prop] * others * N[:, j])
+        out = []
+        for name in names:
+            if name in self.extra:
+                out.append(MatrixDerivative(self.extra[name], zero, name))
+            elif name in columns:
+                prop, _, weights = columns[name]
+                out.append(MatrixDerivative(stiffness_sum(self.parts[prop], -weights, n), zero, name))
+            else:
+                raise UpdateError(f"ProductCorrectionModel: cannot differentiate for unknown {name!r}")
+        return out
+
+
 class ModalFitProblem:
     """Residuals and Jacobian of measured modes against a parametric model, for least squares.
 
@@ -109,12 +206,18 @@ class ModalFitProblem:
         Further model inputs held constant.
     n_model_modes
         Model modes searched for partners (default: measured + 6).
+    shape_transforms
+        Per measured mode, a matrix ``T`` ((n_measured − 1) square) applied to its shape-ratio
+        residuals (and their Jacobian rows) before ``w_s``: ``r_s = w_s T (φ_l/φ_r − φ̃_l/φ̃_r)``.
+        With ``T`` from :func:`frfdd.updating.uncertainty.shape_whitening` the ratios' noise,
+        correlated through the common reference component, becomes independent and of equal
+        variance (the maximum-likelihood weighting).  Default: none (eq 21 as in the paper).
     """
 
     def __init__(self, model: LinearMatrixModel, names: Sequence[str], observation, measured: Sequence[MeasuredMode], *,
                  shapes: bool = True, freq_weight: float = 1.0, shape_weight: float = 0.1,
                  references: Sequence[int] | None = None, fixed: Mapping[str, float] | None = None,
-                 n_model_modes: int | None = None):
+                 n_model_modes: int | None = None, shape_transforms: Sequence[np.ndarray] | None = None):
         self.model = model
         self.names = list(names)
         self.C = sp.csr_matrix(observation)
@@ -129,6 +232,14 @@ class ModalFitProblem:
             else list(references)
         self.fixed = dict(fixed or {})
         self.n_model_modes = n_model_modes or len(self.measured) + 6
+        self.shape_transforms = None if shape_transforms is None else [np.asarray(T, dtype=float)
+                                                                        for T in shape_transforms]
+        if self.shape_transforms is not None:
+            size = self.C.shape[0] - 1
+            if len(self.shape_transforms) != len(self.measured) or \
+                    any(T.shape != (size, size) for T in self.shape_transforms):
+                raise UpdateError(f"shape_transforms: need one ({size}, {size}) matrix per measured mode "
+                                  f"({len(self.measured)}), got shapes {[T.shape for T in self.shape_transforms]}")
         self.last: dict = {}
 
     def values(self, p: Sequence[float]) -> dict[str, float]:
@@ -161,7 +272,11 @@ class ModalFitProblem:
                 dphi = self.C @ mode_shape_sensitivities(system, modes, j, derivatives)
                 target = np.asarray(measured.shape, dtype=float)
                 others = np.delete(np.arange(phi.size), ref)
-                residuals.extend(self.w_s * (phi[others] / phi[ref] - target[others] / target[ref]))
-                jacobian.extend(self.w_s * (dphi[others] / phi[ref] - np.outer(phi[others], dphi[ref]) / phi[ref] ** 2))
+                r_s = phi[others] / phi[ref] - target[others] / target[ref]
+                J_s = dphi[others] / phi[ref] - np.outer(phi[others], dphi[ref]) / phi[ref] ** 2
+                if self.shape_transforms is not None:
+                    r_s, J_s = self.shape_transforms[k] @ r_s, self.shape_transforms[k] @ J_s
+                residuals.extend(self.w_s * r_s)
+                jacobian.extend(self.w_s * J_s)
         self.last = {"system": system, "modes": modes, "pairs": paired}
         return np.asarray(residuals, dtype=float), np.vstack([np.atleast_2d(row) for row in jacobian])

@@ -39,7 +39,10 @@ __all__ = [
     "DEFAULT_RESOLUTION",
     "ParameterUncertainty",
     "gauss_newton_covariance",
+    "maximum_likelihood_shape_weight",
     "residual_noise_covariance",
+    "shape_ratio_covariance",
+    "shape_whitening",
 ]
 
 DEFAULT_RESOLUTION = 0.1
@@ -117,6 +120,31 @@ class ParameterUncertainty:
                          "components": ", ".join(f"{v[i]:+.2f} {free_names[i]}" for i in order)})
         return rows
 
+    def subset(self, indices: Sequence[int], names: Sequence[str] | None = None) -> ParameterUncertainty:
+        """The marginal posterior of some parameters (e.g. one stage's of a joint fit).
+
+        The covariances are the sub-blocks; the singular values and directions are those of
+        the marginal Gauss–Markov covariance (``1/s_i`` its eigenvalues' square roots, in
+        decreasing ``s_i``; tie rule: numpy's ``eigh`` order, reversed, then the sign of
+        :func:`gauss_newton_covariance`).
+        """
+        index = np.asarray(list(indices), dtype=int)
+        free = self.free[index]
+        gm = self.gauss_markov_covariance[np.ix_(index, index)]
+        values, vectors = np.linalg.eigh(np.nan_to_num(gm[np.ix_(free, free)], nan=0.0))
+        values, vectors = values[::-1], vectors[:, ::-1]
+        with np.errstate(divide="ignore"):
+            s = 1.0 / np.sqrt(np.maximum(values, 0.0))
+        order = np.argsort(-s, kind="stable")
+        s, vectors = s[order], vectors[:, order]
+        for k in range(vectors.shape[1]):
+            column = vectors[:, k]
+            lead = int(np.argmax(np.abs(column) >= (1 - 1e-9) * np.abs(column).max()))
+            if column[lead] < 0:
+                vectors[:, k] = -column
+        return ParameterUncertainty(list(names) if names is not None else [self.names[k] for k in index],
+                                    self.covariance[np.ix_(index, index)], free, s, vectors, self.resolution, gm)
+
     def field_std(self, matrix: np.ndarray, columns: Sequence[int]) -> np.ndarray:
         """Standard deviation of a linear field ``f = M p[columns]`` (e.g. a damage field on a grid).
 
@@ -125,6 +153,61 @@ class ParameterUncertainty:
         cov = np.nan_to_num(self.covariance[np.ix_(columns, columns)], nan=0.0)
         M = np.asarray(matrix, dtype=float)
         return np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", M, cov, M), 0.0))
+
+
+def shape_ratio_covariance(shape: np.ndarray, reference: int) -> np.ndarray:
+    """Covariance of the ratios ``φ̃_l/φ̃_r`` per unit shape noise: ``ρ² (I + q qᵀ)``.
+
+    Parameters
+    ----------
+    shape
+        The measured shape (any scale), its components' noise ``σ_s · max|φ̃|``.
+    reference
+        Index of the reference component ``r``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n − 1, n − 1)``, dimensionless; times ``σ_s²`` it is the ratios' covariance.
+    """
+    shape = np.asarray(shape, dtype=float)
+    q = np.delete(shape, reference) / shape[reference]
+    rho = np.abs(shape).max() / abs(shape[reference])
+    return rho**2 * (np.eye(q.size) + np.outer(q, q))
+
+
+def shape_whitening(shapes: Sequence[np.ndarray], references: Sequence[int]) -> list[np.ndarray]:
+    """Per mode, ``T = L⁻¹`` with ``L Lᵀ = ρ² (I + q qᵀ)`` (Cholesky): ``T`` times the ratio
+    residuals has independent noise of standard deviation ``σ_s`` (dimensionless matrices).
+
+    The common part of the ratios' noise, that of the reference component, is a scaling of
+    the whole measured shape; the transform takes it out, which is what weighting each
+    ratio alone (eq 21) cannot do.
+    """
+    out = []
+    for shape, ref in zip(shapes, references, strict=True):
+        L = np.linalg.cholesky(shape_ratio_covariance(shape, int(ref)))
+        out.append(np.linalg.solve(L, np.eye(L.shape[0])))
+    return out
+
+
+def maximum_likelihood_shape_weight(freq_std: float, shape_std: float, freq_weight: float = 1.0) -> float:
+    """``w_s = 2 σ_f w_f / σ_s``: the shape weight that gives a (whitened) shape-ratio residual
+    the noise standard deviation of a frequency residual (``2 σ_f w_f``, as ``λ ∝ f²``).
+
+    With equal noise on every residual the least-squares estimate is the maximum-likelihood
+    one (Gauss–Markov) and the cost at the solution is ``≈ ½ m (2 σ_f w_f)²``, the discrepancy
+    principle's level.  0.7 for the stated 0.7 % frequencies and 2 % shapes.
+
+    Raises
+    ------
+    UpdateError
+        For a standard deviation ≤ 0.
+    """
+    if not (freq_std > 0 and shape_std > 0 and freq_weight > 0):
+        raise UpdateError(f"the maximum-likelihood shape weight needs freq_std, shape_std and freq_weight > 0, "
+                          f"got {freq_std}, {shape_std}, {freq_weight}")
+    return 2.0 * freq_std * freq_weight / shape_std
 
 
 def residual_noise_covariance(problem, *, freq_std: float, shape_std: float, n_prior: int = 0) -> np.ndarray:
@@ -145,7 +228,8 @@ def residual_noise_covariance(problem, *, freq_std: float, shape_std: float, n_p
     Returns
     -------
     numpy.ndarray
-        ``(m, m)``, block-diagonal: per mode its frequency, then its shape ratios.
+        ``(m, m)``, block-diagonal: per mode its frequency, then its shape ratios (through the
+        problem's ``shape_transforms`` ``T``, if any: ``w_s² σ_s² T ρ²(I + q qᵀ) Tᵀ``).
     """
     if freq_std < 0 or shape_std < 0:
         raise UpdateError(f"noise standard deviations must be ≥ 0, got freq_std={freq_std}, shape_std={shape_std}")
@@ -153,11 +237,11 @@ def residual_noise_covariance(problem, *, freq_std: float, shape_std: float, n_p
     for k, measured in enumerate(problem.measured):
         blocks.append(np.array([[(problem.w_f * 2.0 * freq_std) ** 2]]))
         if problem.shapes:
-            shape = np.asarray(measured.shape, dtype=float)
-            ref = problem.references[k]
-            q = np.delete(shape, ref) / shape[ref]
-            rho = np.abs(shape).max() / abs(shape[ref])
-            blocks.append((problem.w_s * shape_std * rho) ** 2 * (np.eye(q.size) + np.outer(q, q)))
+            block = shape_ratio_covariance(measured.shape, problem.references[k])
+            transforms = getattr(problem, "shape_transforms", None)
+            if transforms is not None:
+                block = transforms[k] @ block @ transforms[k].T
+            blocks.append((problem.w_s * shape_std) ** 2 * block)
     m = sum(b.shape[0] for b in blocks) + n_prior
     sigma = np.zeros((m, m))
     start = 0
