@@ -1,6 +1,19 @@
-"""Sphinx configuration of the frfdd documentation (build: python -m sphinx -W docs docs/_build)."""
+"""Sphinx configuration of the frfdd documentation.
+
+Build: ``python -m sphinx -n -W --keep-going -b html docs docs/_build`` (every cross-reference
+must resolve: ``nitpicky`` is on and no warning category is suppressed).
+
+There is no intersphinx: the build runs offline, where inventories cannot be fetched.  The
+handful of external types frfdd's signatures name are linked by ``_ext/frfdd_sphinx.py``
+(its ``EXTERNAL`` table), which also resolves other import paths of a documented frfdd object.
+"""
+
+import sys
+from pathlib import Path
 
 import frfdd
+
+sys.path.insert(0, str(Path(__file__).parent / "_ext"))
 
 project = "frfdd"
 author = "the frfdd developers"
@@ -14,6 +27,7 @@ extensions = [
     "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
     "matplotlib.sphinxext.plot_directive",
+    "frfdd_sphinx",
 ]
 napoleon_google_docstring = False
 napoleon_numpy_docstring = True
@@ -24,8 +38,10 @@ autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 autodoc_typehints_format = "short"
 autodoc_preserve_defaults = True
-nitpicky = False
-suppress_warnings = ["ref.python"]
+nitpicky = True
+# A docstring in the package names a private method (frfdd.structures.fte_rig.VirtualRig cites
+# ``_reduced``); private methods are not documented.  Remove when the docstring stops naming it.
+nitpick_ignore = [("py:meth", "_reduced")]
 plot_include_source = True
 plot_html_show_source_link = False
 plot_html_show_formats = False

@@ -1,4 +1,5 @@
-"""The documentation builds with warnings as errors, and every public name has a docstring."""
+"""The documentation builds with warnings as errors and every cross-reference resolved (nitpicky),
+and every public name has a docstring."""
 
 import importlib
 import inspect
@@ -11,16 +12,20 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ["frfdd", "frfdd.fe", "frfdd.dynamics", "frfdd.sensitivity", "frfdd.updating", "frfdd.measure",
             "frfdd.catalogue", "frfdd.detect", "frfdd.structures", "frfdd.structures.z24", "frfdd.io", "frfdd.plot",
-            "frfdd.studies.z24"]
+            "frfdd.studies.z24", "frfdd.cli"]
 
 
 def test_sphinx_build_has_no_warnings(tmp_path):
     pytest.importorskip("sphinx")
-    result = subprocess.run([sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", str(ROOT / "docs"),
-                             str(tmp_path / "html")], capture_output=True, text=True)
+    result = subprocess.run([sys.executable, "-m", "sphinx", "-n", "-W", "--keep-going", "-q", "-b", "html",
+                             str(ROOT / "docs"), str(tmp_path / "html")], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr[-3000:]
-    assert (tmp_path / "html" / "guide.html").is_file()
-    assert (tmp_path / "html" / "api" / "catalogue.html").is_file()
+    for page in ("guide", "structure", "data", "measured", "cli", "theory", "api/catalogue", "api/plot",
+                 "api/cli", "api/studies"):
+        assert (tmp_path / "html" / f"{page}.html").is_file(), page
+    # the CLI and specification references are generated from the parser and the spec table
+    cli = (tmp_path / "html" / "cli.html").read_text()
+    assert "--as-built" in cli and "batch_size" in cli
 
 
 @pytest.mark.parametrize("package", PACKAGES)

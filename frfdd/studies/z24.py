@@ -119,7 +119,7 @@ class SimulatedStudy:
         Posterior of each stage's parameters (stage 2's with stage 1's error propagated).
     band
         ``"E"`` / ``"G"`` → posterior standard deviation of the identified loss on
-        :data:`FIELD_GRID` (fraction).
+        :data:`~frfdd.studies.z24_stages.FIELD_GRID` (fraction).
     sequential
         With ``settings.joint``: the two stages as fitted one after the other, before the joint
         refinement (``stage1``/``stage2`` are then the refined ones); else None.
@@ -185,7 +185,7 @@ def run_simulated_study(settings: Z24StudySettings | None = None, *, bridge: Bri
 
 
 def _band_at(study: SimulatedStudy, prop: str) -> float:
-    """The posterior std of the identified loss at its peak (the peak lies on :data:`FIELD_GRID`)."""
+    """The posterior std of the identified loss at its peak (the peak lies on :data:`~frfdd.studies.z24_stages.FIELD_GRID`)."""
     x = study.peaks[f"{'bending' if prop == 'E' else 'torsion'}_peak_x"]
     return float(np.interp(x, FIELD_GRID, study.band[prop]))
 

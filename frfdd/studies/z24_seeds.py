@@ -34,7 +34,8 @@ __all__ = [
 
 #: The issue's targets: (loss tolerance in points, location tolerance in m) per property.
 TARGETS = {"E": (0.05, 3.0), "G": (0.06, 3.0)}
-SECONDARY_LOSS = 0.10  # a loss this large away from the crack zone is a secondary loss
+#: A loss this large (fraction) away from the crack zone is a secondary loss.
+SECONDARY_LOSS = 0.10
 LABELS = {"E": "bending", "G": "torsion"}
 
 
@@ -57,7 +58,7 @@ class SeedRun:
         :func:`frfdd.studies.z24_stages.damage_peaks` of stage 2.
     fields, band
         ``"E"`` / ``"G"`` → identified loss and its posterior standard deviation on
-        :data:`FIELD_GRID`.
+        :data:`~frfdd.studies.z24_stages.FIELD_GRID`.
     node_values, node_std
         ``"E"`` / ``"G"`` → at every damage-mesh node, the identified loss and its posterior
         standard deviation (NaN at a node held as not determined, or at a bound).
@@ -100,7 +101,7 @@ def run_summary(study, seed: int) -> SeedRun:
 
 def secondary_losses(x: np.ndarray, loss: np.ndarray, std: np.ndarray, settings: Z24StudySettings) -> list[dict]:
     """Stretches away from the crack zone (beyond ``crack_centre ± (crack_half_width + 3 m)``)
-    where the loss exceeds :data:`SECONDARY_LOSS`; each with its largest loss, where, and
+    where the loss exceeds ``SECONDARY_LOSS``; each with its largest loss, where, and
     whether it exceeds twice its standard deviation (significant) or lies within it (covered).
 
     Tie rule for the largest loss of a stretch: the first grid point (smallest x).
@@ -138,7 +139,7 @@ class SeedsStudy:
     nodes
         The damage-mesh nodes, m.
     truth
-        ``"E"`` / ``"G"`` → true loss at :data:`FIELD_GRID` (relative to the as-built truth).
+        ``"E"`` / ``"G"`` → true loss at :data:`~frfdd.studies.z24_stages.FIELD_GRID` (relative to the as-built truth).
     """
 
     settings: Z24StudySettings

@@ -95,7 +95,7 @@ class Z24StudySettings:
         reference component, common to all of a mode's ratios, is taken out.  False: each ratio
         weighted alone, as the paper's eq 21.
     joint
-        After the two stages, refine both together (:mod:`frfdd.studies.z24_joint`): one
+        After the two stages, refine both together (``run_joint`` in :mod:`frfdd.studies.z24_stages`): one
         least-squares fit of the reference data by the reference model and of the damaged data
         by the damaged model (reference × damage), so the damaged data inform the reference
         (the soil in particular) and the damage's posterior carries the reference's error
@@ -162,7 +162,7 @@ class Z24StudySettings:
 
     @property
     def shape_weight_value(self) -> float:
-        """``w_s`` as a number: :attr:`shape_weight`, or the maximum-likelihood weight for ``"noise"``."""
+        """``w_s`` as a number: ``shape_weight``, or the maximum-likelihood weight for ``"noise"``."""
         if self.shape_weight == NOISE_WEIGHT:
             return maximum_likelihood_shape_weight(self.data_freq_std, self.data_shape_std)
         return float(self.shape_weight)

@@ -53,7 +53,8 @@ __all__ = [
 ]
 
 VERTICAL_MODES = (0, 2, 3, 4)  # the bending and bending-torsion modes among the first five
-FIELD_GRID = np.linspace(0.0, 58.0, 581)  # m, where damage fields are evaluated and drawn
+#: Positions along the girder (m) where damage fields are evaluated and drawn.
+FIELD_GRID = np.linspace(0.0, 58.0, 581)
 PROPERTIES = ("E", "G")
 BOUND_TOLERANCE = 1e-9  # a multiplier this close to a bound is held there (set by the bound)
 

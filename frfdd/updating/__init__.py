@@ -4,7 +4,7 @@ Knows nothing of element types: a model is any callable ``{name: value} → Syst
 """
 
 from frfdd.updating.damage_functions import DamageFunctions, UniformFunction
-from frfdd.updating.modal_fit import MeasuredMode, ModalFitProblem, correction_model
+from frfdd.updating.modal_fit import MeasuredMode, ModalFitProblem, ProductCorrectionModel, correction_model
 from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets, track_pairs
 from frfdd.updating.parameters import (  # noqa: F401  (UpdateError: documented in frfdd.errors)
     LinearMatrixModel,
@@ -37,6 +37,7 @@ __all__ = [
     "UniformFunction",
     "MeasuredMode",
     "ModalFitProblem",
+    "ProductCorrectionModel",
     "correction_model",
     "trust_region_gauss_newton",
     "TrustRegionResult",

@@ -98,7 +98,7 @@ class DamageFunctions:
         return np.column_stack(columns) if columns else np.zeros((x.size, 0))
 
     def holding(self, nodes: Sequence[int]) -> "DamageFunctions":
-        """The same mesh with further nodes held at zero (node indices into :attr:`nodes`)."""
+        """The same mesh with further nodes held at zero (node indices into ``nodes``)."""
         return DamageFunctions(self.centres, self.nodes, tuple(self.held_zero) + tuple(int(j) for j in nodes))
 
 
