@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from frfdd.errors import OptionError
 from frfdd.ties import MINIMUM_TIE, first_minimum
 
 __all__ = ["CurveFitMatcher", "Match", "log_magnitude_misfit"]
@@ -27,7 +28,7 @@ def log_magnitude_misfit(measured_logs: np.ndarray, model_logs: np.ndarray) -> f
     """
     a, b = np.asarray(measured_logs, dtype=float), np.asarray(model_logs, dtype=float)
     if a.shape != b.shape:
-        raise ValueError(f"log-magnitudes of shapes {a.shape} and {b.shape} cannot be compared")
+        raise OptionError(f"log-magnitudes of shapes {a.shape} and {b.shape} cannot be compared")
     return float(np.sum((a - b) ** 2))
 
 
@@ -71,7 +72,7 @@ class CurveFitMatcher:
     def __init__(self, catalogue: np.ndarray, labels: Sequence[str], reference: np.ndarray | None = None):
         features = np.asarray(catalogue, dtype=float)
         if features.ndim != 2 or features.shape[0] != len(labels):
-            raise ValueError(f"catalogue features {features.shape} do not match {len(labels)} labels")
+            raise OptionError(f"catalogue features {features.shape} do not match {len(labels)} labels")
         if reference is not None:
             features = features - np.asarray(reference, dtype=float)[None, :]
         self.features = features
@@ -82,7 +83,7 @@ class CurveFitMatcher:
         """Cost of every test against every case, ``(n_test, n_case)`` (vectorised)."""
         tests = np.atleast_2d(np.asarray(tests, dtype=float))
         if tests.shape[1] != self.features.shape[1]:
-            raise ValueError(f"test features have {tests.shape[1]} columns, the catalogue {self.features.shape[1]} "
+            raise OptionError(f"test features have {tests.shape[1]} columns, the catalogue {self.features.shape[1]} "
                              "(different FRFs or frequency lines?)")
         cost = np.einsum("ij,ij->i", tests, tests)[:, None] + self._norms[None, :] - 2.0 * tests @ self.features.T
         return np.maximum(cost, 0.0)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfdd.dofs import DofIndex, DofLike, format_dof
-from frfdd.errors import FrequencyGridError, OptionError
+from frfdd.errors import FrequencyGridError, MatrixError, OptionError
 
 #: 2π, the factor between frequencies in Hz and angular frequencies in rad/s.
 TWO_PI = 2.0 * np.pi
@@ -118,7 +118,7 @@ class FRF:
                 f"({freqs.size}, {len(outputs)}, {len(inputs)})"
             )
         if not np.all(np.isfinite(data)):
-            raise ValueError(f"FRF data holds {np.count_nonzero(~np.isfinite(data))} NaN or infinite values")
+            raise MatrixError(f"FRF data holds {np.count_nonzero(~np.isfinite(data))} NaN or infinite values")
         if self.quantity not in QUANTITIES:
             raise OptionError(f"quantity must be one of {sorted(QUANTITIES)}, got {self.quantity!r}")
         object.__setattr__(self, "freqs", freqs)

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from frfdd.dynamics.response import FRF
+from frfdd.errors import MatrixError
 
 __all__ = ["MeasuredFRF"]
 
@@ -36,9 +37,9 @@ class MeasuredFRF:
         coherence = np.asarray(self.coherence, dtype=float)
         expected = (self.frf.freqs.size, len(self.frf.outputs))
         if coherence.shape != expected:
-            raise ValueError(f"coherence has shape {coherence.shape}, expected (n_freq, n_out) = {expected}")
+            raise MatrixError(f"coherence has shape {coherence.shape}, expected (n_freq, n_out) = {expected}")
         if not np.all(np.isfinite(coherence)):
-            raise ValueError("coherence holds NaN or infinite values")
+            raise MatrixError("coherence holds NaN or infinite values")
         object.__setattr__(self, "coherence", np.clip(coherence, 0.0, 1.0))
 
     @property

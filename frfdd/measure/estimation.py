@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from frfdd.errors import OptionError
 __all__ = ["h1_estimate", "h1_estimate_sampled", "noise_levels", "complex_normal"]
 
 
@@ -59,7 +60,7 @@ def h1_estimate(H: np.ndarray, n_avg: int, noise_std: np.ndarray, rng: np.random
     """
     n_freq, n_out, n_in = H.shape
     if n_avg < n_in:
-        raise ValueError(f"n_avg = {n_avg} blocks cannot resolve {n_in} inputs (need at least {n_in})")
+        raise OptionError(f"n_avg = {n_avg} blocks cannot resolve {n_in} inputs (need at least {n_in})")
     F = complex_normal(rng, (n_freq, n_avg, n_in))
     N = complex_normal(rng, (n_freq, n_avg, n_out), noise_std)
     Y = np.einsum("foi,fbi->fbo", H, F) + N
@@ -92,7 +93,7 @@ def h1_estimate_sampled(H: np.ndarray, n_avg: int, noise_std: np.ndarray, rng: n
     """
     n_freq, n_out, n_in = H.shape
     if n_avg < n_in:
-        raise ValueError(f"n_avg = {n_avg} blocks cannot resolve {n_in} inputs (need at least {n_in})")
+        raise OptionError(f"n_avg = {n_avg} blocks cannot resolve {n_in} inputs (need at least {n_in})")
     sigma = np.asarray(noise_std, dtype=float)
     L = np.zeros((n_freq, n_in, n_in), dtype=complex)
     for j in range(n_in):

@@ -21,6 +21,7 @@ import scipy.optimize
 import scipy.signal
 
 from frfdd.dynamics.response import FRF, TWO_PI, modal_inverse
+from frfdd.errors import FrequencyGridError
 
 __all__ = ["IdentifiedMode", "IdentifiedAntiresonance", "identify_modes", "identify_antiresonances",
            "cmif_peaks"]
@@ -184,7 +185,7 @@ def identify_modes(frf: FRF, *, fmin: float | None = None, fmax: float | None = 
     receptance = frf.to("receptance")
     freqs = receptance.freqs
     if freqs[0] <= 0:
-        raise ValueError("identify_modes needs frequencies above 0 Hz")
+        raise FrequencyGridError("identify_modes needs frequencies above 0 Hz")
     n_out, n_in = len(frf.outputs), len(frf.inputs)
     peaks = cmif_peaks(frf, min_prominence, second_ratio)
     band = np.ones(freqs.size, dtype=bool)
