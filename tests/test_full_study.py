@@ -25,3 +25,12 @@ def test_full_default_study(tmp_path):
     assert spread["min"] <= spread["mean"] <= spread["max"] and spread["low"] <= spread["mean"] <= spread["high"]
     assert detection["default_draw"]["accuracy"]["curve-fit, 2 driving points"]["overall"] > 80.0
     assert (tmp_path / "table3_default_draw.md").is_file() and (tmp_path / "table3_spread.csv").is_file()
+    # physics-based training (the default): the classifier on 16 FRFs beats the paper's method overall and on
+    # the 50 % cases on every realisation; the healthy-first one trades missed damage for false alarms
+    assert detection["settings"]["training"] == "physics"
+    per = detection["realisations"]["per_realisation"]
+    for r in per:
+        assert r["accuracy"]["classifier, 16 FRFs"]["overall"] > r["accuracy"]["curve-fit, 2 driving points"]["overall"]
+        assert r["accuracy"]["classifier, 16 FRFs"]["50%"] > r["accuracy"]["curve-fit, 2 driving points"]["50%"]
+    rates = detection["error_rates_pct"]
+    assert rates["healthy-first classifier, 16 FRFs"]["false_alarm"] <= rates["classifier, 16 FRFs"]["false_alarm"]

@@ -8,10 +8,13 @@ from frfdd.detect.classifier import NearestRegionClassifier
 from frfdd.detect.curve_fit import CurveFitMatcher, Match
 from frfdd.detect.evaluation import Evaluation, evaluate
 from frfdd.detect.features import log_magnitude_features, pair_indices
+from frfdd.detect.healthy_first import HealthyFirstClassifier, NearestOnly
 
 __all__ = [
     "CurveFitMatcher",
+    "HealthyFirstClassifier",
     "Match",
+    "NearestOnly",
     "NearestRegionClassifier",
     "augment_log_magnitudes",
     "Evaluation",

@@ -10,7 +10,9 @@ Two effects of a real test are applied to each catalogue case, with their own se
   ``RMS_c`` is the RMS over lines of output ``c``'s response to unit inputs in the undamaged
   case.  (The spec's measurement noise model.)
 
-Member-by-member scatter (re-assembly) is not applied: it needs the model, not the FRFs.
+Member-by-member scatter (re-assembly), joint and base variability are not applied: they need the
+model, not the FRFs.  The truss study's default training data are variants of the updated model
+(:mod:`frfdd.structures.fte_training`); this augmentation stays as its ``training = "frf"`` option.
 """
 
 from __future__ import annotations

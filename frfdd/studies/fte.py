@@ -67,8 +67,9 @@ class FteStudySettings:
     @classmethod
     def quick(cls) -> "FteStudySettings":
         """A reduced run for CI: 2 realisations, 3 test sets per configuration in each draw, 8 training
-        samples per case."""
-        return cls(detection=DetectionSettings(sets_per_configuration=3, realisations=2, training_per_case=8))
+        samples per damaged configuration and 100 of the undamaged one."""
+        return cls(detection=DetectionSettings(sets_per_configuration=3, realisations=2, training_per_case=8,
+                                               training_healthy=100))
 
     @property
     def rig(self) -> RigSettings:

@@ -3,9 +3,10 @@
 Catalogue of the updated model (113 configurations, identified damping) → test sets
 from the virtual rig (independent seeds) → detectors on the two driving-point FRFs and
 on all 16: the curve-fit matcher (eq 11), the shift method (test minus a measured
-undamaged baseline against catalogue minus undamaged model), and the pattern classifier
-(trained on the catalogue with applied variability) → Table 3, confusions and plots.
-"""
+undamaged baseline against catalogue minus undamaged model), the pattern classifier (nearest
+region, trained on physics variants of the updated model, :mod:`frfdd.structures.fte_training`)
+and the same regions with a healthy test first at a stated false-alarm rate
+(:class:`~frfdd.detect.HealthyFirstClassifier`) → Table 3, confusions and plots."""
 
 from __future__ import annotations
 
@@ -16,34 +17,36 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from frfdd.catalogue import Catalogue, CatalogueSpec, FteCatalogue, build_catalogue
 from frfdd.detect import (
     CurveFitMatcher,
-    Evaluation,
-    NearestRegionClassifier,
+    HealthyFirstClassifier,
+    NearestOnly,
     augment_log_magnitudes,
     evaluate,
     log_magnitude_features,
     pair_indices,
 )
-from frfdd.detect.intervals import INTERVAL_METHOD, Spread
+from frfdd.detect.intervals import INTERVAL_METHOD
 from frfdd.dynamics import ModalDamping
 from frfdd.studies.tables import markdown_table, write_table
 from frfdd.structures import fte
 from frfdd.settings_checks import (
     SettingCheck,
     check_settings,
+    increasing_pair,
     integer_at_least,
     number_in,
 )
 from frfdd.structures.fte_rig import RigSettings, VirtualRig, damage_labels
+from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
 from frfdd.studies.fte_realisations import (
-    configurations_per_draw,
+    Outcome,
     confusion_rows,
-    Draw,
     default_draw,
-    draw_record,
+    detection_summary,
     draw_rows,
     per_draw_table,
     pooled_confusions,
@@ -75,6 +78,14 @@ _DETECTION_CHECKS: dict[str, SettingCheck] = {
     "training_per_case": integer_at_least(2),  # the classifier's within-case scatter needs two samples
     "n_components": integer_at_least(1),
     "training_modulus_std": number_in(0.0),
+    "training": SettingCheck("'physics' (variants of the updated model) or 'frf' (catalogue FRFs stretched, with noise)",
+                             lambda v: v in ("physics", "frf")),
+    "training_healthy": integer_at_least(2),
+    "training_diagonal_std": number_in(0.0, 1.0, upper_open=True),
+    "training_joint_std": number_in(0.0, 1.0, upper_open=True),
+    "training_base_stiffness": increasing_pair(0.0),
+    "training_damping_std": number_in(0.0, 1.0, upper_open=True),
+    "false_alarm": number_in(0.0, 1.0, lower_open=True, upper_open=True),
     "n_jobs": integer_at_least(1),
     "configurations_per_task": integer_at_least(1),
     "shown_configuration": damage_labels(single=True),
@@ -101,12 +112,28 @@ class DetectionSettings:
     test_seed, training_seed
         Seeds of the test sets (of the default draw; each realisation derives its own) and of
         the classifier's training variability (independent).
+    training
+        ``"physics"``: the classifiers learn from variants of the updated model
+        (:mod:`frfdd.structures.fte_training`: member, joint, base, modulus, damping and noise
+        variability, ranges below); ``"frf"``: from the catalogue's FRFs stretched for
+        temperature and given noise (:func:`frfdd.detect.augment_log_magnitudes`).
     training_per_case
-        Augmented training samples per catalogue case.
+        Training samples per damaged configuration.
+    training_healthy
+        Training samples of the undamaged configuration (the healthy test's threshold is a
+        quantile of theirs: at least ``1/false_alarm − 1``).
     n_components
         Dimensions of the classifier's feature space (the paper: 40).
     training_modulus_std
-        Temperature-like modulus variability of the training data.
+        Relative std of the common modulus factor (temperature and the update's accuracy).
+    training_diagonal_std, training_joint_std
+        Relative std of each diagonal's stiffness, and of each bay's longerons and level's battens.
+    training_base_stiffness
+        ``(low, high)`` of the log-uniform base-spring stiffness, N/m (rotational × 1e-3 m²/rad).
+    training_damping_std
+        Relative std of each modal damping ratio.
+    false_alarm
+        α of the healthy test of the healthy-first classifiers (healthy training variants called damaged).
     n_jobs
         Worker processes for the test sets.
     configurations_per_task
@@ -126,8 +153,15 @@ class DetectionSettings:
     test_seed: int = 1000
     training_seed: int = 2000
     training_per_case: int = 30
-    n_components: int = 40
-    training_modulus_std: float = 0.002
+    n_components: int = 120
+    training_modulus_std: float = 0.005
+    training: str = "physics"
+    training_healthy: int = 400
+    training_diagonal_std: float = 0.12
+    training_joint_std: float = 0.03
+    training_base_stiffness: tuple[float, float] = (2e7, 1e9)
+    training_damping_std: float = 0.15
+    false_alarm: float = 0.01
     n_jobs: int = 2
     configurations_per_task: int = 8
     shown_configuration: str = "D3F1-50"
@@ -158,6 +192,35 @@ def fit_longeron_modulus(first_frequency: float, params: fte.Parameters = fte.IN
         return modes(fte.build(params.with_values(E_L=e_l)).assemble(), n=1).freqs[0] - first_frequency
 
     return params.with_values(E_L=brentq(gap, 0.3 * params.E_L, 2.0 * params.E_L, xtol=1e3))
+
+
+def _training_data(settings: DetectionSettings, rig: RigSettings, params: fte.Parameters, damping: ModalDamping,
+                   lines: np.ndarray, data: np.ndarray, labels: list[str]) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The classifiers' training features (sensor set → rows, float32) and labels, case-major."""
+    states = fte.damage_states()
+    counts = [settings.training_healthy if s.label == "undamaged" else settings.training_per_case for s in states]
+    y = np.repeat(np.array([s.label for s in states], dtype=object), counts)
+    pairs = {name: pair_indices(fte.OUTPUTS, fte.INPUTS, p) for name, p in SENSOR_SETS.items()}
+    if settings.training == "physics":
+        variability = PhysicsVariability(settings.training_diagonal_std, settings.training_joint_std,
+                                         settings.training_base_stiffness, modulus_std=settings.training_modulus_std,
+                                         damping_std=settings.training_damping_std, noise=rig.noise, n_avg=rig.n_avg)
+        generator = TrainingGenerator(params, damping, lines, variability)
+        features = training_features(generator, states, counts, settings.training_seed, pairs,
+                                     n_jobs=settings.n_jobs, configurations_per_task=settings.configurations_per_task)
+        return features, y
+    rng = np.random.default_rng(settings.training_seed)
+    undamaged = labels.index("undamaged")
+    kw = dict(modulus_std=settings.training_modulus_std, noise=rig.noise, n_avg=rig.n_avg, undamaged_index=undamaged)
+    augmented = augment_log_magnitudes(data, lines, settings.training_per_case, rng, **kw)
+    healthy = augment_log_magnitudes(data, lines, settings.training_healthy, rng, **kw)[undamaged]
+    features = {}
+    for name, p in pairs.items():
+        o, i = np.array([q[0] for q in p]), np.array([q[1] for q in p])
+        rows = [healthy[None] if k == undamaged else augmented[k:k + 1] for k in range(len(labels))]
+        features[name] = np.concatenate([r[:, :, :, o, i].transpose(0, 1, 3, 2).reshape(r.shape[1], -1) for r in rows]
+                                        ).astype(np.float32)
+    return features, y
 
 
 def _rig(settings: RigSettings) -> VirtualRig:
@@ -283,25 +346,21 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
     undamaged = labels.index("undamaged")
     t_catalogue = time.perf_counter() - started
 
-    say("[detect 2/4] detectors: curve fit, shift method, pattern classifier (training on augmented catalogue)")
+    say(f"[detect 2/4] detectors: curve fit, shift method, pattern classifiers (training: {settings.training})")
     cat_features = _features(data)
     baseline = _features(baseline_set.frf.data)
     baseline = {k: v[0] for k, v in baseline.items()}
-    augmented = augment_log_magnitudes(data, lines, settings.training_per_case,
-                                       np.random.default_rng(settings.training_seed),
-                                       modulus_std=settings.training_modulus_std, noise=rig_settings.noise,
-                                       n_avg=rig_settings.n_avg, undamaged_index=undamaged)
+    training, y = _training_data(settings, rig_settings, params, damping, lines, data, labels)
     detectors = {}
     for sensors, pairs in SENSOR_SETS.items():
-        idx = pair_indices(fte.OUTPUTS, fte.INPUTS, pairs)
         feats = cat_features[sensors]
         detectors[f"curve-fit, {sensors}"] = ("direct", sensors, CurveFitMatcher(feats, labels))
         detectors[f"shift, {sensors}"] = ("shift", sensors, CurveFitMatcher(feats, labels, reference=feats[undamaged]))
-        o, i = np.array([p[0] for p in idx]), np.array([p[1] for p in idx])
-        train = augmented[:, :, :, o, i].transpose(0, 1, 3, 2).reshape(len(labels) * settings.training_per_case, -1)
-        y = np.repeat(np.array(labels, dtype=object), settings.training_per_case)
-        classifier = NearestRegionClassifier(n_components=settings.n_components).fit(train, y)
-        detectors[f"classifier, {sensors}"] = ("direct", sensors, classifier)
+        with threadpool_limits(limits=1):  # the same fit whatever the threads
+            classifier = HealthyFirstClassifier(n_components=settings.n_components, healthy_class="undamaged",
+                                                false_alarm=settings.false_alarm).fit(training.pop(sensors), y)
+        detectors[f"classifier, {sensors}"] = ("direct", sensors, NearestOnly(classifier))
+        detectors[f"healthy-first classifier, {sensors}"] = ("direct", sensors, classifier)
     if calibration_params is not None:
         calibration = CatalogueSpec(FteCatalogue(calibration_params), lines, list(fte.INPUTS), list(fte.OUTPUTS),
                                     damping, name="fte-calibration")
@@ -319,8 +378,6 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
     draws = [default_draw(rig_settings, settings.test_seed),
              *realisation_draws(rig_settings, settings.test_seed, settings.realisations)]
     baselines = [baseline]
-    from threadpoolctl import threadpool_limits
-
     with threadpool_limits(limits=1):  # as in the workers: the same numbers whatever the threads
         for draw in draws[1:]:  # the shift method's baseline: a measured undamaged set of that structure
             measured = VirtualRig(draw.rig).measure(fte.UNDAMAGED, 1, seed=draw.baseline_seed)[0]
@@ -353,7 +410,7 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
                  for d in range(len(draws))]
     evaluations = [{name: evaluate(true, by_detector[name], category_of, CATEGORIES) for name in detectors}
                    for by_detector in predicted]
-    outcome = _Outcome(draws, evaluations, summarise(evaluations[1:]))
+    outcome = Outcome(draws, evaluations, summarise(evaluations[1:]))
     table = realisation_table(outcome.summary, CATEGORIES, PAPER_TABLE3)
     k = settings.realisations
     title = (f"Table 3 over {k} realisations of the as-built structure ({n_sets} test sets per configuration "
@@ -375,7 +432,7 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
     _plots(out, outcome, predicted, true, labels, params, settings, predictions)
 
     elapsed = time.perf_counter() - started
-    summary = _summary(outcome, settings, n_sets, table)
+    summary = detection_summary(outcome, asdict(settings), n_sets, table, CATEGORIES, PAPER_TABLE3)
     summary.update({
         "catalogue": {"path": cat_path.name, "size_mb": cat_path.stat().st_size / 1e6,
                       "cases_per_s": report.cases_per_second},
@@ -387,8 +444,9 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
         "# FTE truss: damage detection (Table 3)",
         "",
         f"{len(states) * n_sets} test sets ({n_sets} per configuration) on each of {k} realisations of the "
-        f"as-built structure and on the default draw, {summary['n_test_sets']} in all; classifier trained on "
-        f"{settings.training_per_case} augmented samples per case (seed {settings.training_seed}).",
+        f"as-built structure and on the default draw, {summary['n_test_sets']} in all; classifiers trained on "
+        f"{settings.training_per_case} samples per configuration ({settings.training_healthy} undamaged; "
+        f"training '{settings.training}', seed {settings.training_seed}); healthy test at α = {settings.false_alarm}.",
         "",
         f"## Over {k} realisations: mean [95 % interval] min (false alarm and missed damage: max), % of test sets",
         "",
@@ -409,49 +467,7 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
     return summary
 
 
-@dataclass(frozen=True)
-class _Outcome:
-    """The scored draws: default first, then the realisations, and the spread over the realisations."""
-
-    draws: list[Draw]
-    evaluations: list[dict[str, Evaluation]]
-    summary: dict[str, dict[str, Spread]]
-
-
-def _summary(outcome: _Outcome, settings: DetectionSettings, n_sets: int, table: list[dict]) -> dict:
-    """``detection_summary.json`` without catalogue and times; the top-level figures are realisation means."""
-    means = outcome.summary
-    n_states = len(fte.damage_states())
-
-    def configurations(s: Spread) -> str:
-        n = configurations_per_draw(s)
-        return f"{s.mean * n:.1f}/{n}"
-
-    return {
-        "settings": asdict(settings), "n_test_sets": n_states * n_sets * len(outcome.draws),
-        "n_test_sets_per_draw": n_states * n_sets,
-        "accuracy": {name: {**{c: 100 * f[c].mean for c in CATEGORIES}, "overall": 100 * f["overall"].mean}
-                     for name, f in means.items()},
-        "configurations_correct": {name: {c: configurations(f[f"configs {c}"]) for c in CATEGORIES}
-                                   for name, f in means.items()},
-        "error_rates_pct": {name: {"false_alarm": 100 * f["false alarm"].mean,
-                                   "missed_damage": 100 * f["missed damage"].mean} for name, f in means.items()},
-        "realisations": {
-            "k": settings.realisations, "interval": INTERVAL_METHOD,
-            "seeds": "child i of numpy SeedSequence([rig.scatter_seed, rig.reassembly_seed]) and of "
-                     "SeedSequence([detection.test_seed]), spawn_key (i,)",
-            "summary_pct": {name: {figure: s.as_dict(100.0) for figure, s in f.items()} for name, f in means.items()},
-            "per_realisation": [draw_record(d, e, CATEGORIES)
-                                for d, e in zip(outcome.draws[1:], outcome.evaluations[1:])],
-            "confusions": pooled_confusions(outcome.evaluations[1:]),
-        },
-        "default_draw": draw_record(outcome.draws[0], outcome.evaluations[0], CATEGORIES),
-        "table3": table,
-        "paper": PAPER_TABLE3,
-    }
-
-
-def _plots(out: Path, outcome: _Outcome, predicted: list[dict[str, list[str]]], true: list[str], labels: list[str],
+def _plots(out: Path, outcome: Outcome, predicted: list[dict[str, list[str]]], true: list[str], labels: list[str],
            params: fte.Parameters, settings: DetectionSettings, predictions: dict) -> None:
     """Accuracy by category over the realisations, the paper method's pooled confusions, the truss of one set."""
     from frfdd.plot import plot_accuracy_by_category, plot_confusion, plot_members_3d

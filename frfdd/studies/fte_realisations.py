@@ -26,10 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfdd.detect.evaluation import Evaluation
-from frfdd.detect.intervals import Spread, spread_over_realisations
+from frfdd.detect.intervals import INTERVAL_METHOD, Spread, spread_over_realisations
 from frfdd.structures.fte_rig import RigSettings
 
-__all__ = ["Draw", "configurations_per_draw", "confusion_rows", "default_draw", "draw_record", "draw_rows",
+__all__ = ["Draw", "Outcome", "detection_summary", "configurations_per_draw", "confusion_rows", "default_draw", "draw_record", "draw_rows",
            "figure_names", "per_draw_table", "pooled_confusions", "realisation_draws", "realisation_table",
            "spread_table", "summarise"]
 
@@ -263,3 +263,49 @@ def confusion_rows(evaluations: Mapping[str, Evaluation]) -> list[dict]:
     """The ten most frequent mistakes per detector of one draw."""
     return [{"detector": name, "true": t, "identified": p, "count": n}
             for name, e in evaluations.items() for t, p, n in e.confusions[:10]]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The scored draws: default first, then the realisations, and the spread over the realisations."""
+
+    draws: list[Draw]
+    evaluations: list[dict[str, Evaluation]]
+    summary: dict[str, dict[str, Spread]]
+
+
+def detection_summary(outcome: Outcome, settings: dict, n_sets: int, table: list[dict], categories: Sequence[str],
+                      paper: Mapping[str, Mapping]) -> dict:
+    """``detection_summary.json`` without catalogue and times; the top-level figures are realisation means.
+
+    ``settings``: the detection settings as a dict; ``table``: Table 3's rows; ``paper``: the paper's figures.
+    """
+    means = outcome.summary
+    n_states = len(outcome.evaluations[0][next(iter(outcome.evaluations[0]))].per_configuration)
+
+    def configurations(s: Spread) -> str:
+        n = configurations_per_draw(s)
+        return f"{s.mean * n:.1f}/{n}"
+
+    return {
+        "settings": settings, "n_test_sets": n_states * n_sets * len(outcome.draws),
+        "n_test_sets_per_draw": n_states * n_sets,
+        "accuracy": {name: {**{c: 100 * f[c].mean for c in categories}, "overall": 100 * f["overall"].mean}
+                     for name, f in means.items()},
+        "configurations_correct": {name: {c: configurations(f[f"configs {c}"]) for c in categories}
+                                   for name, f in means.items()},
+        "error_rates_pct": {name: {"false_alarm": 100 * f["false alarm"].mean,
+                                   "missed_damage": 100 * f["missed damage"].mean} for name, f in means.items()},
+        "realisations": {
+            "k": len(outcome.draws) - 1, "interval": INTERVAL_METHOD,
+            "seeds": "child i of numpy SeedSequence([rig.scatter_seed, rig.reassembly_seed]) and of "
+                     "SeedSequence([detection.test_seed]), spawn_key (i,)",
+            "summary_pct": {name: {figure: s.as_dict(100.0) for figure, s in f.items()} for name, f in means.items()},
+            "per_realisation": [draw_record(d, e, categories)
+                                for d, e in zip(outcome.draws[1:], outcome.evaluations[1:])],
+            "confusions": pooled_confusions(outcome.evaluations[1:]),
+        },
+        "default_draw": draw_record(outcome.draws[0], outcome.evaluations[0], categories),
+        "table3": table,
+        "paper": dict(paper),
+    }

@@ -1,0 +1,474 @@
+"""Physics-based training data for truss detectors: variants of the *analyst's* model.
+
+The catalogue holds one FRF set per damage configuration of the updated model; a real test
+differs from it by what the model does not pin down.  This module draws, for every
+configuration, variants of the **updated model** (never the rig's as-built truth) with the
+uncertainty an engineer would assume for a bolted, re-assembled truss on a not-quite-rigid
+base, and measures each like the test does (multi-input H1 with sensor noise):
+
+=====================  ===============================================  ==========================
+nuisance               model                                            default range (why)
+=====================  ===============================================  ==========================
+diagonal stiffness     each diagonal's stiffness × (1 + σ_d z)           σ_d = 12 % (bolt-in members
+                       (32 independent factors)                         re-seated between tests:
+                                                                        ~10 % is the usual figure for
+                                                                        bolted joints; widened)
+joints / arms          longerons of each bay and battens of each level  σ_j = 3 % (welded frame:
+                       × (1 + σ_j z) (16 factors: the effective          arm lengths known to a few
+                       flexibility of the joints they frame into)        mm of 13–90 mm)
+base                   the clamp replaced by springs at the four        translational log-uniform
+                       corners with 0.5 kg plates; rotational =          in [2e7, 1e9] N/m (the
+                       translational × 1e-3 m²/rad                      update cannot tell; from
+                                                                        soft to nearly clamped)
+temperature / modulus  all members × (1 + σ_t z), base springs not      σ_t = 0.5 % (temperature
+                                                                        and the update's E_L accuracy)
+damping                each identified ζ × (1 + σ_ζ z)                  σ_ζ = 15 % (identification
+                                                                        scatter of ζ)
+sensor noise           the H1 estimate of the test (``n_avg`` blocks,    the measured noise ratio
+                       noise ε · RMS of the undamaged response)          (known from coherence)
+=====================  ===============================================  ==========================
+
+*Engine.*  Stiffness is linear in every factor: ``K = (1 + t) Σ_g f_g K_g + s K_s`` (groups
+``g``: 32 diagonals, 8 longeron bays, 8 batten levels; ``K_s`` the base springs), mass fixed.
+Each configuration is the undamaged model with its low-rank change (as the catalogue's
+Woodbury update) and gets one Ritz basis: the undamaged truss's ``n_basis`` lowest modes plus
+static shapes (base-DOF loads, each diagonal's axial deformation, the damaged members'
+deformations), from one Cholesky factor and one small eigenproblem.  Every variant is then
+the small eigenproblem ``Ψᵀ K Ψ = Λ + Σ_g ((1 + t) f_g − 1) Ψᵀ K_g Ψ + (s − s₀) Ψᵀ K_s Ψ``,
+batched over variants; modes up to twice the top line are summed with damping, the rest
+enter by static and first dynamic residual terms (as the virtual rig's fast path,
+:meth:`~frfdd.structures.fte_rig.VirtualRig._reduced`).  Measured against the directly built
+model with every nuisance at once: median log10|H| error 4e-4 (``tests/test_training.py``);
+about 2 ms per variant on one core.
+
+Seeds: configuration ``label`` draws from ``SeedSequence([seed, crc32(label)], spawn_key=(7,))``,
+a stream no test set uses (test sets draw from ``default_rng([seed, crc32(label), set])``).
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from frfdd.dynamics import ModalDamping
+from frfdd.errors import ModelError
+from frfdd.fe.elements import Spring
+from frfdd.structures import fte
+
+__all__ = ["PhysicsVariability", "TrainingGenerator"]
+
+_STREAM = 7  # spawn key of the training streams (test sets use none)
+_BASE_DOFS = 24  # 4 corners × 6: the static shapes added to each Ritz basis
+
+
+@dataclass(frozen=True)
+class PhysicsVariability:
+    """The nuisance ranges of the training variants (see the module's table; ratios as fractions).
+
+    Attributes
+    ----------
+    diagonal_std
+        Relative std of each diagonal's stiffness.
+    joint_std
+        Relative std of the stiffness of each bay's longerons and each level's battens.
+    base_stiffness
+        ``(low, high)`` translational base-spring stiffness, N/m, drawn log-uniformly.
+    base_rotational_ratio
+        Rotational / translational base stiffness, m²/rad.
+    base_plate_mass, base_plate_inertia
+        Base plate at each corner, kg and kg·m².
+    modulus_std
+        Relative std of the common modulus factor of all members.
+    damping_std
+        Relative std of each modal damping ratio.
+    noise
+        Sensor noise ratio ε.
+    n_avg
+        Blocks per H1 estimate.
+    """
+
+    diagonal_std: float = 0.12
+    joint_std: float = 0.03
+    base_stiffness: tuple[float, float] = (2e7, 1e9)
+    base_rotational_ratio: float = 1e-3
+    base_plate_mass: float = 0.5
+    base_plate_inertia: float = 1e-4
+    modulus_std: float = 0.005
+    damping_std: float = 0.15
+    noise: float = 0.01
+    n_avg: int = 20
+
+    def __post_init__(self) -> None:
+        for name in ("diagonal_std", "joint_std", "modulus_std", "damping_std", "noise"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and 0.0 <= value < 1.0):
+                raise ModelError(f"PhysicsVariability.{name} = {value!r}: must be a finite number in [0, 1)")
+        low, high = self.base_stiffness
+        if not (0.0 < low <= high < np.inf):
+            raise ModelError(f"PhysicsVariability.base_stiffness = {self.base_stiffness!r}: "
+                             "must be (low, high) N/m with 0 < low <= high")
+        if not self.n_avg >= len(fte.INPUTS):
+            raise ModelError(f"PhysicsVariability.n_avg = {self.n_avg!r}: must be an integer >= {len(fte.INPUTS)}")
+
+
+@dataclass(frozen=True, eq=False)
+class _CaseBasis:
+    """One configuration's Ritz basis and its projected stiffness terms."""
+
+    omega2: np.ndarray      # (n_basis,) nominal eigenvalues, (rad/s)²
+    terms: np.ndarray       # (n_groups + 1, n_basis, n_basis): Φᵀ K_g Φ, last Φᵀ K_s Φ
+    phi_out: np.ndarray     # (n_out, n_basis)
+    phi_in: np.ndarray      # (n_in, n_basis)
+    residual: np.ndarray    # (n_out, n_in) Σ_high φφᵀ/ω², m/N
+    residual2: np.ndarray   # (n_out, n_in) Σ_high φφᵀ/ω⁴
+
+
+def _stiffest(k: np.ndarray, count: int) -> np.ndarray:
+    """The ``count`` eigenvectors of an element stiffness of largest eigenvalue (its axial deformation first)."""
+    return np.linalg.eigh(k)[1][:, ::-1][:, :count]
+
+
+def _groups(model) -> tuple[list[str], dict[str, list[int]], list[int]]:
+    """Group name → element ids (diagonals one each, longerons by bay, battens by level), and spring ids."""
+    names, members, springs = [], {}, []
+    for eid, element in model.elements.items():
+        if isinstance(element, Spring):
+            springs.append(eid)
+            continue
+        name = getattr(element, "name", "") or ""
+        if not hasattr(element, "n2") or name[:1] not in "LBD" or ":" in name:
+            continue
+        key = name if name[0] == "D" else name[:name.index("C")]  # D3F1, or L4 / B4
+        if key not in members:
+            names.append(key)
+            members[key] = []
+        members[key].append(eid)
+    return names, members, springs
+
+
+class TrainingGenerator:
+    """Variants of the updated truss for every damage configuration, measured like the test.
+
+    Parameters
+    ----------
+    params
+        The analyst's (updated) parameters.
+    damping
+        The identified modal damping.
+    lines
+        Spectral lines, Hz.
+    variability
+        :class:`PhysicsVariability`.
+    n_basis
+        Modes kept in each configuration's Ritz basis (the rest as a residual).
+
+    Examples
+    --------
+    >>> gen = TrainingGenerator(fte.INITIAL, ModalDamping(0.01), fte.frequency_lines(40))
+    >>> gen.variants(fte.UNDAMAGED, 3, seed=1).shape
+    (3, 40, 8, 2)
+    """
+
+    def __init__(self, params: fte.Parameters, damping: ModalDamping, lines: np.ndarray,
+                 variability: PhysicsVariability | None = None, n_basis: int = 24, n_member_shapes: int = 1,
+                 mode_cutoff: float = 2.0):
+        self.params = params
+        self.damping = damping
+        self.lines = np.asarray(lines, dtype=float)
+        self.variability = variability or PhysicsVariability()
+        self.n_basis = int(n_basis)
+        self.n_member_shapes = int(n_member_shapes)
+        self.mode_cutoff = float(mode_cutoff)
+        v = self.variability
+        self.base_nominal = float(np.sqrt(v.base_stiffness[0] * v.base_stiffness[1]))  # geometric middle, N/m
+        self._basis: dict[str, _CaseBasis] = {}
+        self._model_parts: dict | None = None
+        nominal = self.nominal_frf(fte.UNDAMAGED)
+        from frfdd.measure import noise_levels
+
+        self.noise_std = noise_levels(nominal, v.noise)
+
+    # -- model -----------------------------------------------------------------------------
+    def _base(self, translational: float) -> fte.FlexibleBase:
+        v = self.variability
+        return fte.FlexibleBase(translational, translational * v.base_rotational_ratio, v.base_plate_mass,
+                                v.base_plate_inertia)
+
+    def system_matrices(self, damage: fte.Damage, factors: dict[str, float] | None = None, modulus: float = 1.0,
+                        base: float | None = None) -> tuple[np.ndarray, np.ndarray, object]:
+        """Dense ``K`` (N/m), ``M`` (kg) and DOFs of one variant, built and assembled directly (the reference path).
+
+        ``factors``: group name (``D3F1``, ``L4``, ``B4``) → stiffness factor (default 1);
+        ``modulus``: common factor of all members; ``base``: translational base stiffness, N/m.
+        """
+        model = fte.build(self.params, damage, base=self._base(self.base_nominal if base is None else base))
+        names, members, springs = _groups(model)
+        factors = factors or {}
+        stiffness = {eid: modulus * factors.get(name, 1.0) for name in names for eid in members[name]}
+        system = model.assemble(stiffness_factors=stiffness)
+        return system.K.toarray(), system.M.toarray(), system.dofs
+
+    def _parts(self) -> dict:
+        """The undamaged model's matrices and the element parts every configuration is made of (built once)."""
+        if getattr(self, "_model_parts", None) is None:
+            from dataclasses import replace
+
+            model = fte.build(self.params, base=self._base(self.base_nominal))
+            names, members, springs = _groups(model)
+            system = model.assemble()
+            half = fte.diagonal_section(half_area=True)
+            groups = {name: [model.element_matrices(eid) for eid in members[name]] for name in names}
+            halves, masses = {}, {}
+            for name in fte.diagonal_names():
+                eid = members[name][0]
+                thinner = replace(model.elements[eid], section=half)
+                halves[name] = model.element_part(eid, *thinner.matrices(model.coordinates))
+                masses[name] = [model.element_matrices(eid) for eid in model.group(name) if eid != members[name][0]]
+            base_dofs = np.unique(np.concatenate([np.asarray(model.element_matrices(e).dofs) for e in springs]))
+            K, M = system.K.toarray(), system.M.toarray()
+            shapes = scipy.linalg.eigh(K, M, driver="gvx", check_finite=False,
+                                       subset_by_index=[0, min(self.n_basis, K.shape[0]) - 1])[1]
+            base_loads = np.zeros((K.shape[0], base_dofs.size))
+            base_loads[base_dofs, np.arange(base_dofs.size)] = 1.0
+            self._model_parts = {"K": K, "M": M, "dofs": system.dofs, "shapes": shapes, "base_loads": base_loads,
+                                 "groups": groups, "springs": [model.element_matrices(e) for e in springs],
+                                 "halves": halves, "masses": masses,
+                                 "axial": {**{(d, False): _stiffest(groups[d][0].K, 6) for d in fte.diagonal_names()},
+                                           **{(d, True): _stiffest(halves[d].K, 6) for d in fte.diagonal_names()}}}
+        return self._model_parts
+
+    def _case(self, damage: fte.Damage) -> _CaseBasis:
+        """The configuration's Ritz basis: the undamaged model's lowest modes and static shapes.
+
+        The damaged matrices are the undamaged ones with the configuration's low-rank change
+        (a diagonal and its end masses out, or its half-area tube in).  Ritz vectors: the
+        undamaged truss's ``n_basis`` lowest modes, the configuration's static shapes
+        ``K⁻¹ e_j`` of unit loads at the 24 base DOFs (the base stiffness varies over a decade and
+        more, which fixed-base modes cannot follow: measured, 5 % frequency error at the soft end
+        without them), and ``K⁻¹ b_d`` of each present diagonal's axial deformation ``b_d`` (local
+        member changes: without them, with 40 modes, a median log10|H| error of 5e-3 at 12 %
+        scatter; with them 4e-4).  One Cholesky factor and one small eigenproblem per configuration.
+        """
+        if damage.label in self._basis:
+            return self._basis[damage.label]
+        parts = self._parts()
+        K, M = parts["K"].copy(), parts["M"].copy()
+        groups = dict(parts["groups"])
+        for name in damage.removed:
+            for part in [*groups[name], *parts["masses"][name]]:
+                K[np.ix_(part.dofs, part.dofs)] -= part.K
+                M[np.ix_(part.dofs, part.dofs)] -= part.M
+            groups[name] = []
+        for name in damage.half_area:
+            old, new = groups[name][0], parts["halves"][name]
+            K[np.ix_(old.dofs, old.dofs)] += new.K - old.K
+            M[np.ix_(old.dofs, old.dofs)] += new.M - old.M
+            groups[name] = [new]
+        K, M = 0.5 * (K + K.T), 0.5 * (M + M.T)
+        n = K.shape[0]
+        factor = scipy.linalg.cho_factor(K, check_finite=False)
+        loads = [parts["base_loads"]]
+        for name in fte.diagonal_names():  # each diagonal's stiffest (axial) deformation as a load
+            for part in groups[name]:
+                load = np.zeros((n, self.n_member_shapes))
+                load[np.asarray(part.dofs)] = parts["axial"][(name, name in damage.half_area)][:, :self.n_member_shapes]
+                loads.append(load)
+        for name in damage.members:  # the damaged members' every deformation (rank 6 of 12)
+            part = parts["groups"][name][0]
+            load = np.zeros((n, 6))
+            load[np.asarray(part.dofs)] = parts["axial"][(name, False)]
+            loads.append(load)
+        static = scipy.linalg.cho_solve(factor, np.hstack(loads), check_finite=False)
+        shapes = parts["shapes"]
+        trial = np.linalg.qr(np.hstack([shapes, static]))[0]
+        small_k, small_m = trial.T @ K @ trial, trial.T @ M @ trial
+        lam, rot = scipy.linalg.eigh(0.5 * (small_k + small_k.T), 0.5 * (small_m + small_m.T), driver="gvd",
+                                     check_finite=False)
+        psi = trial @ rot  # M-orthonormal Ritz vectors, ψᵀ K ψ = diag(λ)
+        names = self.group_names()
+        terms = np.zeros((len(names) + 1, psi.shape[1], psi.shape[1]))
+        for g, name in enumerate(names):
+            for part in groups[name]:
+                p = psi[np.asarray(part.dofs)]
+                terms[g] += p.T @ part.K @ p
+        for part in parts["springs"]:
+            p = psi[np.asarray(part.dofs)]
+            terms[-1] += p.T @ part.K @ p / self.base_nominal
+        terms = 0.5 * (terms + terms.transpose(0, 2, 1))
+        dofs = parts["dofs"]
+        out_idx, in_idx = dofs.indices(list(fte.OUTPUTS)), dofs.indices(list(fte.INPUTS))
+        # the complement of the basis: K⁻¹ = Σ φφᵀ/ω², K⁻¹ M K⁻¹ = Σ φφᵀ/ω⁴ over all modes, minus the basis's part
+        flex = scipy.linalg.cho_solve(factor, np.eye(n)[:, in_idx], check_finite=False)  # (n, n_in)
+        flex2 = scipy.linalg.cho_solve(factor, M @ flex, check_finite=False)
+        po, pi = psi[out_idx], psi[in_idx]
+        residual = flex[out_idx] - (po / lam) @ pi.T
+        residual2 = flex2[out_idx] - (po / lam**2) @ pi.T
+        basis = _CaseBasis(lam, terms, po, pi, residual, residual2)
+        if len(self._basis) >= 8:
+            self._basis.pop(next(iter(self._basis)))
+        self._basis[damage.label] = basis
+        return basis
+
+    @staticmethod
+    def group_names() -> list[str]:
+        """The stiffness groups in factor order: the 32 diagonals, longerons ``L1..L8``, battens ``B1..B8``."""
+        return [*fte.diagonal_names(), *(f"L{b}" for b in range(1, fte.N_BAYS + 1)),
+                *(f"B{b}" for b in range(1, fte.N_BAYS + 1))]
+
+    # -- variants ----------------------------------------------------------------------------
+    def draw(self, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """``n`` nuisance draws: ``factors`` (n, n_groups), ``modulus`` (n,), ``base`` (n,) N/m, ``damping`` (n, n_basis)."""
+        v = self.variability
+        n_diag = len(fte.diagonal_names())
+        n_groups = len(self.group_names())
+        z = rng.standard_normal((n, n_groups))
+        std = np.r_[np.full(n_diag, v.diagonal_std), np.full(n_groups - n_diag, v.joint_std)]
+        factors = np.maximum(1.0 + std * z, 0.05)
+        modulus = 1.0 + v.modulus_std * rng.standard_normal(n)
+        low, high = np.log(v.base_stiffness)
+        base = np.exp(low + (high - low) * rng.random(n))
+        damping = np.maximum(1.0 + v.damping_std * rng.standard_normal((n, self.n_basis + _BASE_DOFS + 32 * self.n_member_shapes)), 0.05)
+        return {"factors": factors, "modulus": modulus, "base": base, "damping": damping}
+
+    def exact_frf(self, damage: fte.Damage, draws: dict[str, np.ndarray]) -> np.ndarray:
+        """Noise-free accelerances ``(n, n_freq, n_out, n_in)`` of ``draws`` by the reduced basis (m/(N s²)).
+
+        Modes of the reduced model up to ``mode_cutoff`` × the top line are summed with their
+        damping; the reduced model's higher modes enter by their static and first dynamic terms
+        (per variant), the modes outside the basis by the configuration's (nominal) ones.
+        """
+        c = self._case(damage)
+        nb = c.omega2.size
+        n = draws["modulus"].size
+        scale = draws["modulus"][:, None] * draws["factors"] - 1.0
+        coefficients = np.concatenate([scale, (draws["base"] - self.base_nominal)[:, None]], axis=1)
+        stiffness = np.tensordot(coefficients, c.terms, axes=(1, 0))
+        stiffness[:, np.arange(nb), np.arange(nb)] += c.omega2
+        omega2, rotation = np.linalg.eigh(stiffness)  # batched, ascending
+        omega2 = np.maximum(omega2, 1e-300)
+        omega = 2.0 * np.pi * self.lines
+        keep = int(np.searchsorted(omega2.min(axis=0),
+                                          (self.mode_cutoff * omega[-1]) ** 2)) if nb else 0
+        keep = max(1, min(keep, nb))
+        phi_out = np.matmul(c.phi_out[None], rotation)  # (n, o, m)
+        phi_in = np.matmul(c.phi_in[None], rotation)    # (n, i, m)
+        zeta = self.damping.ratios(keep)[None, :] * draws["damping"][:, :keep]
+        w = omega2[:, :keep]
+        denom = (w[:, None, :] - (omega**2)[None, :, None]).astype(np.complex64)  # single precision: ~1e-7 in log|H|
+        denom.imag = (2.0 * zeta * np.sqrt(w))[:, None, :] * omega[None, :, None]
+        n_out, n_in = c.residual.shape
+        pairs = np.ascontiguousarray((phi_out.transpose(0, 2, 1)[:, :keep, :, None]
+                                      * phi_in.transpose(0, 2, 1)[:, :keep, None, :]).reshape(n, keep, n_out * n_in))
+        receptance = np.matmul(1.0 / denom, pairs.astype(np.float32)).reshape(n, omega.size, n_out, n_in)
+        receptance = receptance.astype(complex)  # Σ_m φ_o φ_i / d_m
+        high_out = phi_out[:, :, keep:]
+        static = np.matmul(high_out / omega2[:, None, keep:], phi_in[:, :, keep:].transpose(0, 2, 1))
+        dynamic = np.matmul(high_out / omega2[:, None, keep:] ** 2, phi_in[:, :, keep:].transpose(0, 2, 1))
+        m = draws["modulus"][:, None, None]
+        static, dynamic = static + c.residual[None] / m, dynamic + c.residual2[None] / m**2
+        receptance += static[:, None] + (omega**2)[None, :, None, None] * dynamic[:, None]
+        return -(omega**2)[None, :, None, None] * receptance
+
+    def _present(self, damage: fte.Damage) -> set[str]:
+        removed = set(damage.removed)
+        return {name for name in self.group_names() if name not in removed}
+
+    def nominal_frf(self, damage: fte.Damage) -> np.ndarray:
+        """Noise-free accelerances ``(n_freq, n_out, n_in)`` at the nominal factors (base at its middle)."""
+        nb = self.n_basis
+        nominal = {"factors": np.ones((1, len(self.group_names()))), "modulus": np.ones(1),
+                   "base": np.array([self.base_nominal]), "damping": np.ones((1, nb + _BASE_DOFS + 32 * self.n_member_shapes))}
+        return self.exact_frf(damage, nominal)[0]
+
+    def measure(self, H: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The H1 estimates of noise-free FRFs ``H`` ``(n, n_freq, n_out, n_in)``, as the virtual test draws them.
+
+        ``H1 = H + A L⁻¹``: ``S_FF = L Lᴴ`` complex Wishart (Bartlett), ``A`` the noise in the
+        span of the forces, ``CN(0, σ_c²)`` (:func:`~frfdd.measure.estimation.h1_estimate_sampled`).
+        """
+        n, n_freq, n_out, n_in = H.shape
+        v = self.variability
+        L = np.zeros((n, n_freq, n_in, n_in), dtype=complex)
+        for j in range(n_in):
+            L[..., j, j] = np.sqrt(rng.gamma(v.n_avg - j, 1.0, (n, n_freq)))
+            for k in range(j):
+                L[..., j, k] = (rng.standard_normal((n, n_freq)) + 1j * rng.standard_normal((n, n_freq))) / np.sqrt(2)
+        A = (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) / np.sqrt(2) \
+            * self.noise_std[None, None, :, None]
+        # A L⁻¹ = (L⁻ᴴ... ) solved as (Lᵀ X ᵀ = Aᵀ): X = A L⁻¹  ⇔  X L = A
+        X = np.empty_like(A)  # back substitution over the inputs: X L = A, L lower triangular
+        for j in range(n_in - 1, -1, -1):
+            rest = A[..., j].copy()
+            for k in range(j + 1, n_in):
+                rest -= X[..., k] * L[:, :, None, k, j]
+            X[..., j] = rest / L[:, :, None, j, j]
+        return H + X
+
+    def variants(self, damage: fte.Damage, n: int, seed: int) -> np.ndarray:
+        """``n`` measured variants ``(n, n_freq, n_out, n_in)`` of one configuration (seeded by its label)."""
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), zlib.crc32(damage.label.encode())],
+                                                           spawn_key=(_STREAM,)))
+        draws = self.draw(int(n), rng)
+        return self.measure(self.exact_frf(damage, draws), rng)
+
+
+def _features_task(generator: TrainingGenerator, states: list[fte.Damage], counts: list[int], seed: int,
+                   pairs: dict[str, list[tuple[int, int]]]) -> dict[str, np.ndarray]:
+    """Log-magnitude features (float32) of ``counts[k]`` variants of each configuration ``states[k]``."""
+    from threadpoolctl import threadpool_limits
+
+    from frfdd.detect.features import log_magnitude_features
+
+    n_freq = generator.lines.size
+    out = {name: np.empty((sum(counts), len(p) * n_freq), dtype=np.float32) for name, p in pairs.items()}
+    row = 0
+    with threadpool_limits(limits=1):
+        for state, count in zip(states, counts):
+            data = generator.variants(state, count, seed)
+            for name, p in pairs.items():
+                out[name][row:row + count] = log_magnitude_features(data, p, dtype=np.float32)
+            row += count
+    return out
+
+
+def training_features(generator: TrainingGenerator, states: list[fte.Damage], n_per_case, seed: int,
+                      pairs: dict[str, list[tuple[int, int]]], n_jobs: int = 1,
+                      configurations_per_task: int = 8) -> dict[str, np.ndarray]:
+    """Features of ``n_per_case`` physics variants of every configuration, case-major.
+
+    Parameters
+    ----------
+    generator
+        The :class:`TrainingGenerator` of the analyst's model.
+    states
+        The configurations (rows come in this order, ``n_per_case`` each).
+    n_per_case
+        Variants per configuration: one count for all, or one per configuration.
+    seed
+        Base seed (each configuration's stream depends on it and its label only).
+    pairs
+        Sensor-set name → ``(output index, input index)`` of its FRFs.
+    n_jobs, configurations_per_task
+        Worker processes (joblib, loky) and configurations per task; the result does not
+        depend on either.
+
+    Returns
+    -------
+    dict
+        Sensor-set name → ``(Σ n_per_case, len(pairs) · n_freq)`` float32 ``log10|H|``.
+    """
+    counts = [int(n_per_case)] * len(states) if np.ndim(n_per_case) == 0 else [int(n) for n in n_per_case]
+    if len(counts) != len(states) or min(counts) < 1:
+        raise ModelError(f"n_per_case: {n_per_case!r} must be a count >= 1 or one per configuration ({len(states)})")
+    step = int(configurations_per_task)
+    tasks = [(states[k:k + step], counts[k:k + step]) for k in range(0, len(states), step)]
+    if n_jobs == 1:
+        return _features_task(generator, states, counts, seed, pairs)
+    else:
+        from joblib import Parallel, delayed
+
+        parts = Parallel(n_jobs=n_jobs)(delayed(_features_task)(generator, chunk, n, seed, pairs) for chunk, n in tasks)
+    return {name: np.concatenate([p[name] for p in parts]) for name in pairs}

@@ -1,0 +1,168 @@
+"""Physics-based training data (frfdd.structures.fte_training) and the healthy-first classifier."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+from scipy.stats import binom
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.utils.estimator_checks import parametrize_with_checks
+from threadpoolctl import threadpool_limits
+
+from frfdd.detect import HealthyFirstClassifier, NearestOnly, NearestRegionClassifier, log_magnitude_features
+from frfdd.dynamics import ModalDamping
+from frfdd.errors import ModelError
+from frfdd.measure.estimation import h1_estimate_sampled
+from frfdd.structures import fte
+from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
+
+
+@pytest.fixture(scope="module")
+def generator():
+    return TrainingGenerator(fte.INITIAL, ModalDamping(0.01), fte.frequency_lines(200))
+
+
+def _exact(gen: TrainingGenerator, damage, factors, modulus, base, zeta=0.01):
+    """Accelerances of a variant from the directly built model and all its modes."""
+    K, M, dofs = gen.system_matrices(damage, dict(zip(gen.group_names(), factors)), modulus, base)
+    w2, phi = scipy.linalg.eigh(K, M)
+    omega = 2 * np.pi * gen.lines
+    o, i = dofs.indices(list(fte.OUTPUTS)), dofs.indices(list(fte.INPUTS))
+    denom = w2[None] - omega[:, None] ** 2 + 2j * zeta * np.sqrt(w2) * omega[:, None]
+    return -(omega**2)[:, None, None] * np.einsum("om,im,fm->foi", phi[o], phi[i], 1 / denom)
+
+
+@pytest.mark.parametrize("label", ["undamaged", "D2F0-50", "D6F2+D6F3"])
+def test_reduced_variants_match_the_directly_built_model(generator, label):
+    """Every nuisance at once (12 % diagonals, 3 % joints, soft base, modulus): log|H| within noise level."""
+    damage = next(s for s in fte.damage_states() if s.label == label)
+    rng = np.random.default_rng(3)
+    factors = np.r_[1 + 0.12 * rng.standard_normal(32), 1 + 0.03 * rng.standard_normal(16)]
+    draws = {"factors": factors[None], "modulus": np.array([1.004]), "base": np.array([3e7]),
+             "damping": np.ones((1, 200))}
+    with threadpool_limits(1):
+        fast = generator.exact_frf(damage, draws)[0]
+        exact = _exact(generator, damage, factors, 1.004, 3e7)
+    error = np.abs(np.log10(np.abs(fast)) - np.log10(np.abs(exact)))
+    assert np.median(error) < 2e-3 and np.percentile(error, 95) < 2e-2
+
+
+def test_nominal_variant_is_the_exact_model_and_the_base_range_matters(generator):
+    nominal = generator.nominal_frf(fte.UNDAMAGED)
+    exact = _exact(generator, fte.UNDAMAGED, np.ones(48), 1.0, generator.base_nominal)
+    error = np.abs(np.log10(np.abs(nominal)) - np.log10(np.abs(exact)))  # the higher modes' two-term residual
+    assert np.median(error) < 1e-4 and error.max() < 6e-3
+    soft = generator.exact_frf(fte.UNDAMAGED, {"factors": np.ones((1, 48)), "modulus": np.ones(1),
+                                               "base": np.array([2e7]), "damping": np.ones((1, 200))})[0]
+    assert np.max(np.abs(np.log10(np.abs(soft)) - np.log10(np.abs(nominal)))) > 0.1
+
+
+def test_h1_of_the_generator_has_the_virtual_tests_distribution(generator):
+    H = generator.nominal_frf(fte.UNDAMAGED)
+    ours = np.stack([generator.measure(H[None], np.random.default_rng(s))[0] for s in range(200)])
+    rig = np.stack([h1_estimate_sampled(H, 20, generator.noise_std, np.random.default_rng(s))[0] for s in range(200)])
+    ratio = np.std(np.abs(ours - H), axis=0) / np.std(np.abs(rig - H), axis=0)
+    assert 0.9 < np.median(ratio) < 1.1
+
+
+def test_variants_are_seeded_by_label_and_independent_of_chunking_and_workers(generator):
+    states = fte.damage_states()[:5]
+    pairs = {"dp": [(4, 0), (5, 1)]}
+    one = training_features(generator, states, [3, 2, 2, 2, 2], 9, pairs, n_jobs=1, configurations_per_task=5)
+    two = training_features(generator, states, [3, 2, 2, 2, 2], 9, pairs, n_jobs=2, configurations_per_task=2)
+    np.testing.assert_array_equal(one["dp"], two["dp"])
+    assert one["dp"].shape == (11, 400) and one["dp"].dtype == np.float32
+    again = log_magnitude_features(generator.variants(states[1], 2, 9), pairs["dp"], dtype=np.float32)
+    np.testing.assert_array_equal(again, one["dp"][3:5])
+    assert not np.array_equal(generator.variants(states[1], 2, 10), generator.variants(states[1], 2, 9))
+    with pytest.raises(ModelError, match="n_per_case"):
+        training_features(generator, states, [1, 2], 9, pairs)
+
+
+def test_variability_ranges_are_refused_out_of_range():
+    with pytest.raises(ModelError, match="diagonal_std"):
+        PhysicsVariability(diagonal_std=-0.1)
+    with pytest.raises(ModelError, match="base_stiffness"):
+        PhysicsVariability(base_stiffness=(1e9, 1e7))
+
+
+# ------------------------------------------------------------------ the healthy-first classifier
+@parametrize_with_checks([HealthyFirstClassifier(n_components=3),
+                          HealthyFirstClassifier(n_components=3, healthy_class=0, false_alarm=0.2)])
+def test_healthy_first_passes_scikit_learn_estimator_checks(estimator, check):
+    check(estimator)
+
+
+def _gaussian_classes(rng, n_healthy, n_other=200, shift=3.0, dim=6):
+    X = [rng.normal(0, 1, (n_healthy, dim))]
+    y = ["healthy"] * n_healthy
+    for k in range(3):
+        centre = np.zeros(dim)
+        centre[k] = shift
+        X.append(rng.normal(centre, 1, (n_other, dim)))
+        y += [f"damaged{k}"] * n_other
+    return np.vstack(X), np.array(y)
+
+
+def test_healthy_threshold_holds_its_false_alarm_rate_on_held_out_healthy_samples():
+    """α = 5 %: the held-out rate lies within the binomial 99.9 % range of its conformal bound."""
+    rng = np.random.default_rng(4)
+    X, y = _gaussian_classes(rng, 999)
+    model = HealthyFirstClassifier(n_components=6, shrinkage=0.0, healthy_class="healthy", false_alarm=0.05).fit(X, y)
+    held_out = _gaussian_classes(np.random.default_rng(5), 4000)[0][:4000]
+    rate = np.mean(model.predict(held_out) != "healthy")
+    low, high = binom.ppf([0.0005, 0.9995], 4000, 0.05) / 4000
+    assert low - 0.02 <= rate <= high, rate
+    plain = NearestOnly(model).predict(held_out)
+    assert np.mean(plain != "healthy") > rate  # the plain rule calls more healthy samples damaged here
+    proba = model.predict_proba(held_out[:50])
+    np.testing.assert_allclose(proba.sum(axis=1), 1.0)
+    assert list(model.classes_[np.argmax(proba, axis=1)]) == list(model.predict(held_out[:50]))
+    assert np.all((model.healthy_distance(held_out[:5]) >= 0))
+
+
+def test_healthy_first_without_a_healthy_class_is_the_nearest_region_rule_and_works_in_a_pipeline():
+    rng = np.random.default_rng(6)
+    X, y = _gaussian_classes(rng, 100)
+    plain = NearestRegionClassifier(n_components=4).fit(X, y)
+    first = HealthyFirstClassifier(n_components=4).fit(X, y)
+    assert first.healthy_index_ is None
+    np.testing.assert_array_equal(first.predict(X), plain.predict(X))
+    X, y = _gaussian_classes(rng, 300, shift=6.0)
+    pipeline = make_pipeline(StandardScaler(), HealthyFirstClassifier(n_components=4, healthy_class="healthy"))
+    assert np.mean(pipeline.fit(X, y).predict(X) == y) > 0.9
+    with pytest.raises(ValueError, match="false_alarm"):
+        HealthyFirstClassifier(false_alarm=0.0).fit(X, y)
+
+
+@pytest.mark.parametrize("values, message", [
+    ({"training": "catalogue"}, "detection.training = 'catalogue': must be 'physics'"),
+    ({"false_alarm": 0.0}, "detection.false_alarm = 0.0"),
+    ({"training_base_stiffness": (1e9, 1e7)}, "detection.training_base_stiffness"),
+    ({"training_diagonal_std": 1.5}, "detection.training_diagonal_std = 1.5"),
+    ({"training_healthy": 1}, "detection.training_healthy = 1: must be an integer >= 2"),
+])
+def test_detection_settings_refuse_bad_training_values(values, message):
+    from frfdd.studies.fte_detect import DetectionSettings
+
+    with pytest.raises(ModelError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        DetectionSettings(**values)
+
+
+def test_training_features_and_the_fit_do_not_depend_on_blas_threads(generator):
+    """The study pins its training and fits to one thread: the same rows and predictions under 1 and 2."""
+    states = fte.damage_states()[:6]
+    pairs = {"dp": [(4, 0), (5, 1)]}
+    results = []
+    for threads in (1, 2):
+        with threadpool_limits(threads):
+            X = training_features(generator, states, [12, 4, 4, 4, 4, 4], 3, pairs)["dp"]
+            y = np.repeat([s.label for s in states], [12, 4, 4, 4, 4, 4])
+            with threadpool_limits(1):
+                model = HealthyFirstClassifier(n_components=8, healthy_class="undamaged", false_alarm=0.1).fit(X, y)
+            results.append((X, model.predict(X), model.threshold_))
+    np.testing.assert_array_equal(results[0][0], results[1][0])
+    np.testing.assert_array_equal(results[0][1], results[1][1])
+    assert results[0][2] == results[1][2]
