@@ -119,7 +119,7 @@ class HealthyFirstClassifier(NearestRegionClassifier):
         return self._distances(X)[:, h]
 
     def decision_function(self, X):
-        """The scores of :meth:`_scores` (binary problems: the second class's minus the first's)."""
+        """The class scores (binary problems: the second class's minus the first's)."""
         scores = self._scores(X)
         return scores[:, 1] - scores[:, 0] if scores.shape[1] == 2 else scores
 

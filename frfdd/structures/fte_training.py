@@ -4,29 +4,29 @@ The catalogue holds one FRF set per damage configuration of the updated model; a
 differs from it by what the model does not pin down.  This module draws, for every
 configuration, variants of the **updated model** (never the rig's as-built truth) with the
 uncertainty an engineer would assume for a bolted, re-assembled truss on a not-quite-rigid
-base, and measures each like the test does (multi-input H1 with sensor noise):
+base, and measures each like the test does (multi-input H1 with sensor noise)::
 
-=====================  ===============================================  ==========================
-nuisance               model                                            default range (why)
-=====================  ===============================================  ==========================
-diagonal stiffness     each diagonal's stiffness × (1 + σ_d z)           σ_d = 12 % (bolt-in members
-                       (32 independent factors)                         re-seated between tests:
-                                                                        ~10 % is the usual figure for
-                                                                        bolted joints; widened)
-joints / arms          longerons of each bay and battens of each level  σ_j = 3 % (welded frame:
-                       × (1 + σ_j z) (16 factors: the effective          arm lengths known to a few
-                       flexibility of the joints they frame into)        mm of 13–90 mm)
-base                   the clamp replaced by springs at the four        translational log-uniform
-                       corners with 0.5 kg plates; rotational =          in [2e7, 1e9] N/m (the
-                       translational × 1e-3 m²/rad                      update cannot tell; from
-                                                                        soft to nearly clamped)
-temperature / modulus  all members × (1 + σ_t z), base springs not      σ_t = 0.5 % (temperature
-                                                                        and the update's E_L accuracy)
-damping                each identified ζ × (1 + σ_ζ z)                  σ_ζ = 15 % (identification
-                                                                        scatter of ζ)
-sensor noise           the H1 estimate of the test (``n_avg`` blocks,    the measured noise ratio
-                       noise ε · RMS of the undamaged response)          (known from coherence)
-=====================  ===============================================  ==========================
+    =====================  ===============================================  ==========================
+    nuisance               model                                            default range (why)
+    =====================  ===============================================  ==========================
+    diagonal stiffness     each diagonal's stiffness × (1 + σ_d z)           σ_d = 12 % (bolt-in members
+                           (32 independent factors)                         re-seated between tests:
+                                                                            ~10 % is the usual figure for
+                                                                            bolted joints; widened)
+    joints / arms          longerons of each bay and battens of each level  σ_j = 3 % (welded frame:
+                           × (1 + σ_j z) (16 factors: the effective          arm lengths known to a few
+                           flexibility of the joints they frame into)        mm of 13–90 mm)
+    base                   the clamp replaced by springs at the four        translational log-uniform
+                           corners with 0.5 kg plates; rotational =          in [2e7, 1e9] N/m (the
+                           translational × 1e-3 m²/rad                      update cannot tell; from
+                                                                            soft to nearly clamped)
+    temperature / modulus  all members × (1 + σ_t z), base springs not      σ_t = 0.5 % (temperature
+                                                                            and the update's E_L accuracy)
+    damping                each identified ζ × (1 + σ_ζ z)                  σ_ζ = 15 % (identification
+                                                                            scatter of ζ)
+    sensor noise           the H1 estimate of the test (``n_avg`` blocks,    the measured noise ratio
+                           noise ε · RMS of the undamaged response)          (known from coherence)
+    =====================  ===============================================  ==========================
 
 *Engine.*  Stiffness is linear in every factor: ``K = (1 + t) Σ_g f_g K_g + s K_s`` (groups
 ``g``: 32 diagonals, 8 longeron bays, 8 batten levels; ``K_s`` the base springs), mass fixed.
@@ -37,7 +37,7 @@ deformations), from one Cholesky factor and one small eigenproblem.  Every varia
 the small eigenproblem ``Ψᵀ K Ψ = Λ + Σ_g ((1 + t) f_g − 1) Ψᵀ K_g Ψ + (s − s₀) Ψᵀ K_s Ψ``,
 batched over variants; modes up to twice the top line are summed with damping, the rest
 enter by static and first dynamic residual terms (as the virtual rig's fast path,
-:meth:`~frfdd.structures.fte_rig.VirtualRig._reduced`).  Measured against the directly built
+``VirtualRig._reduced``).  Measured against the directly built
 model with every nuisance at once: median log10|H| error 4e-4 (``tests/test_training.py``);
 about 2 ms per variant on one core.
 

@@ -65,7 +65,7 @@ class SeedRun:
     held
         Per property, the nodes (m) held at zero in stage 2 as not determined.
     converged, max_frequency_error, min_mac
-        Both stages converged; the largest |frequency error| and the smallest MAC after updating.
+        Both stages converged; the largest absolute frequency error and the smallest MAC after updating.
     """
 
     seed: int
