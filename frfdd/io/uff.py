@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -141,6 +142,52 @@ def _files(paths: str | Path | Iterable[str | Path]) -> list[Path]:
     return out
 
 
+@dataclass
+class _Scan:
+    """What a scan of dataset 58 records saw besides the records it yielded."""
+
+    files: list[Path]
+    seen_types: set[int] = field(default_factory=set)
+    other_functions: dict[int, int] = field(default_factory=dict)
+    skipped: list[str] = field(default_factory=list)
+
+    def nothing_found(self, wanted: str, hint: str = "") -> UFFError:
+        """The error for files that hold no record of the ``wanted`` kind, saying what they hold."""
+        functions = ", ".join(f"{f} ({_function_name(f)}) ×{n}" for f, n in sorted(self.other_functions.items()))
+        held = f"; its dataset 58 records hold function types {functions}" if functions else ""
+        return UFFError(f"no {wanted} in {list(map(str, self.files))}; dataset types found: "
+                        f"{sorted(self.seen_types)}{held}{hint}")
+
+
+def _records(scan: _Scan, functions: tuple[int, ...]):
+    """Yield ``(where, record, units)`` for every dataset 58 record of the given function types in the
+    scanned files (the units of the latest dataset 164 before it in its file, or ``None``); other
+    records are counted and listed in ``scan``."""
+    pyuff = _pyuff()
+    for path in scan.files:
+        try:
+            uff = pyuff.UFF(str(path))
+            types = [int(t) for t in uff.get_set_types()]
+        except Exception as error:  # pyuff raises bare Exceptions on malformed files
+            raise UFFError(f"{path}: not a readable UFF file ({error})") from None
+        scan.seen_types.update(types)
+        units: _Units164 | None = None
+        for k, set_type in enumerate(types):
+            if set_type not in (58, 164):
+                continue
+            record = _read_record(uff, path, k)
+            if set_type == 164:
+                units = _units_164(record, path, k)
+                continue
+            where = f"{path}, dataset {k}"
+            func = int(record.get("func_type", 0))
+            if func not in functions:
+                scan.other_functions[func] = scan.other_functions.get(func, 0) + 1
+                scan.skipped.append(f"{where}: function type {func} ({_function_name(func)})")
+                continue
+            yield where, record, units
+
+
 def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int, int] | None = None,
              quantity: str | None = None) -> MeasuredFRF:
     """Read FRFs (function type 4) and coherences (type 6) of dataset 58 from one or several files.
@@ -175,11 +222,10 @@ def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int,
     FrequencyGridError
         Datasets on different frequency lines.
     """
-    pyuff = _pyuff()
     if quantity is not None and quantity not in QUANTITY_CODES:
         raise UFFError(f"quantity must be one of {sorted(QUANTITY_CODES)} or None, got {quantity!r}")
     node_map = dict(node_map or {})
-    files = _files(paths)
+    scan = _Scan(_files(paths))
     frfs: dict[tuple[tuple[int, str], tuple[int, str]], np.ndarray] = {}
     sources: dict[tuple[tuple[int, str], tuple[int, str]], str] = {}
     coherences: dict[tuple[int, str], np.ndarray] = {}
@@ -187,92 +233,66 @@ def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int,
     grid_source = ""
     found_quantity: str | None = None
     quantity_source = ""
-    seen_types: set[int] = set()
-    other_functions: dict[int, int] = {}
-    skipped: list[str] = []
-    for path in files:
+    for where, record, units in _records(scan, (FRF_FUNCTION, COHERENCE_FUNCTION)):
+        func = int(record.get("func_type", 0))
         try:
-            uff = pyuff.UFF(str(path))
-            types = [int(t) for t in uff.get_set_types()]
-        except Exception as error:  # pyuff raises bare Exceptions on malformed files
-            raise UFFError(f"{path}: not a readable UFF file ({error})") from None
-        seen_types.update(types)
-        units: _Units164 | None = None
-        for k, set_type in enumerate(types):
-            if set_type not in (58, 164):
-                continue
-            record = _read_record(uff, path, k)
-            if set_type == 164:
-                units = _units_164(record, path, k)
-                continue
-            where = f"{path}, dataset {k}"
-            func = int(record.get("func_type", 0))
-            if func not in (FRF_FUNCTION, COHERENCE_FUNCTION):
-                other_functions[func] = other_functions.get(func, 0) + 1
-                skipped.append(f"{where}: function type {func} ({_function_name(func)})")
-                continue
-            try:
-                x = np.asarray(record["x"], dtype=float) * _abscissa_factor(record, where)
-                data = np.asarray(record["data"])
-                rsp_dir, ref_dir = int(record["rsp_dir"]), int(record["ref_dir"])
-                out = _dof(record["rsp_node"], rsp_dir, node_map, where, "response")
-                ref = _dof(record["ref_node"], ref_dir, node_map, where, "reference")
-            except KeyError as error:
-                raise UFFError(f"{where}: dataset 58 without the field {error}") from None
-            for what, values in (("abscissa", x), ("data", data)):
-                if not np.all(np.isfinite(values)):
-                    raise UFFError(f"{where}: {np.count_nonzero(~np.isfinite(values))} NaN or infinite "
-                                   f"values in its {what}")
-            _check_abscissa(x, where)
-            if grid is None:
-                grid, grid_source = x, where
-            elif not same_lines(x, grid):
-                raise FrequencyGridError(
-                    f"{where}: abscissa ({x.size} lines {x[0]:g}–{x[-1]:g} Hz) differs from {grid_source} "
-                    f"({grid.size} lines {grid[0]:g}–{grid[-1]:g} Hz); resample explicitly with frfdd.io.resample")
-            sign = np.sign(rsp_dir) * np.sign(ref_dir)
-            if func == COHERENCE_FUNCTION:
-                coherences[out] = np.real(data).astype(float)
-                continue
-            label = f"FRF {format_dof(out)} / {format_dof(ref)}"
-            q, factor = _ordinate(record, out, ref, units, quantity, f"{where} ({label})")
-            if found_quantity is not None and q != found_quantity:
-                raise UFFError(f"{where} ({label}): {q} among {found_quantity} FRFs (first in {quantity_source}); "
-                               f"convert them to one quantity")
-            if found_quantity is None:
-                found_quantity, quantity_source = q, where
-            zeros = np.flatnonzero(data == 0)
-            if zeros.size:
-                j = int(zeros[0])
-                more = f" (and {zeros.size - 1} more lines)" if zeros.size > 1 else ""
-                raise UFFError(f"{where} ({label}): value exactly 0 at line {j} ({x[j]:g} Hz){more}; frfdd's "
-                               f"log-magnitude features need non-zero FRF values — remove that line (e.g. a 0 Hz "
-                               f"line) from the set, or the whole band, before reading")
-            if (out, ref) in frfs:
-                raise UFFError(f"duplicate {label} (response {format_dof(out)}, reference {format_dof(ref)}): "
-                               f"in {sources[(out, ref)]} and in {where}; keep one of them")
-            frfs[(out, ref)] = sign * factor * data.astype(complex)
-            sources[(out, ref)] = where
+            x = np.asarray(record["x"], dtype=float) * _abscissa_factor(record, where)
+            data = np.asarray(record["data"])
+            rsp_dir, ref_dir = int(record["rsp_dir"]), int(record["ref_dir"])
+            out = _dof(record["rsp_node"], rsp_dir, node_map, where, "response")
+            ref = _dof(record["ref_node"], ref_dir, node_map, where, "reference")
+        except KeyError as error:
+            raise UFFError(f"{where}: dataset 58 without the field {error}") from None
+        for what, values in (("abscissa", x), ("data", data)):
+            if not np.all(np.isfinite(values)):
+                raise UFFError(f"{where}: {np.count_nonzero(~np.isfinite(values))} NaN or infinite "
+                               f"values in its {what}")
+        _check_abscissa(x, where)
+        if grid is None:
+            grid, grid_source = x, where
+        elif not same_lines(x, grid):
+            raise FrequencyGridError(
+                f"{where}: abscissa ({x.size} lines {x[0]:g}–{x[-1]:g} Hz) differs from {grid_source} "
+                f"({grid.size} lines {grid[0]:g}–{grid[-1]:g} Hz); resample explicitly with frfdd.io.resample")
+        sign = np.sign(rsp_dir) * np.sign(ref_dir)
+        if func == COHERENCE_FUNCTION:
+            coherences[out] = np.real(data).astype(float)
+            continue
+        label = f"FRF {format_dof(out)} / {format_dof(ref)}"
+        q, factor = _ordinate(record, out, ref, units, quantity, f"{where} ({label})")
+        if found_quantity is not None and q != found_quantity:
+            raise UFFError(f"{where} ({label}): {q} among {found_quantity} FRFs (first in {quantity_source}); "
+                           f"convert them to one quantity")
+        if found_quantity is None:
+            found_quantity, quantity_source = q, where
+        zeros = np.flatnonzero(data == 0)
+        if zeros.size:
+            j = int(zeros[0])
+            more = f" (and {zeros.size - 1} more lines)" if zeros.size > 1 else ""
+            raise UFFError(f"{where} ({label}): value exactly 0 at line {j} ({x[j]:g} Hz){more}; frfdd's "
+                           f"log-magnitude features need non-zero FRF values — remove that line (e.g. a 0 Hz "
+                           f"line) from the set, or the whole band, before reading")
+        if (out, ref) in frfs:
+            raise UFFError(f"duplicate {label} (response {format_dof(out)}, reference {format_dof(ref)}): "
+                           f"in {sources[(out, ref)]} and in {where}; keep one of them")
+        frfs[(out, ref)] = sign * factor * data.astype(complex)
+        sources[(out, ref)] = where
     if not frfs:
-        found = sorted(seen_types)
-        functions = ", ".join(f"{f} ({_function_name(f)}) ×{n}" for f, n in sorted(other_functions.items()))
-        held = f"; its dataset 58 records hold function types {functions}" if functions else ""
-        hint = " (time histories are read by frfdd.io.read_uff_time)" if 1 in other_functions else ""
-        raise UFFError(f"no FRF (dataset 58, function type 4) in {list(map(str, files))}; "
-                       f"dataset types found: {found}{held}{hint}")
+        hint = " (time histories are read by frfdd.io.read_uff_time)" if 1 in scan.other_functions else ""
+        raise scan.nothing_found("FRF (dataset 58, function type 4)", hint)
     outputs = list(dict.fromkeys(o for o, _ in frfs))
     inputs = list(dict.fromkeys(i for _, i in frfs))
     missing = [f"{format_dof(o)} / {format_dof(i)}" for o in outputs for i in inputs if (o, i) not in frfs]
     if missing:
         shown = ", ".join(missing[:12]) + (f", … ({len(missing)} in all)" if len(missing) > 12 else "")
         raise UFFError(f"incomplete FRF matrix ({len(outputs)} outputs × {len(inputs)} inputs, {len(frfs)} FRFs "
-                       f"in {list(map(str, files))}): missing response / reference {shown}")
+                       f"in {list(map(str, scan.files))}): missing response / reference {shown}")
     assert grid is not None and found_quantity is not None
     data = np.stack([np.stack([frfs[(o, i)] for i in inputs], axis=-1) for o in outputs], axis=1)
     coherence = np.stack([coherences.get(o, np.ones(grid.size)) for o in outputs], axis=1)
     return MeasuredFRF(FRF(grid, data, outputs, inputs, found_quantity), coherence, meta={
-        "files": [str(p) for p in files], "coherence_given": sorted(format_dof(o) for o in coherences),
-        "skipped": skipped})
+        "files": [str(p) for p in scan.files], "coherence_given": sorted(format_dof(o) for o in coherences),
+        "skipped": scan.skipped})
 
 
 #: Names of dataset 58 function types (record 6, field 1).

@@ -39,7 +39,7 @@ import numpy as np
 from frfdd.dofs import COMPONENTS, DofIndex, DofLike, format_dof
 from frfdd.dynamics.response import QUANTITIES
 from frfdd.errors import TimeDataError, UFFError
-from frfdd.io.uff import _direction, _dof, _files, _function_name, _pyuff, _read_record
+from frfdd.io.uff import _direction, _dof, _files, _pyuff, _records, _Scan
 from frfdd.io.uff_units import (
     _CODE_QUANTITY,
     _EXCITATION_UNITS,
@@ -50,7 +50,6 @@ from frfdd.io.uff_units import (
     _normalise,
     _stated,
     _Units164,
-    _units_164,
 )
 from frfdd.measure.data import MeasuredFRF
 from frfdd.measure.time_data import _channels, _labels, h1_from_time
@@ -227,42 +226,13 @@ def read_uff_time(paths: str | Path | Iterable[str | Path], *,
     >>> back.fs, back.inputs.labels, back.outputs.labels, back.quantity
     (1024.0, ['1:uz'], ['2:uz'], 'accelerance')
     """
-    pyuff = _pyuff()
     node_map = dict(node_map or {})
-    files = _files(paths)
-    channels: list[_Channel] = []
-    seen_types: set[int] = set()
-    other_functions: dict[int, int] = {}
-    skipped: list[str] = []
-    for path in files:
-        try:
-            uff = pyuff.UFF(str(path))
-            types = [int(t) for t in uff.get_set_types()]
-        except Exception as error:  # pyuff raises bare Exceptions on malformed files
-            raise UFFError(f"{path}: not a readable UFF file ({error})") from None
-        seen_types.update(types)
-        units: _Units164 | None = None
-        for k, set_type in enumerate(types):
-            if set_type not in (58, 164):
-                continue
-            record = _read_record(uff, path, k)
-            if set_type == 164:
-                units = _units_164(record, path, k)
-                continue
-            where = f"{path}, dataset {k}"
-            func = int(record.get("func_type", 0))
-            if func != TIME_FUNCTION:
-                other_functions[func] = other_functions.get(func, 0) + 1
-                skipped.append(f"{where}: function type {func} ({_function_name(func)})")
-                continue
-            channels.append(_channel(record, where, node_map, units))
+    scan = _Scan(_files(paths))
+    channels = [_channel(record, where, node_map, units) for where, record, units in _records(scan, (TIME_FUNCTION,))]
     if not channels:
-        functions = ", ".join(f"{f} ({_function_name(f)}) ×{n}" for f, n in sorted(other_functions.items()))
-        held = f"; its dataset 58 records hold function types {functions}" if functions else ""
-        hint = " (FRFs are read by frfdd.io.read_uff)" if 4 in other_functions else ""
-        raise UFFError(f"no time history (dataset 58, function type 1) in {list(map(str, files))}; "
-                       f"dataset types found: {sorted(seen_types)}{held}{hint}")
-    return _assemble(channels, files, skipped)
+        hint = " (FRFs are read by frfdd.io.read_uff)" if 4 in scan.other_functions else ""
+        raise scan.nothing_found("time history (dataset 58, function type 1)", hint)
+    return _assemble(channels, scan.files, scan.skipped)
 
 
 def _assemble(channels: list[_Channel], files: list[Path], skipped: list[str]) -> TimeHistories:
