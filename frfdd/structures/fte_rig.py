@@ -21,6 +21,7 @@ import scipy.linalg
 from scipy import sparse
 
 from frfdd.dynamics import FRF, ModalDamping, frf, modes
+from frfdd.dynamics.response import TWO_PI, modal_inverse
 from frfdd.fe.elements import Spring
 from frfdd.measure import MeasuredFRF, noise_levels
 from frfdd.measure.estimation import h1_estimate_sampled
@@ -362,7 +363,7 @@ class VirtualRig:
         """
         s = self.settings
         reduced = self._reduced(damage)
-        omega = 2.0 * np.pi * self.lines
+        omega = TWO_PI * self.lines
         out = []
         for index in range(n_sets):
             seed_vector = [int(seed), _label_key(damage.label), index]
@@ -374,9 +375,9 @@ class VirtualRig:
             zeta = self.damping_model(damping_factors).ratios(omega2.size)
             wr = np.sqrt(np.maximum(omega2, 0.0))
             phi_out, phi_in = reduced["phi_out"] @ rotation, reduced["phi_in"] @ rotation
-            denom = omega2[None, :] - omega[:, None] ** 2 + 2j * zeta * wr * omega[:, None]
             pairs = (phi_out[:, None, :] * phi_in[None, :, :]).reshape(-1, omega2.size)  # φ_o φ_i per mode
-            receptance = ((1.0 / denom) @ pairs.T).reshape(omega.size, phi_out.shape[0], phi_in.shape[0])
+            receptance = (modal_inverse(omega, omega2, 2.0 * zeta * wr) @ pairs.T).reshape(
+                omega.size, phi_out.shape[0], phi_in.shape[0])
             # the higher modes: 1/(ω_t² − ω²) ≈ 1/ω_t² + ω²/ω_t⁴, their stiffness scaled by 1 + δ
             receptance += (reduced["residual"][None] / (1.0 + delta)
                            + (omega**2)[:, None, None] * reduced["residual2"][None] / (1.0 + delta) ** 2)
