@@ -166,3 +166,24 @@ def test_training_features_and_the_fit_do_not_depend_on_blas_threads(generator):
     np.testing.assert_array_equal(results[0][0], results[1][0])
     np.testing.assert_array_equal(results[0][1], results[1][1])
     assert results[0][2] == results[1][2]
+
+
+def test_a_saved_detector_gives_the_same_predictions(tmp_path):
+    """A fitted healthy-first classifier written to a file (pickle, as joblib.dump does) and read back
+    gives the same predictions, probabilities and decision values."""
+    import pickle
+
+    from frfdd.detect import HealthyFirstClassifier
+
+    rng = np.random.default_rng(3)
+    X = np.vstack([rng.normal(0, 1, (150, 6)), rng.normal(3, 1, (150, 6)), rng.normal(-3, 1, (150, 6))])
+    y = np.array(["undamaged"] * 150 + ["a"] * 150 + ["b"] * 150)
+    fitted = HealthyFirstClassifier(n_components=4, healthy_class="undamaged", false_alarm=0.02).fit(X, y)
+    path = tmp_path / "detector.pkl"
+    path.write_bytes(pickle.dumps(fitted))
+    loaded = pickle.loads(path.read_bytes())
+    tests = rng.normal(0, 2, (40, 6))
+    assert loaded.predict(tests).tolist() == fitted.predict(tests).tolist()
+    np.testing.assert_array_equal(loaded.predict_proba(tests), fitted.predict_proba(tests))
+    np.testing.assert_array_equal(loaded.decision_function(tests), fitted.decision_function(tests))
+    assert loaded.threshold_ == fitted.threshold_
