@@ -14,6 +14,7 @@ from sklearn.utils.extmath import randomized_svd
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from frfdd.errors import OptionError
 from frfdd.ties import first_minimum
 
 __all__ = ["NearestRegionClassifier"]
@@ -53,9 +54,9 @@ class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
         X, y = validate_data(self, X, y)
         check_classification_targets(y)
         if not (0.0 <= self.shrinkage <= 1.0):
-            raise ValueError(f"shrinkage must lie in [0, 1], got {self.shrinkage!r}")
+            raise OptionError(f"shrinkage must lie in [0, 1], got {self.shrinkage!r}")
         if int(self.n_components) < 1:
-            raise ValueError(f"n_components must be a positive integer, got {self.n_components!r}")
+            raise OptionError(f"n_components must be a positive integer, got {self.n_components!r}")
         self.classes_, codes = np.unique(y, return_inverse=True)
         self.mean_ = X.mean(axis=0)
         centred = X - self.mean_

@@ -7,6 +7,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from frfdd.errors import OptionError
 
 __all__ = ["Evaluation", "evaluate"]
 
@@ -125,10 +126,10 @@ def evaluate(true: Sequence[str], predicted: Sequence[str], category_of: Mapping
     true = [str(t) for t in true]
     predicted = [str(p) for p in predicted]
     if len(true) != len(predicted):
-        raise ValueError(f"{len(true)} true labels but {len(predicted)} predictions")
+        raise OptionError(f"{len(true)} true labels but {len(predicted)} predictions")
     unknown = sorted(set(true) - set(category_of))
     if unknown:
-        raise ValueError(f"true labels without a category: {unknown[:5]}")
+        raise OptionError(f"true labels without a category: {unknown[:5]}")
     order = list(categories) if categories is not None else list(dict.fromkeys(category_of.values()))
     tests_correct = {c: 0 for c in order}
     tests_total = {c: 0 for c in order}

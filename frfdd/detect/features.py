@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from frfdd.dofs import format_dof
+from frfdd.errors import MatrixError, OptionError
 
 __all__ = ["log_magnitude_features", "pair_indices"]
 
@@ -21,7 +22,7 @@ def pair_indices(outputs: Sequence[str], inputs: Sequence[str], pairs: Sequence[
     try:
         return [(outs.index(format_dof(o)), ins.index(format_dof(i))) for o, i in pairs]
     except ValueError:
-        raise ValueError(f"FRF pairs {list(pairs)} are not all among outputs {outs} × inputs {ins}") from None
+        raise OptionError(f"FRF pairs {list(pairs)} are not all among outputs {outs} × inputs {ins}") from None
 
 
 def log_magnitude_features(data: np.ndarray, pairs: Sequence[tuple[int, int]], dtype=np.float64) -> np.ndarray:
@@ -48,5 +49,5 @@ def log_magnitude_features(data: np.ndarray, pairs: Sequence[tuple[int, int]], d
     with np.errstate(divide="ignore"):
         logs = np.log10(np.abs(chosen))
     if not np.all(np.isfinite(logs)):
-        raise ValueError("FRF data hold zeros, NaN or infinities: log-magnitudes are undefined")
+        raise MatrixError("FRF data hold zeros, NaN or infinities: log-magnitudes are undefined")
     return np.ascontiguousarray(logs.transpose(0, 2, 1).reshape(data.shape[0], -1), dtype=dtype)

@@ -23,6 +23,7 @@ import numpy as np
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from frfdd.detect.classifier import NearestRegionClassifier
+from frfdd.errors import OptionError
 from frfdd.ties import first_minimum
 
 __all__ = ["HealthyFirstClassifier"]
@@ -70,7 +71,7 @@ class HealthyFirstClassifier(NearestRegionClassifier):
     def fit(self, X, y):
         """Learn the regions (as :class:`NearestRegionClassifier`) and the healthy threshold τ."""
         if not (isinstance(self.false_alarm, (int, float)) and 0.0 < float(self.false_alarm) < 1.0):
-            raise ValueError(f"false_alarm must lie in (0, 1), got {self.false_alarm!r}")
+            raise OptionError(f"false_alarm must lie in (0, 1), got {self.false_alarm!r}")
         X, y = validate_data(self, X, y)  # y as a 1-D array (a column is raveled, with the usual warning)
         super().fit(X, y)
         self.healthy_index_ = None

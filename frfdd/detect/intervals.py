@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
+from frfdd.errors import OptionError
 
 __all__ = ["INTERVAL_METHOD", "Spread", "spread_over_realisations", "t_interval", "wilson_interval"]
 
@@ -103,7 +104,7 @@ def wilson_interval(successes: int, trials: int, level: float = 0.95) -> tuple[f
     if trials <= 0:
         return float("nan"), float("nan")
     if not 0 <= successes <= trials:
-        raise ValueError(f"successes = {successes}: must be in [0, trials = {trials}]")
+        raise OptionError(f"successes = {successes}: must be in [0, trials = {trials}]")
     z = stats.norm.ppf(0.5 + level / 2)
     p = successes / trials
     centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
@@ -175,7 +176,7 @@ def spread_over_realisations(successes: Sequence[int], trials: Sequence[int], le
     (0.826, 1.0)
     """
     if len(successes) != len(trials):
-        raise ValueError(f"{len(successes)} success counts but {len(trials)} trial counts")
+        raise OptionError(f"{len(successes)} success counts but {len(trials)} trial counts")
     rates = tuple(float(k) / n if n else float("nan") for k, n in zip(successes, trials))
     kept = [r for r in rates if not math.isnan(r)]
     total_k, total_n = int(sum(successes)), int(sum(trials))

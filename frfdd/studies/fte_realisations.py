@@ -27,6 +27,7 @@ import numpy as np
 
 from frfdd.detect.evaluation import Evaluation
 from frfdd.detect.intervals import INTERVAL_METHOD, Spread, spread_over_realisations
+from frfdd.errors import OptionError
 from frfdd.structures.fte_rig import RigSettings
 
 __all__ = ["Draw", "Outcome", "detection_summary", "configurations_per_draw", "confusion_rows", "default_draw", "draw_record", "draw_rows",
@@ -101,7 +102,7 @@ def realisation_draws(rig: RigSettings, test_seed: int, k: int) -> list[Draw]:
     True
     """
     if int(k) < 1:
-        raise ValueError(f"k = {k}: must be an integer >= 1")
+        raise OptionError(f"k = {k}: must be an integer >= 1")
     out = []
     for i in range(int(k)):
         structure = np.random.SeedSequence([rig.scatter_seed, rig.reassembly_seed], spawn_key=(i,))
