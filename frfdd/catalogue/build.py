@@ -6,7 +6,6 @@ import hashlib
 import json
 import os
 import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -18,7 +17,9 @@ from frfdd.catalogue.store import CatalogueWriter, lock_path
 from frfdd.catalogue.synthesis import Baseline
 from frfdd.dofs import format_dof
 from frfdd.dynamics import ModalDamping
+
 from frfdd.errors import CatalogueError
+from frfdd.parallel import map_tasks, one_blas_thread, watch_parent  # noqa: F401  (watch_parent: also here)
 
 __all__ = ["CatalogueSpec", "build_catalogue", "BuildReport", "watch_parent", "segment_batches", "SEGMENT_CASES", "plan_workers"]
 
@@ -126,21 +127,9 @@ def segment_batches(indices: Sequence[int], batch_size: int, segment: int = SEGM
     return batches
 
 
-_CONTROLLER: list = []
-
-
-def _one_blas_thread():
-    """A context pinning BLAS/OpenMP pools to one thread (the libraries are scanned once per process)."""
-    if not _CONTROLLER:
-        from threadpoolctl import ThreadpoolController
-
-        _CONTROLLER.append(ThreadpoolController())
-    return _CONTROLLER[0].limit(limits=1)
-
-
 def run_batch(spec: CatalogueSpec, indices: Sequence[int]) -> list[tuple[int, object]]:
     """Compute one batch of cases, all in one segment (in a worker: BLAS pinned to one thread)."""
-    with _one_blas_thread():
+    with one_blas_thread():
         baseline = _baseline(spec)
         if spec.method == "resolve":
             cases = [spec.cases[i] for i in indices]
@@ -340,52 +329,6 @@ def _build_locked(spec: CatalogueSpec, path: Path, header: dict, n_jobs: int | s
     return BuildReport(path, len(cases), computed, resumed, failed_total, time.perf_counter() - started, n_jobs, plan)
 
 
-_WATCHDOG_PERIOD_S = 0.2
-
-
-def watch_parent(parent: int, period: float = _WATCHDOG_PERIOD_S) -> None:
-    """Initializer of build workers: end this process soon after the building process ``parent`` dies.
-
-    Loky workers do not watch their parent: one whose parent was killed waits for its next task
-    until its idle timeout (300 s by default) and keeps computing meanwhile.  This starts a daemon
-    thread that polls, every ``period`` seconds, whether this process was re-parented (on POSIX a
-    dead parent's children are adopted by init or a subreaper, so ``os.getppid()`` changes) and,
-    if the worker was not started by ``parent`` directly, whether ``parent`` still exists; when
-    the parent is gone it ends the process at once with :func:`os._exit` (workers hold no files of
-    the catalogue: the parent alone writes).  No-op on Windows, where ``os.getppid`` does not change.
-
-    Parameters
-    ----------
-    parent
-        PID of the building process.
-    period
-        Polling period, seconds.
-    """
-    if os.name == "nt":
-        return
-    first = os.getppid()
-
-    def parent_gone() -> bool:
-        if os.getppid() != first:
-            return True
-        if first == parent:
-            return False
-        try:
-            os.kill(parent, 0)
-        except ProcessLookupError:
-            return True
-        except PermissionError:
-            return False
-        return False
-
-    def watch() -> None:
-        while not parent_gone():
-            time.sleep(period)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="frfdd-parent-watchdog", daemon=True).start()
-
-
 def _results(spec: CatalogueSpec, batches: list[list[int]], n_jobs: int, backend: str, scheduler: str | None):
     if not batches:
         return
@@ -393,13 +336,12 @@ def _results(spec: CatalogueSpec, batches: list[list[int]], n_jobs: int, backend
         for batch in batches:
             yield run_batch(spec, batch)
         return
+    if backend == "loky":
+        yield from map_tasks(run_batch, [(spec, batch) for batch in batches], n_jobs, unordered=True)
+        return
     from joblib import Parallel, delayed, parallel_config
 
     tasks = (delayed(run_batch)(spec, batch) for batch in batches)
-    if backend == "loky":
-        yield from Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered",
-                            initializer=watch_parent, initargs=(os.getpid(),))(tasks)
-        return
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:

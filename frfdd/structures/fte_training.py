@@ -56,6 +56,7 @@ import scipy.linalg
 from frfdd.dynamics import ModalDamping
 from frfdd.errors import ModelError
 from frfdd.fe.elements import Spring
+from frfdd.parallel import map_tasks
 from frfdd.structures import fte
 
 __all__ = ["PhysicsVariability", "TrainingGenerator"]
@@ -418,19 +419,16 @@ class TrainingGenerator:
 def _features_task(generator: TrainingGenerator, states: list[fte.Damage], counts: list[int], seed: int,
                    pairs: dict[str, list[tuple[int, int]]]) -> dict[str, np.ndarray]:
     """Log-magnitude features (float32) of ``counts[k]`` variants of each configuration ``states[k]``."""
-    from threadpoolctl import threadpool_limits
-
     from frfdd.detect.features import log_magnitude_features
 
     n_freq = generator.lines.size
     out = {name: np.empty((sum(counts), len(p) * n_freq), dtype=np.float32) for name, p in pairs.items()}
     row = 0
-    with threadpool_limits(limits=1):
-        for state, count in zip(states, counts):
-            data = generator.variants(state, count, seed)
-            for name, p in pairs.items():
-                out[name][row:row + count] = log_magnitude_features(data, p, dtype=np.float32)
-            row += count
+    for state, count in zip(states, counts):  # BLAS pinned to one thread by map_tasks
+        data = generator.variants(state, count, seed)
+        for name, p in pairs.items():
+            out[name][row:row + count] = log_magnitude_features(data, p, dtype=np.float32)
+        row += count
     return out
 
 
@@ -466,9 +464,6 @@ def training_features(generator: TrainingGenerator, states: list[fte.Damage], n_
     step = int(configurations_per_task)
     tasks = [(states[k:k + step], counts[k:k + step]) for k in range(0, len(states), step)]
     if n_jobs == 1:
-        return _features_task(generator, states, counts, seed, pairs)
-    else:
-        from joblib import Parallel, delayed
-
-        parts = Parallel(n_jobs=n_jobs)(delayed(_features_task)(generator, chunk, n, seed, pairs) for chunk, n in tasks)
+        tasks = [(states, counts)]  # one task here: the same rows as any chunking
+    parts = list(map_tasks(_features_task, [(generator, chunk, n, seed, pairs) for chunk, n in tasks], n_jobs))
     return {name: np.concatenate([p[name] for p in parts]) for name in pairs}

@@ -17,9 +17,8 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
-from frfdd.catalogue import Catalogue, CatalogueSpec, FteCatalogue, build_catalogue
+from frfdd.catalogue import Catalogue, CatalogueSpec, build_catalogue
 from frfdd.detect import (
     CurveFitMatcher,
     HealthyFirstClassifier,
@@ -31,6 +30,7 @@ from frfdd.detect import (
 )
 from frfdd.detect.intervals import INTERVAL_METHOD
 from frfdd.dynamics import ModalDamping
+from frfdd.parallel import map_tasks, one_blas_thread
 from frfdd.studies.tables import markdown_table, write_table
 from frfdd.structures import fte
 from frfdd.settings_checks import (
@@ -40,6 +40,7 @@ from frfdd.settings_checks import (
     integer_at_least,
     number_in,
 )
+from frfdd.structures.fte_catalogue import FteCatalogue
 from frfdd.structures.fte_rig import RigSettings, VirtualRig, damage_labels
 from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
 from frfdd.studies.fte_realisations import (
@@ -263,24 +264,21 @@ def _test_task(rigs: list[RigSettings], seeds: list[int], baselines: list[dict[s
     (:class:`~frfdd.structures.fte_rig.VirtualRig` shares it); every set's seed depends on the
     draw, the configuration and the set only, never on the chunking or the worker.
     """
-    from threadpoolctl import threadpool_limits
-
     states = fte.damage_states()
-    with threadpool_limits(limits=1):
-        results = []
-        for index in state_indices:
-            data, rows = [], []
-            for rig_settings, seed, baseline in zip(rigs, seeds, baselines):
-                rig = _rig(rig_settings)
-                data += [s.frf.data for s in rig.measure(states[index], n_sets, seed=seed)]
-                rig.forget(states[index])  # each (draw, configuration) is visited once
-                rows.append(baseline)
-            # one prediction per detector for the sets of all draws (each set against its draw's baseline)
-            per_set = {k: np.repeat(np.stack([np.asarray(b[k]) for b in rows]), n_sets, axis=0) for k in rows[0]}
-            predicted = _predict(detectors, per_set, np.stack(data))
-            for d in range(len(rigs)):
-                results.append((d, index, {name: p[d * n_sets:(d + 1) * n_sets] for name, p in predicted.items()}))
-        return results
+    results = []
+    for index in state_indices:
+        data, rows = [], []
+        for rig_settings, seed, baseline in zip(rigs, seeds, baselines):
+            rig = _rig(rig_settings)
+            data += [s.frf.data for s in rig.measure(states[index], n_sets, seed=seed)]
+            rig.forget(states[index])  # each (draw, configuration) is visited once
+            rows.append(baseline)
+        # one prediction per detector for the sets of all draws (each set against its draw's baseline)
+        per_set = {k: np.repeat(np.stack([np.asarray(b[k]) for b in rows]), n_sets, axis=0) for k in rows[0]}
+        predicted = _predict(detectors, per_set, np.stack(data))
+        for d in range(len(rigs)):
+            results.append((d, index, {name: p[d * n_sets:(d + 1) * n_sets] for name, p in predicted.items()}))
+    return results
 
 
 def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, params: fte.Parameters,
@@ -356,7 +354,7 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
         feats = cat_features[sensors]
         detectors[f"curve-fit, {sensors}"] = ("direct", sensors, CurveFitMatcher(feats, labels))
         detectors[f"shift, {sensors}"] = ("shift", sensors, CurveFitMatcher(feats, labels, reference=feats[undamaged]))
-        with threadpool_limits(limits=1):  # the same fit whatever the threads
+        with one_blas_thread():  # the same fit whatever the threads
             classifier = HealthyFirstClassifier(n_components=settings.n_components, healthy_class="undamaged",
                                                 false_alarm=settings.false_alarm).fit(training.pop(sensors), y)
         detectors[f"classifier, {sensors}"] = ("direct", sensors, NearestOnly(classifier))
@@ -378,7 +376,7 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
     draws = [default_draw(rig_settings, settings.test_seed),
              *realisation_draws(rig_settings, settings.test_seed, settings.realisations)]
     baselines = [baseline]
-    with threadpool_limits(limits=1):  # as in the workers: the same numbers whatever the threads
+    with one_blas_thread():  # as in the workers: the same numbers whatever the threads
         for draw in draws[1:]:  # the shift method's baseline: a measured undamaged set of that structure
             measured = VirtualRig(draw.rig).measure(fte.UNDAMAGED, 1, seed=draw.baseline_seed)[0]
             baselines.append({k: v[0] for k, v in _features(measured.frf.data).items()})
@@ -387,13 +385,8 @@ def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, param
     chunks = [list(range(k, min(k + settings.configurations_per_task, len(states))))
               for k in range(0, len(states), settings.configurations_per_task)]
     args = ([d.rig for d in draws], [d.test_seed for d in draws], baselines)
-    if settings.n_jobs == 1:
-        results = (_test_task(*args, chunk, n_sets, detectors) for chunk in chunks)
-    else:
-        from joblib import Parallel, delayed
-
-        results = Parallel(n_jobs=settings.n_jobs, return_as="generator_unordered")(
-            delayed(_test_task)(*args, chunk, n_sets, detectors) for chunk in chunks)
+    results = map_tasks(_test_task, [(*args, chunk, n_sets, detectors) for chunk in chunks], settings.n_jobs,
+                        unordered=True)
     predictions: dict[tuple[int, int], dict[str, list[str]]] = {}
     t0 = time.perf_counter()
     for batch in results:
