@@ -28,6 +28,7 @@ extensions = [
     "sphinx.ext.viewcode",
     "matplotlib.sphinxext.plot_directive",
     "frfdd_sphinx",
+    "frfdd_gallery",
 ]
 napoleon_google_docstring = False
 napoleon_numpy_docstring = True

@@ -20,9 +20,13 @@ def test_sphinx_build_has_no_warnings(tmp_path):
     result = subprocess.run([sys.executable, "-m", "sphinx", "-n", "-W", "--keep-going", "-q", "-b", "html",
                              str(ROOT / "docs"), str(tmp_path / "html")], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr[-3000:]
-    for page in ("guide", "structure", "data", "measured", "cli", "theory", "api/catalogue", "api/plot",
+    for page in ("guide", "gallery", "structure", "data", "measured", "cli", "theory", "api/catalogue", "api/plot",
                  "api/cli", "api/studies"):
         assert (tmp_path / "html" / f"{page}.html").is_file(), page
+    # the gallery's examples ran in the build: every one shows its figures
+    gallery = (tmp_path / "html" / "gallery.html").read_text()
+    for example in ("first_frf", "update_chain", "own_catalogue", "time_data", "truss", "bridge"):
+        assert f'alt="{example} figure 1"' in gallery, example
     # the CLI and specification references are generated from the parser and the spec table
     cli = (tmp_path / "html" / "cli.html").read_text()
     assert "--as-built" in cli and "batch_size" in cli
