@@ -40,9 +40,6 @@ autodoc_typehints = "description"
 autodoc_typehints_format = "short"
 autodoc_preserve_defaults = True
 nitpicky = True
-# A docstring in the package names a private method (frfdd.structures.fte_rig.VirtualRig cites
-# ``_reduced``); private methods are not documented.  Remove when the docstring stops naming it.
-nitpick_ignore = [("py:meth", "_reduced")]
 plot_include_source = True
 plot_html_show_source_link = False
 plot_html_show_formats = False

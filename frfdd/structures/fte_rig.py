@@ -249,7 +249,7 @@ class VirtualRig:
         :class:`RigSettings`.
     n_basis
         Modes kept per configuration for the fast per-set eigenproblem (the rest as a static
-        residual); see :meth:`_reduced`.
+        residual); see ``_reduced``.
 
     Examples
     --------
