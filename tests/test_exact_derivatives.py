@@ -66,24 +66,6 @@ def test_truss_derivatives_match_central_differences_of_the_whole_model():
         model.derivatives(values, ["E_batten"])
 
 
-@pytest.fixture(scope="module")
-def truss_targets():
-    """The study's parameters and identified targets (one virtual measurement)."""
-    from frfdd.structures.fte_rig import VirtualRig
-    from frfdd.studies.fte_update import PARAMETER_UNITS, UpdateStudySettings, identified_targets
-    from frfdd.updating import Parameter
-
-    settings = UpdateStudySettings()
-    measured = VirtualRig(settings.rig).measure(fte.UNDAMAGED, 1, seed=settings.seed)[0]
-    _, naturals, zeros, _ = identified_targets(measured, natural_std=settings.natural_std,
-                                               antiresonance_std=settings.antiresonance_std,
-                                               fmin=settings.rig.fmin, fmax=settings.rig.fmax)
-    parameters = [Parameter(name, getattr(fte.INITIAL, name), fte.PARAMETER_STD[name],
-                            lower=0.05 * getattr(fte.INITIAL, name), upper=3.0 * getattr(fte.INITIAL, name),
-                            unit=PARAMETER_UNITS[name]) for name in fte.UPDATE_PARAMETERS]
-    return parameters, naturals, zeros, settings.tol
-
-
 def test_the_update_with_exact_derivatives_takes_the_finite_difference_path_s_decisions(truss_targets):
     """The truss AR update with exact derivatives and with central differences of the whole model:
     the same iterations and pairs; values within 1e-6 (measured 3.0e-7: the differences' noise)."""

@@ -137,20 +137,12 @@ def test_pattern_scatter_equals_assemble_parts_through_links_and_supports():
     assert abs(K - K.T).max() == 0.0 and abs(M - M.T).max() == 0.0
 
 
-def test_fast_truss_update_takes_the_pencil_path_s_decisions_and_values():
-    from frfdd.structures.fte_rig import VirtualRig
-    from frfdd.studies.fte_update import UpdateStudySettings, identified_targets
-    from frfdd.updating import Parameter, penalty_update
+def test_fast_truss_update_takes_the_pencil_path_s_decisions_and_values(truss_targets):
+    from frfdd.updating import penalty_update
 
-    settings = UpdateStudySettings()
-    measured = VirtualRig(settings.rig).measure(fte.UNDAMAGED, 1, seed=settings.seed)[0]
-    _, naturals, zeros, _ = identified_targets(measured, natural_std=settings.natural_std,
-                                               antiresonance_std=settings.antiresonance_std,
-                                               fmin=settings.rig.fmin, fmax=settings.rig.fmax)
-    parameters = [Parameter(n, getattr(fte.INITIAL, n), fte.PARAMETER_STD[n], lower=0.05 * getattr(fte.INITIAL, n),
-                            upper=3.0 * getattr(fte.INITIAL, n)) for n in fte.UPDATE_PARAMETERS]
-    fast = penalty_update(FteParametricModel(), parameters, naturals, zeros, tol=settings.tol)
-    reference = penalty_update(FteParametricModel(), parameters, naturals, zeros, tol=settings.tol,
+    parameters, naturals, zeros, tol = truss_targets
+    fast = penalty_update(FteParametricModel(), parameters, naturals, zeros, tol=tol)
+    reference = penalty_update(FteParametricModel(), parameters, naturals, zeros, tol=tol,
                                antiresonance_method="pencil")
     assert fast.converged and reference.converged
     assert fast.iterations == reference.iterations

@@ -124,19 +124,24 @@ def text(value: object) -> str:
 _RATIO = number(low=0.0, low_open=False, high=1.0)
 
 
+def _each(check: Check, items: list, listed: bool, wanted: str) -> list:
+    """``check`` on every item of a one-or-many value; an error names the item of an array."""
+    if not items:
+        raise SpecValueError(f"must be {wanted} or a non-empty array of them")
+    out = []
+    for k, item in enumerate(items):
+        try:
+            out.append(check(item))
+        except SpecValueError as error:
+            raise SpecValueError((f"item {k + 1} ({toml_text(item)}) " if listed else "") + str(error)) from None
+    return out
+
+
 def ratios(value: object) -> float | list[float]:
     """A damping ratio in [0, 1), or a non-empty array of them (one per elastic mode)."""
     if not isinstance(value, list):
         return _RATIO(value)
-    if not value:
-        raise SpecValueError("must be a ratio (a finite number >= 0 and < 1) or a non-empty array of them")
-    out = []
-    for k, item in enumerate(value):
-        try:
-            out.append(_RATIO(item))
-        except SpecValueError as error:
-            raise SpecValueError(f"item {k + 1} ({toml_text(item)}) {error}") from None
-    return out
+    return _each(_RATIO, value, True, "a ratio (a finite number >= 0 and < 1)")
 
 
 _POSITIVE = number(low=0.0, low_open=True)
@@ -184,17 +189,8 @@ _FACTOR = number(low=0.0, low_open=False)
 
 def factors(value: object) -> tuple[float, ...]:
     """A factor on stiffness or mass (finite, >= 0), or a non-empty array of them."""
-    items = value if isinstance(value, list) else [value]
-    if not items:
-        raise SpecValueError("must be a factor (a finite number >= 0) or a non-empty array of them")
-    out = []
-    for k, item in enumerate(items):
-        try:
-            out.append(_FACTOR(item))
-        except SpecValueError as error:
-            where = f"item {k + 1} ({toml_text(item)}) " if isinstance(value, list) else ""
-            raise SpecValueError(f"{where}{error}") from None
-    return tuple(out)
+    listed = isinstance(value, list)
+    return tuple(_each(_FACTOR, value if listed else [value], listed, "a factor (a finite number >= 0)"))
 
 
 def dof_labels(value: object) -> tuple[str, ...]:

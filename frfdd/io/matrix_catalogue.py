@@ -108,10 +108,8 @@ def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
     for key in ("inputs", "outputs"):
         if head[key] is None:
             raise SpecError(f"[catalogue] {key} is missing: give the DOF labels, e.g. {key} = [\"8:uy\"]")
-    if lines["fmin"] is None or lines["fmax"] is None:
+    if lines["fmin"] is None or lines["fmax"] is None:  # (their order is a rule of the spec itself)
         raise SpecError("[lines] fmin and fmax are needed for structure = 'matrices' (Hz, above 0)")
-    if not lines["fmin"] < lines["fmax"]:
-        raise SpecError(f"[lines] fmin ({lines['fmin']:g}) must be below fmax ({lines['fmax']:g})")
     if scenarios["targets"] is None and scenarios["pairs"] is None:
         raise SpecError("[scenarios] needs targets or pairs (element names or tags of the model)")
     model_path = Path(head["model"])
