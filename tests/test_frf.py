@@ -386,3 +386,23 @@ class TestErrors:
             fd.RayleighDamping(alpha=-1.0)
         with pytest.raises(DampingError, match="HystereticDamping: eta"):
             fd.HystereticDamping(np.inf)
+
+
+def test_modal_inverse_parts_agree_with_the_complex_kernel_and_batch_exactly():
+    """The real-arithmetic modal receptance equals the complex one to round-off; batches change nothing."""
+    from frfdd.dynamics.response import modal_inverse, modal_inverse_parts
+
+    rng = np.random.default_rng(4)
+    omega = np.linspace(0.0, 400.0, 97)
+    stiffness = np.sort(rng.uniform(1e2, 2e5, (3, 11)), axis=1)
+    damping = rng.uniform(0.01, 5.0, (3, 11))
+    parts = modal_inverse_parts(omega, stiffness, damping)
+    assert parts.shape == (3, 2, 97, 11)
+    for k in range(3):
+        reference = modal_inverse(omega, stiffness[k], damping[k])
+        np.testing.assert_allclose(parts[k, 0] + 1j * parts[k, 1], reference, rtol=1e-14, atol=0)
+        assert np.array_equal(modal_inverse(omega, stiffness, damping)[k], reference)
+        assert np.array_equal(modal_inverse_parts(omega, stiffness[k], damping[k]), parts[k])
+    single = modal_inverse(omega, stiffness[0], damping[0], dtype=np.complex64)
+    assert single.dtype == np.complex64
+    np.testing.assert_allclose(single, modal_inverse(omega, stiffness[0], damping[0]), rtol=1e-6)

@@ -160,3 +160,21 @@ def test_sampled_h1_has_the_distribution_of_the_block_simulation():
     assert np.abs(np.mean(sampled - H, axis=0)).max() < 5 * np.sqrt(var_sampled.max() / 20000)
     np.testing.assert_allclose(np.percentile(coh_sampled, [5, 50, 95], axis=0),
                                np.percentile(coh_blocks, [5, 50, 95], axis=0), rtol=0.01)
+
+
+def test_h1_from_draws_gives_each_set_of_a_batch_what_it_gives_alone():
+    """Sampled H1 is draws (one stream per set) then arithmetic; a batch of sets shares the arithmetic."""
+    from frfdd.measure.estimation import H1Draws, h1_draws, h1_estimate_sampled, h1_from_draws
+
+    rng = np.random.default_rng(8)
+    H = rng.standard_normal((3, 40, 5, 2)) + 1j * rng.standard_normal((3, 40, 5, 2))
+    sigma = rng.uniform(0.05, 0.2, 5)
+    draws = [h1_draws(np.random.default_rng([8, k]), 40, 5, 2, 20) for k in range(3)]
+    H1, coherence = h1_from_draws(H, H1Draws.stack(draws), sigma)
+    for k in range(3):
+        alone = h1_estimate_sampled(H[k], 20, sigma, np.random.default_rng([8, k]))
+        assert np.array_equal(H1[k], alone[0]) and np.array_equal(coherence[k], alone[1])
+    # H1 = H + σ A L⁻¹: with L = I the estimate is H plus the scaled draw exactly
+    unit = H1Draws(np.broadcast_to(np.eye(2), (40, 2, 2)).astype(complex), draws[0].A, draws[0].rest)
+    np.testing.assert_allclose(h1_from_draws(H[0], unit, sigma)[0], H[0] + sigma[None, :, None] * draws[0].A,
+                               rtol=1e-14)

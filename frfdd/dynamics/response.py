@@ -14,20 +14,26 @@ from frfdd.errors import FrequencyGridError, MatrixError, OptionError
 TWO_PI = 2.0 * np.pi
 
 
-def modal_inverse(omega: np.ndarray, stiffness: np.ndarray, damping: np.ndarray) -> np.ndarray:
-    """Modal receptance of every mode at every line: ``1 / (k_r − ω² + i ω c_r)``, ``(n_freq, n_modes)``.
+def modal_inverse(omega: np.ndarray, stiffness: np.ndarray, damping: np.ndarray, dtype=complex) -> np.ndarray:
+    """Modal receptance of every mode at every line: ``1 / (k_r − ω² + i ω c_r)``, ``(..., n_freq, n_modes)``.
 
-    The one modal denominator of frfdd (FRF synthesis, catalogues, the virtual rig, modal fits).
+    The one modal denominator of frfdd (FRF synthesis, catalogues, the virtual rig, training
+    variants, modal fits).
 
     Parameters
     ----------
     omega
         ``(n_freq,)`` angular frequencies, rad/s.
     stiffness
-        ``(n_modes,)`` modal stiffness of mass-normalised modes, ``ω_r²`` in rad²/s²
-        (complex ``ω_r² (1 + iη)`` with hysteretic damping).
+        ``(..., n_modes)`` modal stiffness of mass-normalised modes, ``ω_r²`` in rad²/s²
+        (complex ``ω_r² (1 + iη)`` with hysteretic damping); leading axes are a batch of
+        systems (e.g. one per measured set), each computed exactly as on its own.
     damping
-        ``(n_modes,)`` modal viscous damping ``c_r = 2 ζ_r ω_r``, rad/s.
+        ``(..., n_modes)`` modal viscous damping ``c_r = 2 ζ_r ω_r``, rad/s.
+    dtype
+        ``complex`` (double, the reference) or ``numpy.complex64``: the denominator is formed
+        in double precision and inverted in single (about 1e-7 relative, for training data
+        where that is far below the nuisance scatter).
 
     Examples
     --------
@@ -35,11 +41,44 @@ def modal_inverse(omega: np.ndarray, stiffness: np.ndarray, damping: np.ndarray)
     >>> h = modal_inverse(np.array([0.0, 10.0]), np.array([100.0]), np.array([2.0]))
     >>> complex(h[0, 0]), complex(h[1, 0])
     ((0.01+0j), -0.05j)
+    >>> modal_inverse(np.array([0.0, 10.0]), np.array([[100.0], [400.0]]), np.array([[2.0], [2.0]])).shape
+    (2, 2, 1)
     """
     omega = np.asarray(omega, dtype=float)
-    return 1.0 / (np.asarray(stiffness)[None, :] - omega[:, None] ** 2 + 1j * omega[:, None] * np.asarray(damping)[None, :])
+    stiffness, damping = np.asarray(stiffness), np.asarray(damping)
+    denominator = stiffness[..., None, :] - omega[:, None] ** 2 + 1j * omega[:, None] * damping[..., None, :]
+    if np.dtype(dtype) == np.complex128:
+        return 1.0 / denominator
+    return 1.0 / denominator.astype(dtype)
 
-__all__ = ["FRF", "QUANTITIES", "check_frequencies", "quantity_factor"]
+def modal_inverse_parts(omega: np.ndarray, stiffness: np.ndarray, damping: np.ndarray) -> np.ndarray:
+    """:func:`modal_inverse` in real arithmetic: ``(..., 2, n_freq, n_modes)``, real part then imaginary part.
+
+    For viscous damping (real ``stiffness``) ``1/(a + ib) = (a − ib)/(a² + b²)`` with
+    ``a = k_r − ω²`` and ``b = ω c_r``: no complex division, and the two parts stacked so that a
+    modal sum over real mode-shape products is one real matrix product (the virtual rig's sets).
+    Agrees with :func:`modal_inverse` to round-off (``tests/test_frf.py``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> modal_inverse_parts(np.array([0.0, 10.0]), np.array([100.0]), np.array([2.0]))[:, :, 0] + 0.0
+    array([[ 0.01,  0.  ],
+           [ 0.  , -0.05]])
+    """
+    omega = np.asarray(omega, dtype=float)
+    stiffness, damping = np.asarray(stiffness, dtype=float), np.asarray(damping, dtype=float)
+    real = stiffness[..., None, :] - omega[:, None] ** 2
+    imag = omega[:, None] * damping[..., None, :]
+    scale = 1.0 / (real * real + imag * imag)
+    out = np.empty(real.shape[:-2] + (2,) + real.shape[-2:])
+    np.multiply(real, scale, out=out[..., 0, :, :])
+    np.multiply(imag, scale, out=out[..., 1, :, :])
+    np.negative(out[..., 1, :, :], out=out[..., 1, :, :])
+    return out
+
+
+__all__ = ["FRF", "QUANTITIES", "check_frequencies", "quantity_factor", "modal_inverse", "modal_inverse_parts"]
 
 #: FRF quantity → power n of (iω)ⁿ relative to receptance.
 QUANTITIES: dict[str, int] = {"receptance": 0, "mobility": 1, "accelerance": 2}

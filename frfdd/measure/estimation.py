@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from frfdd.errors import OptionError
-__all__ = ["h1_estimate", "h1_estimate_sampled", "noise_levels", "complex_normal"]
+__all__ = ["h1_estimate", "h1_estimate_sampled", "h1_draws", "h1_from_draws", "H1Draws", "noise_levels",
+           "complex_normal"]
 
 
 def complex_normal(rng: np.random.Generator, shape, std=1.0) -> np.ndarray:
@@ -73,6 +76,77 @@ def h1_estimate(H: np.ndarray, n_avg: int, noise_std: np.ndarray, rng: np.random
     return H1, coherence
 
 
+@dataclass(frozen=True)
+class H1Draws:
+    """The random parts of sampled H1 estimates (see :func:`h1_estimate_sampled`), unit noise.
+
+    Attributes
+    ----------
+    L
+        ``(..., n_freq, n_in, n_in)`` lower-triangular Bartlett factor of ``S_FF = L Lᴴ``.
+    A
+        ``(..., n_freq, n_out, n_in)`` the noise's component in the span of the forces, ``CN(0, 1)``.
+    rest
+        ``(..., n_freq, n_out)`` the rest of each output's noise power, ``Gamma(n_avg − n_in)``.
+    """
+
+    L: np.ndarray
+    A: np.ndarray
+    rest: np.ndarray
+
+    @classmethod
+    def stack(cls, draws: "list[H1Draws]") -> "H1Draws":
+        """One batch of several sets' draws (a leading axis)."""
+        return cls(np.stack([d.L for d in draws]), np.stack([d.A for d in draws]), np.stack([d.rest for d in draws]))
+
+
+def h1_draws(rng: np.random.Generator, n_freq: int, n_out: int, n_in: int, n_avg: int) -> H1Draws:
+    """Draw one set's :class:`H1Draws` from ``rng`` (the order every sampled estimate of frfdd uses).
+
+    Raises
+    ------
+    OptionError
+        If ``n_avg < n_in`` (multi-input H1 needs a block per input at least).
+    """
+    if n_avg < n_in:
+        raise OptionError(f"n_avg = {n_avg} blocks cannot resolve {n_in} inputs (need at least {n_in})")
+    L = np.zeros((n_freq, n_in, n_in), dtype=complex)
+    for j in range(n_in):
+        L[:, j, j] = np.sqrt(rng.gamma(n_avg - j, 1.0, n_freq))
+        for k in range(j):
+            L[:, j, k] = complex_normal(rng, n_freq)
+    A = complex_normal(rng, (n_freq, n_out, n_in))
+    rest = rng.gamma(n_avg - n_in, 1.0, (n_freq, n_out))
+    return H1Draws(L, A, rest)
+
+
+def h1_from_draws(H: np.ndarray, draws: H1Draws, noise_std: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """H1 estimates and multiple coherences of true FRFs ``H`` ``(..., n_freq, n_out, n_in)`` from ``draws``.
+
+    ``H1 = B L⁻¹`` with ``B = H L + σ A``, ``S_yy = ‖B‖² + σ² rest``, coherence ``‖B‖² / S_yy``;
+    everything elementwise over the (few) inputs, so a batch of sets gives each set exactly what it
+    gives alone.
+    """
+    sigma = np.asarray(noise_std, dtype=float)
+    L, n_in = draws.L, H.shape[-1]
+    B = np.empty_like(draws.A)
+    for j in range(n_in):  # B = H L + σ A, L lower triangular: B_j = Σ_{k ≥ j} H_k L_kj
+        column = draws.A[..., j] * sigma
+        for k in range(n_in - 1, j - 1, -1):
+            column = column + H[..., k] * L[..., None, k, j]
+        B[..., j] = column
+    explained = np.sum(B.real**2 + B.imag**2, axis=-1)
+    s_yy = explained + sigma**2 * draws.rest
+    coherence = np.where(s_yy > 0, explained / np.where(s_yy > 0, s_yy, 1.0), 0.0)
+    H1 = np.empty_like(B)  # back substitution X L = B over the inputs
+    for j in range(n_in - 1, -1, -1):
+        column = B[..., j]
+        for k in range(j + 1, n_in):
+            column = column - H1[..., k] * L[..., None, k, j]
+        H1[..., j] = column / L[..., None, j, j]
+    return H1, coherence
+
+
 def h1_estimate_sampled(H: np.ndarray, n_avg: int, noise_std: np.ndarray, rng: np.random.Generator
                         ) -> tuple[np.ndarray, np.ndarray]:
     """Same distribution as :func:`h1_estimate`, drawn from the spectral matrices directly.
@@ -89,26 +163,8 @@ def h1_estimate_sampled(H: np.ndarray, n_avg: int, noise_std: np.ndarray, rng: n
     Then ``H1 = H + S_nF S_FF⁻¹ = H + A L⁻¹``, and with ``B = H L + A`` the output's spectrum is
     ``S_yy = ‖B‖² + σ_c² Gamma(n_avg − n_in)`` and the explained part ``H1 S_FF H1ᴴ = ‖B‖²``, so
     the coherence is ``‖B‖² / S_yy`` — no solve and no product of spectral matrices.  About ten
-    times fewer random draws than simulating the blocks.
+    times fewer random draws than simulating the blocks.  The draws are :func:`h1_draws`, the
+    arithmetic :func:`h1_from_draws` (which a batch of sets can share).
     """
     n_freq, n_out, n_in = H.shape
-    if n_avg < n_in:
-        raise OptionError(f"n_avg = {n_avg} blocks cannot resolve {n_in} inputs (need at least {n_in})")
-    sigma = np.asarray(noise_std, dtype=float)
-    L = np.zeros((n_freq, n_in, n_in), dtype=complex)
-    for j in range(n_in):
-        L[:, j, j] = np.sqrt(rng.gamma(n_avg - j, 1.0, n_freq))
-        for k in range(j):
-            L[:, j, k] = complex_normal(rng, n_freq)
-    A = complex_normal(rng, (n_freq, n_out, n_in)) * sigma[None, :, None]
-    rest = sigma[None, :] ** 2 * rng.gamma(n_avg - n_in, 1.0, (n_freq, n_out))
-    B = H @ L + A
-    explained = np.einsum("foi,foi->fo", B, B.conj()).real
-    s_yy = explained + rest
-    coherence = np.where(s_yy > 0, explained / np.where(s_yy > 0, s_yy, 1.0), 0.0)
-    # H1 = B L⁻¹: back substitution X L = B over the (few) inputs, L lower triangular
-    H1 = np.empty_like(B)
-    for j in range(n_in - 1, -1, -1):
-        column = B[:, :, j] - np.einsum("fok,fk->fo", H1[:, :, j + 1:], L[:, j + 1:, j])
-        H1[:, :, j] = column / L[:, None, j, j]
-    return H1, coherence
+    return h1_from_draws(H, h1_draws(rng, n_freq, n_out, n_in, n_avg), noise_std)

@@ -6,7 +6,8 @@ cannot represent: a flexible base with base plates, a fixed scatter of the diago
 Young's moduli, and a re-assembly scatter drawn once per damage configuration.  Each
 measured set adds temperature variability of all moduli and damping variability, and is
 estimated by multi-input H1 from random excitation with sensor noise (drawn from the
-spectral matrices' exact distribution, :func:`~frfdd.measure.estimation.h1_estimate_sampled`).
+spectral matrices' exact distribution, :func:`~frfdd.measure.estimation.h1_estimate_sampled`;
+the sets of a configuration share one batched eigenproblem and real-arithmetic modal sums).
 Every draw comes from a recorded seed.
 """
 
@@ -21,10 +22,10 @@ import scipy.linalg
 from scipy import sparse
 
 from frfdd.dynamics import FRF, ModalDamping, frf, modes
-from frfdd.dynamics.response import TWO_PI, modal_inverse
+from frfdd.dynamics.response import TWO_PI, modal_inverse_parts
 from frfdd.fe.elements import Spring
 from frfdd.measure import MeasuredFRF, noise_levels
-from frfdd.measure.estimation import h1_estimate_sampled
+from frfdd.measure.estimation import h1_draws, h1_from_draws
 from frfdd.settings_checks import (
     SettingCheck,
     SettingRelation,
@@ -364,32 +365,43 @@ class VirtualRig:
         s = self.settings
         reduced = self._reduced(damage)
         omega = TWO_PI * self.lines
+        n_freq, n_out, n_in = omega.size, len(fte.OUTPUTS), len(fte.INPUTS)
+        n_basis = reduced["omega2"].size
+        # every set's draws from its own stream, in the order a set alone takes them
+        seeds, deltas, damping_factors, draws = [], np.empty(n_sets), np.empty((n_sets, n_basis)), []
+        for index in range(n_sets):
+            seeds.append([int(seed), _label_key(damage.label), index])
+            rng = np.random.default_rng(seeds[-1])
+            deltas[index] = s.temperature_std * rng.standard_normal()
+            damping_factors[index] = 1.0 + s.damping_std * rng.standard_normal(n_basis)
+            draws.append(h1_draws(rng, n_freq, n_out, n_in, s.n_avg))
+        # temperature: (1 + δ) Λ − δ ΦᵀK_sΦ in the basis; one batched eigh (each matrix solved alone)
+        stiffness = ((1.0 + deltas)[:, None, None] * np.diag(reduced["omega2"])[None]
+                     - deltas[:, None, None] * reduced["springs"][None])
+        omega2, rotation = np.linalg.eigh(0.5 * (stiffness + stiffness.transpose(0, 2, 1)))
+        full = self.damping_model(np.ones(n_basis)).ratios(n_basis)
+        zeta = full[None, :] * damping_factors
+        wr = np.sqrt(np.maximum(omega2, 0.0))
+        inverse = modal_inverse_parts(omega, omega2, 2.0 * zeta * wr)  # (n_sets, 2, n_freq, n_basis)
         out = []
         for index in range(n_sets):
-            seed_vector = [int(seed), _label_key(damage.label), index]
-            rng = np.random.default_rng(seed_vector)
-            delta = s.temperature_std * rng.standard_normal()
-            stiffness = (1.0 + delta) * np.diag(reduced["omega2"]) - delta * reduced["springs"]
-            omega2, rotation = np.linalg.eigh(0.5 * (stiffness + stiffness.T))
-            damping_factors = 1.0 + s.damping_std * rng.standard_normal(omega2.size)
-            zeta = self.damping_model(damping_factors).ratios(omega2.size)
-            wr = np.sqrt(np.maximum(omega2, 0.0))
-            phi_out, phi_in = reduced["phi_out"] @ rotation, reduced["phi_in"] @ rotation
-            pairs = (phi_out[:, None, :] * phi_in[None, :, :]).reshape(-1, omega2.size)  # φ_o φ_i per mode
-            receptance = (modal_inverse(omega, omega2, 2.0 * zeta * wr) @ pairs.T).reshape(
-                omega.size, phi_out.shape[0], phi_in.shape[0])
+            delta = deltas[index]
+            phi_out, phi_in = reduced["phi_out"] @ rotation[index], reduced["phi_in"] @ rotation[index]
+            pairs = (phi_out[:, None, :] * phi_in[None, :, :]).reshape(-1, n_basis)  # φ_o φ_i per mode
+            parts = inverse[index].reshape(2 * n_freq, n_basis) @ pairs.T
+            receptance = (parts[:n_freq] + 1j * parts[n_freq:]).reshape(n_freq, n_out, n_in)
             # the higher modes: 1/(ω_t² − ω²) ≈ 1/ω_t² + ω²/ω_t⁴, their stiffness scaled by 1 + δ
             receptance += (reduced["residual"][None] / (1.0 + delta)
                            + (omega**2)[:, None, None] * reduced["residual2"][None] / (1.0 + delta) ** 2)
             accelerance = -(omega**2)[:, None, None] * receptance
-            H1, coherence = h1_estimate_sampled(accelerance, s.n_avg, self.noise_std, rng)
-            meta = {"configuration": damage.label, "category": damage.category, "seed": seed_vector,
+            H1, coherence = h1_from_draws(accelerance, draws[index], self.noise_std)
+            meta = {"configuration": damage.label, "category": damage.category, "seed": seeds[index],
                     "temperature_delta": float(delta), "noise": s.noise, "n_avg": s.n_avg,
                     "reassembly_seed": s.reassembly_seed, "scatter_seed": s.scatter_seed}
             if return_truth:
                 system = self.true_system(damage, 1.0 + delta)
                 set_modes = modes(system)
-                damping = self.damping_model(damping_factors)
+                damping = self.damping_model(damping_factors[index])
                 meta.update(system=system, modes=set_modes, damping=damping,
                             truth=self._frf(system, set_modes, damping), fast_truth=accelerance)
             out.append(MeasuredFRF(FRF(self.lines, H1, fte.OUTPUTS, fte.INPUTS, "accelerance"), coherence,
