@@ -196,6 +196,8 @@ def test_check_spec_rules_are_one_table():
     assert set(SPEC_FIELDS) == {"catalogue", "damping", "lines"}
     assert set(structure_fields("fte")) == {"catalogue", "damping", "lines", "parameters"}
     assert set(structure_fields("matrices")) == {"catalogue", "damping", "lines", "scenarios"}
+    assert set(structure_fields("nbay")) == {"catalogue", "damping", "lines", "nbay", "parameters"}
+    assert set(structure_fields("python")) == {"catalogue", "damping", "lines", "python", "scenarios"}
     assert {"structure", "n_jobs", "batch_size", "quantity", "method", "backend"} <= set(SPEC_FIELDS["catalogue"])
     values = check_spec({"catalogue": {"structure": "fte"}})
     assert values["catalogue"]["n_jobs"] == 1 and values["catalogue"]["quantity"] == "accelerance"

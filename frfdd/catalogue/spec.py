@@ -22,9 +22,12 @@ Example (``catalogues/fte.toml``)::
     fmin = 2.0
     fmax = 56.0
 
-``structure`` names the model: ``"fte"`` (the truss above, with ``[parameters]``) or
-``"matrices"`` (your own structure: a matrix file with element contributions, ``inputs``,
-``outputs`` and a ``[scenarios]`` section; see :mod:`frfdd.io.matrix_catalogue`).  The structures
+``structure`` names the model: ``"fte"`` (the truss above, with ``[parameters]``), ``"nbay"``
+(the same truss with ``[nbay] n_bays``; :mod:`frfdd.structures.nbay_catalogue`), ``"matrices"``
+(your own structure: a matrix file with element contributions, ``inputs``, ``outputs`` and a
+``[scenarios]`` section; see :mod:`frfdd.io.matrix_catalogue`) or ``"python"`` (a function
+``model = "file.py:function"`` returning an frfdd model or a matrix model, with the same
+``[scenarios]``; :mod:`frfdd.io.python_catalogue`).  The structures
 are adapters outside the catalogue layer (:data:`STRUCTURES`), imported when a file names them.
 
 Every section, key and value is checked by :func:`check_spec` before anything is built:
@@ -71,6 +74,8 @@ __all__ = ["load_spec", "check_spec", "SpecError", "Field", "SPEC_FIELDS", "STRU
 STRUCTURES: dict[str, str] = {
     "fte": "frfdd.structures.fte_catalogue",      # the FTE truss and its 113 configurations
     "matrices": "frfdd.io.matrix_catalogue",      # a matrix file with element contributions and [scenarios]
+    "nbay": "frfdd.structures.nbay_catalogue",    # the truss with [nbay] n_bays and a choice of its configurations
+    "python": "frfdd.io.python_catalogue",        # a function returning a frfdd.fe.Model or MatrixModel, and [scenarios]
 }
 
 #: The keys every specification may have, and how their values are checked.  ``None`` defaults

@@ -5,7 +5,15 @@ Knows nothing of updating or catalogues.
 """
 
 from frfdd.measure.data import MeasuredFRF
-from frfdd.measure.estimation import complex_normal, h1_estimate, h1_estimate_sampled, noise_levels
+from frfdd.measure.estimation import (
+    H1Draws,
+    complex_normal,
+    h1_draws,
+    h1_estimate,
+    h1_estimate_sampled,
+    h1_from_draws,
+    noise_levels,
+)
 from frfdd.measure.extraction import (
     IdentifiedAntiresonance,
     IdentifiedMode,
@@ -19,6 +27,9 @@ __all__ = [
     "MeasuredFRF",
     "h1_estimate",
     "h1_estimate_sampled",
+    "h1_draws",
+    "h1_from_draws",
+    "H1Draws",
     "noise_levels",
     "complex_normal",
     "IdentifiedMode",

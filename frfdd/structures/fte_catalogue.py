@@ -120,7 +120,7 @@ def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
     ``fmax``; default 400 lines over 2–56 Hz)."""
     head, lines = values["catalogue"], values["lines"]
     if head["model"] is not None:
-        raise SpecError("[catalogue] model is for structure = 'matrices'; the truss is built from [parameters]")
+        raise SpecError("[catalogue] model is for structure = 'matrices' or 'python'; the truss is built from [parameters]")
     for key, sensors in (("inputs", fte.INPUTS), ("outputs", fte.OUTPUTS)):
         unknown = [d for d in head[key] or () if d not in sensors]
         if unknown:
