@@ -136,3 +136,19 @@ def test_members_are_the_beams_build_adds_and_the_skeleton_is_the_rest():
     K_beams, M_beams = model.assemble_parts(parts)
     assert abs(rest.K + K_beams - full.K).max() <= 1e-13 * abs(full.K).max()
     assert abs(rest.M + M_beams - full.M).max() <= 1e-13 * abs(full.M).max()
+
+
+def test_area_loss_generalises_half_area_and_is_checked():
+    """A diagonal's area loss of 0.5 is the half-area case exactly; other losses sit between; bad ones refused."""
+    half = fte.build(damage=fte.Damage(half_area=("D3F1",), label="D3F1-50")).assemble()
+    loss = fte.build(damage=fte.Damage(area_loss=(("D3F1", 0.5),), label="D3F1-50")).assemble()
+    assert abs(half.K - loss.K).max() == 0.0 and abs(half.M - loss.M).max() == 0.0
+    intact = fte.build().assemble()
+    mild = fte.build(damage=fte.Damage(area_loss=(("D3F1", 0.25),), label="D3F1-25")).assemble()
+    assert 0.0 < abs(mild.M - intact.M).max() < abs(half.M - intact.M).max()
+    assert fte.Damage(area_loss=(("D3F1", 0.25),)).area_fraction("D3F1") == 0.75
+    for bad in [(("D3F1", 0.0),), (("D3F1", 1.0),), (("D3F1", True),), (("D9F9", 0.3),)]:
+        with pytest.raises(ModelError):
+            fte.Damage(area_loss=bad)
+    with pytest.raises(ModelError, match="more than once"):
+        fte.Damage(half_area=("D3F1",), area_loss=(("D3F1", 0.3),))

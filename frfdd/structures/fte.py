@@ -141,6 +141,10 @@ class Damage:
     half_area
         Diagonals with half the area at the same outer diameter (I and J from the tube
         formula, mass following the area; end masses stay).
+    area_loss
+        ``(name, loss)`` pairs: diagonals that lost the fraction ``loss`` (0 < loss < 1) of their
+        area, at the same outer diameter, like ``half_area`` (which is a loss of 0.5).  Severities
+        the catalogue does not hold (the robustness study's unseen severities).
     label
         The configuration's name; ``"undamaged"``, ``"D3F1-50"``, ``"D3F1"``, ``"D3F1+D3F2"``.
     category
@@ -151,18 +155,32 @@ class Damage:
     half_area: tuple[str, ...] = ()
     label: str = "undamaged"
     category: str = "undamaged"
+    area_loss: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
-        for name in (*self.removed, *self.half_area):
+        for name in (*self.removed, *self.half_area, *(n for n, _ in self.area_loss)):
             if not re.fullmatch(r"D[1-9][0-9]*F[0-3]", name):
                 raise ModelError(f"damage {self.label!r}: {name!r} is not a diagonal name (D1F0 … D8F3)")
-        both = set(self.removed) & set(self.half_area)
-        if both:
-            raise ModelError(f"damage {self.label!r}: {sorted(both)} both removed and at half area")
+        for name, loss in self.area_loss:
+            if isinstance(loss, bool) or not isinstance(loss, (int, float)) or not 0.0 < float(loss) < 1.0:
+                raise ModelError(f"damage {self.label!r}: area loss {loss!r} of {name} must lie in (0, 1) "
+                                 "(a fraction; removed members go in 'removed')")
+        names = [*self.removed, *self.half_area, *(n for n, _ in self.area_loss)]
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        if repeated:
+            raise ModelError(f"damage {self.label!r}: {repeated} given more than once (removed, half area, area loss)")
 
     @property
     def members(self) -> tuple[str, ...]:
-        return (*self.removed, *self.half_area)
+        return (*self.removed, *self.half_area, *(n for n, _ in self.area_loss))
+
+    def area_fraction(self, name: str) -> float:
+        """The fraction of its area diagonal ``name`` keeps (0 if removed, 1 if undamaged)."""
+        if name in self.removed:
+            return 0.0
+        if name in self.half_area:
+            return 0.5
+        return 1.0 - dict(self.area_loss).get(name, 0.0)
 
 
 
@@ -226,13 +244,16 @@ def arm_parameters(member: str, n_bays: int = N_BAYS) -> tuple[str, str]:
     return tuple(_DIAGONAL_ARM[joint_type(lv, corner, n_bays)] for lv, corner in ends)
 
 
-def half_area_diameter(outer: float = DIAGONAL_OD, inner: float = DIAGONAL_ID) -> float:
-    """Inner diameter of a tube with half the area at the same outer diameter, m (16.1855 mm)."""
-    return math.sqrt(outer**2 - 0.5 * (outer**2 - inner**2))
+def half_area_diameter(outer: float = DIAGONAL_OD, inner: float = DIAGONAL_ID, fraction: float = 0.5) -> float:
+    """Inner diameter of a tube with ``fraction`` of the area at the same outer diameter, m (half: 16.1855 mm)."""
+    return math.sqrt(outer**2 - fraction * (outer**2 - inner**2))
 
 
-def diagonal_section(half_area: bool = False) -> Section:
-    """The diagonals' tube, or the half-area one (same outer diameter) of a 50 % case."""
+def diagonal_section(half_area: bool = False, fraction: float | None = None) -> Section:
+    """The diagonals' tube, the half-area one (same outer diameter) of a 50 % case, or one of ``fraction`` of the area."""
+    if fraction is not None and fraction != 1.0:
+        return Section.round_tube(DIAGONAL_OD, half_area_diameter(fraction=fraction),
+                                  name=f"diagonal {100 * (1 - fraction):g}% loss")
     if half_area:
         return Section.round_tube(DIAGONAL_OD, half_area_diameter(), name="diagonal 50%")
     return Section.round_tube(DIAGONAL_OD, DIAGONAL_ID, name="diagonal")
@@ -323,7 +344,12 @@ def members(params: Parameters | Mapping[str, float] | None = None, damage: Dama
             materials[factor] = Material(E=POLYCARBONATE["E"] * factor * modulus_factor, nu=POLYCARBONATE["nu"],
                                          rho=POLYCARBONATE["rho"], name="polycarbonate")
         material = materials[factor]
-        section = half_diagonal if name in damage.half_area else full_diagonal
+        if name in damage.half_area:
+            section = half_diagonal
+        elif damage.area_fraction(name) != 1.0:
+            section = diagonal_section(fraction=damage.area_fraction(name))
+        else:
+            section = full_diagonal
         out.append(Member(name, "diagonal", *diagonal_ends(name), material, section, arm_parameters(name, n_bays),
                           ("diagonal", f"bay{name[1:name.index('F')]}")))
     return out

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from frfdd.catalogue.scenarios import Case, CaseDelta, Change, combine_blocks, system_hash
 from frfdd.catalogue.spec_fields import _POSITIVE, Field
-from frfdd.errors import CatalogueError, FrfddError, SpecError
+from frfdd.errors import CatalogueError, FrfddError, ModelError, SpecError
 from frfdd.structures import fte
 from frfdd.system import System
 
@@ -25,7 +25,10 @@ REMOVED, HALF_AREA = "removed", "half-area"
 
 
 def case_of(damage: fte.Damage) -> Case:
-    """The catalogue case of a truss damage configuration."""
+    """The catalogue case of a truss damage configuration (removed and half-area members)."""
+    if damage.area_loss:
+        raise ModelError(f"damage {damage.label!r}: a truss catalogue holds removed and half-area diagonals; "
+                         f"area losses {damage.area_loss} are for test structures (fte_rig), not catalogue cases")
     return Case(damage.label, damage.category, tuple([Change(n, 0.0, 0.0, REMOVED) for n in damage.removed]
                                                      + [Change(n, 1.0, 1.0, HALF_AREA) for n in damage.half_area]))
 
