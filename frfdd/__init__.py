@@ -28,6 +28,7 @@ from frfdd.dynamics import (
     mac,
     modal_damping_matrix,
     modes,
+    normal_modes,
     pair_modes,
 )
 from frfdd.system import System
@@ -44,6 +45,7 @@ __all__ = [
     "format_dof",
     "Modes",
     "modes",
+    "normal_modes",
     "mac",
     "pair_modes",
     "ModePairing",

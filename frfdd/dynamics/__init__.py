@@ -20,15 +20,19 @@ from frfdd.dynamics.damping import (
     modal_damping_matrix,
 )
 from frfdd.dynamics.mac import ModePairing, mac, pair_modes
-from frfdd.dynamics.modes import Modes, modes
+from frfdd.dynamics.modes import Modes, normal_modes
 from frfdd.dynamics.response import FRF, QUANTITIES
 from frfdd.dynamics.synthesis import direct_frf, frf, modal_frf, residual_flexibility
 from frfdd.system import System
+
+#: The short public name of :func:`normal_modes` (``frfdd.modes(system)``).
+modes = normal_modes
 
 __all__ = [
     "System",
     "Modes",
     "modes",
+    "normal_modes",
     "mac",
     "pair_modes",
     "ModePairing",

@@ -26,7 +26,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from frfdd.dofs import DofLike, format_dof, parse_dof
-from frfdd.dynamics.modes import Modes, modes as compute_modes
+from frfdd.dynamics.modes import Modes, normal_modes
 from frfdd.dynamics.response import TWO_PI
 from frfdd.errors import FrequencyGridError, MatrixError
 from frfdd.system import System
@@ -304,7 +304,7 @@ def _solve(system: System, output: DofLike, input: DofLike, fmin: float, fmax: f
         n_complex = int(np.count_nonzero(finite & ~real))
         lam = np.sort(lam_c[real].real, kind="stable")
     if poles is None or part.size != system.n_dof:
-        poles = compute_modes(System(M=M, K=K, dofs=[system.dofs[i] for i in part]), method="dense").omega2
+        poles = normal_modes(System(M=M, K=K, dofs=[system.dofs[i] for i in part]), method="dense").omega2
     elif np.size(poles) != system.n_dof:
         raise MatrixError(f"antiresonances: poles must hold all {system.n_dof} eigenvalues ω² of the system "
                           f"(rad²/s², e.g. modes(system).omega2), got {np.size(poles)}")

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from frfdd.dynamics.modes import Modes, modes as compute_modes
+from frfdd.dynamics.modes import Modes, normal_modes
 from frfdd.errors import DampingError
 from frfdd.system import System, as_sparse_matrix
 
@@ -207,14 +207,14 @@ def modal_damping_matrix(system: System, damping: ModalDamping | float | Sequenc
     >>> import numpy as np
     >>> s = System(M=np.eye(2), K=[[2.0, -1.0], [-1.0, 2.0]], dofs=["1:ux", "2:ux"])
     >>> C = modal_damping_matrix(s, 0.1).C.toarray()
-    >>> m = compute_modes(s)
+    >>> m = normal_modes(s)
     >>> np.allclose(np.diag(m.shapes.T @ C @ m.shapes), 2 * 0.1 * m.omega)
     True
     """
     if not isinstance(damping, ModalDamping):
         damping = ModalDamping(damping)
     if modes is None:
-        modes = compute_modes(system, method="dense")
+        modes = normal_modes(system, method="dense")
     zeta = damping.per_mode(modes)
     mphi = system.M @ modes.shapes
     C = (mphi * (2.0 * zeta * modes.omega)) @ mphi.T

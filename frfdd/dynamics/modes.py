@@ -14,7 +14,7 @@ from frfdd.errors import FrequencyGridError, MatrixError, OptionError
 from frfdd.system import System
 from frfdd.ties import peak_index
 
-__all__ = ["Modes", "modes", "degenerate_groups", "DENSE_LIMIT", "RIGID_BODY_RTOL", "DEGENERATE_RTOL"]
+__all__ = ["Modes", "normal_modes", "degenerate_groups", "DENSE_LIMIT", "RIGID_BODY_RTOL", "DEGENERATE_RTOL"]
 
 #: Systems up to this many DOFs use the dense solver when ``method="auto"``.
 DENSE_LIMIT = 1500
@@ -267,7 +267,7 @@ def _sparse(system: System, n: int | None, fmax: float | None, sigma: float | No
     return result
 
 
-def modes(system: System, n: int | None = None, fmax: float | None = None, *, method: str = "auto",
+def normal_modes(system: System, n: int | None = None, fmax: float | None = None, *, method: str = "auto",
           sigma: float | None = None) -> Modes:
     """Real normal modes of ``K φ = ω² M φ``, mass-normalised and sorted by frequency.
 
@@ -295,7 +295,7 @@ def modes(system: System, n: int | None = None, fmax: float | None = None, *, me
 
     >>> import numpy as np
     >>> s = System(M=np.diag([1.0, 1.0]), K=[[200.0, -100.0], [-100.0, 100.0]], dofs=["1:ux", "2:ux"])
-    >>> m = modes(s)
+    >>> m = normal_modes(s)
     >>> np.round(m.omega2, 4).tolist()
     [38.1966, 261.8034]
     >>> np.allclose(m.shapes.T @ s.M @ m.shapes, np.eye(2))

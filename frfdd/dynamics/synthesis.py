@@ -11,7 +11,7 @@ import scipy.sparse.linalg as spla
 
 from frfdd.dofs import DofLike, parse_dofs
 from frfdd.dynamics.damping import Damping, ViscousDamping
-from frfdd.dynamics.modes import DENSE_LIMIT, Modes, modes as compute_modes
+from frfdd.dynamics.modes import DENSE_LIMIT, Modes, normal_modes
 from frfdd.dynamics.response import FRF, QUANTITIES, TWO_PI, check_frequencies, modal_inverse, quantity_factor
 from frfdd.errors import DampingError, OptionError, RigidBodyError, UnknownDofError
 from frfdd.system import System
@@ -27,7 +27,7 @@ def _resolve_damping(system: System, damping: Damping | None) -> Damping | None:
 def _refuse_zero_hz(system: System, freqs: np.ndarray, modes: Modes | None) -> None:
     if not np.any(freqs == 0.0):
         return
-    lowest = modes if modes is not None else compute_modes(system, n=min(system.n_dof, 12))
+    lowest = modes if modes is not None else normal_modes(system, n=min(system.n_dof, 12))
     if lowest.n_rigid:
         count = f"at least {lowest.n_rigid}" if lowest.n_rigid == lowest.n_modes < system.n_dof else lowest.n_rigid
         raise RigidBodyError(
@@ -75,7 +75,7 @@ def modal_frf(system: System, freqs_hz, inputs, outputs, damping: Damping | None
     in_dofs, out_dofs = parse_dofs(inputs), parse_dofs(outputs)
     in_idx, out_idx = system.indices(in_dofs), system.indices(out_dofs)
     if modes is None:
-        modes = compute_modes(system)
+        modes = normal_modes(system)
     _refuse_zero_hz(system, freqs, modes)
     damping = _resolve_damping(system, damping)
     eta, c_modal = (0.0, np.zeros(modes.n_modes)) if damping is None else damping.modal(modes, system)
@@ -183,9 +183,9 @@ def frf(system: System, freqs_hz, inputs: DofLike | Sequence[DofLike], outputs: 
     if method == "modal":
         if modes is None:
             if n_modes is None and fmax_modes is None:
-                modes = compute_modes(system)
+                modes = normal_modes(system)
             else:
-                modes = compute_modes(system, n=n_modes, fmax=fmax_modes)
+                modes = normal_modes(system, n=n_modes, fmax=fmax_modes)
         result = modal_frf(system, freqs_hz, inputs, outputs, damping, modes, residual)
     elif method == "direct":
         result = direct_frf(system, freqs_hz, inputs, outputs, damping)

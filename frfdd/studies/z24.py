@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from frfdd.dynamics.modes import modes as compute_modes
+from frfdd.dynamics.modes import normal_modes
 from frfdd.structures import z24
 from frfdd.structures.z24_states import BridgeSetup, BridgeState, bridge_state
 from frfdd.studies.tables import write_table
@@ -208,7 +208,7 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
     say = progress or (lambda message: None)
     started = time.perf_counter()
     bridge = BridgeSetup()
-    initial_modes = compute_modes(bridge.system, n=8)
+    initial_modes = normal_modes(bridge.system, n=8)
     check = z24.initial_check(bridge.system, initial_modes)
     write_table(check, out / "z24_initial_check", "Initial model: mode types and frequencies vs the paper's")
     say("bridge: initial check " + ", ".join(f"{r['model_hz']:.2f} Hz {r['type']}{'' if r['ok'] else ' (FAILS)'}"

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfdd.dynamics.mac import mac
-from frfdd.dynamics.modes import modes as compute_modes
+from frfdd.dynamics.modes import normal_modes
 from frfdd.structures import z24
 from frfdd.structures.z24_states import BridgeSetup
 from frfdd.studies.z24_settings import Z24StudySettings
@@ -30,7 +30,7 @@ def _paired_shapes(system: System, C, tracked: Sequence[np.ndarray], freqs: Sequ
                    labels: Sequence[str]) -> list[MeasuredMode]:
     """Measured frequencies carrying ``system``'s shapes (on the grid) of the modes that best match
     (MAC) the ``tracked`` shapes: for pairing only, as no shapes were measured."""
-    model_modes = compute_modes(system, n=len(tracked) + 6)
+    model_modes = normal_modes(system, n=len(tracked) + 6)
     observed = C @ model_modes.shapes
     macs = mac(np.column_stack(tracked), observed)
     partner = dict(best_assignment(macs))
@@ -78,7 +78,7 @@ def run_paper_update(settings: Z24StudySettings | None = None, *, bridge: Bridge
     bridge = bridge or BridgeSetup()
     n = bridge.centres.size
     initial = bridge.initial_state()
-    initial_modes = compute_modes(initial.system, n=5)
+    initial_modes = normal_modes(initial.system, n=5)
     initial_shapes = [np.asarray(bridge.C @ initial_modes.shapes[:, k]).ravel() for k in range(5)]
     labels = [f"mode {k + 1}" for k in range(5)]
     undamaged = [MeasuredMode(float(f), shape, label=label)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from frfdd.dynamics.modes import modes as compute_modes
+from frfdd.dynamics.modes import normal_modes
 from frfdd.errors import UpdateError
 from frfdd.fe.model import ElementMatrices
 from frfdd.structures.z24_states import BridgeSetup, BridgeState
@@ -67,7 +67,7 @@ def simulated_modes(system: System, C, count_or_index, *, freq_noise: float, sha
     ``shape_noise`` times the shape's largest component.
     """
     index = list(range(int(count_or_index))) if np.ndim(count_or_index) == 0 else [int(k) for k in count_or_index]
-    true = compute_modes(system, n=max(index) + 1)
+    true = normal_modes(system, n=max(index) + 1)
     measured = []
     for k in index:
         shape = np.asarray(C @ true.shapes[:, k]).ravel()

@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from frfdd.dynamics.mac import mac
-from frfdd.dynamics.modes import modes as compute_modes
+from frfdd.dynamics.modes import normal_modes
 from frfdd.dynamics.response import TWO_PI
 from frfdd.fe.model import stiffness_sum
 from frfdd.sensitivity import (
@@ -220,12 +220,12 @@ class ModalFitProblem:
                  n_model_modes: int | None = None, shape_transforms: Sequence[np.ndarray] | None = None):
         self.model = model
         self.names = list(names)
-        self.C = sp.csr_matrix(observation)
+        self.observation = sp.csr_matrix(observation)
         self.measured = list(measured)
         for m in self.measured:
-            if np.asarray(m.shape).shape != (self.C.shape[0],):
+            if np.asarray(m.shape).shape != (self.observation.shape[0],):
                 raise UpdateError(f"measured mode {m.label or m.freq}: shape has {np.size(m.shape)} values, "
-                                  f"the observation matrix {self.C.shape[0]} rows")
+                                  f"the observation matrix {self.observation.shape[0]} rows")
         self.shapes = shapes
         self.w_f, self.w_s = freq_weight, shape_weight
         self.references = [int(np.argmax(np.abs(m.shape))) for m in self.measured] if references is None \
@@ -235,7 +235,7 @@ class ModalFitProblem:
         self.shape_transforms = None if shape_transforms is None else [np.asarray(T, dtype=float)
                                                                         for T in shape_transforms]
         if self.shape_transforms is not None:
-            size = self.C.shape[0] - 1
+            size = self.observation.shape[0] - 1
             if len(self.shape_transforms) != len(self.measured) or \
                     any(T.shape != (size, size) for T in self.shape_transforms):
                 raise UpdateError(f"shape_transforms: need one ({size}, {size}) matrix per measured mode "
@@ -250,8 +250,8 @@ class ModalFitProblem:
         """``(r, J)`` at ``p``; details of the pairing are kept in :attr:`last`."""
         values = self.values(p)
         system = self.model(values)
-        modes = compute_modes(system, n=min(self.n_model_modes, system.n_dof))
-        observed = self.C @ modes.shapes
+        modes = normal_modes(system, n=min(self.n_model_modes, system.n_dof))
+        observed = self.observation @ modes.shapes
         macs = mac(np.column_stack([m.shape for m in self.measured]), observed)
         partner = dict(best_assignment(macs))
         derivatives = self.model.derivatives(values, self.names)
@@ -269,7 +269,7 @@ class ModalFitProblem:
             if self.shapes:
                 ref = self.references[k]
                 phi = observed[:, j]
-                dphi = self.C @ mode_shape_sensitivities(system, modes, j, derivatives)
+                dphi = self.observation @ mode_shape_sensitivities(system, modes, j, derivatives)
                 target = np.asarray(measured.shape, dtype=float)
                 others = np.delete(np.arange(phi.size), ref)
                 r_s = phi[others] / phi[ref] - target[others] / target[ref]

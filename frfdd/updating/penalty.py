@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from frfdd.dynamics.antiresonance import antiresonance_modes, coupling_labels, modal_antiresonance_modes
-from frfdd.dynamics.modes import DENSE_LIMIT, modes as compute_modes
+from frfdd.dynamics.modes import DENSE_LIMIT, normal_modes
 from frfdd.dynamics.response import TWO_PI
 from frfdd.sensitivity import antiresonance_sensitivities, close_eigenvalue_groups, eigenvalue_sensitivities
 from frfdd.system import System
@@ -163,9 +163,9 @@ def _evaluate(model, values, parameters, freq_targets, zero_targets, options, pr
         raise UpdateError(f"the parametric model returned {type(system).__name__}, not a frfdd.System")
     top = max([t.freq for t in freq_targets] + [t.freq for t in zero_targets] + [1.0])
     if system.n_dof <= DENSE_LIMIT:
-        modes = compute_modes(system, method="dense")
+        modes = normal_modes(system, method="dense")
     else:
-        modes = compute_modes(system, n=min(system.n_dof - 1, len(freq_targets) + 12))
+        modes = normal_modes(system, n=min(system.n_dof - 1, len(freq_targets) + 12))
     elastic = modes.elastic()
     tracking = previous is not None and options["track"]
     nat_pairs, _ = pair_frequency_targets(freq_targets, modes, rel_tol=options["pair_tol"],
