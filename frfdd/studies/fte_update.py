@@ -5,11 +5,14 @@ shapes at the sensors), damping and antiresonances → the antiresonant update (
 antiresonances) and the frequency-only update (naturals, ``W_θθ × 30``) of the analyst's
 clamped model → the FRF log-magnitude cost (eq 10) on the data used and on held-out data
 (the input-2 column and damaged configurations).
+
+The study is a compute step and a report: :func:`compute_update` returns an
+:class:`UpdateStudyResult` and writes nothing; :func:`write_update_report` writes its tables,
+plots and ``update_summary.json``; :func:`run_update_study` does both.
 """
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -19,8 +22,7 @@ import numpy as np
 
 from frfdd.detect.curve_fit import log_magnitude_misfit
 from frfdd.dynamics import FRF, ModalDamping, frf, modes
-from frfdd.measure import identify_antiresonances, identify_modes
-from frfdd.studies.tables import markdown_table, write_table
+from frfdd.measure import IdentifiedAntiresonance, IdentifiedMode, MeasuredFRF, identify_antiresonances, identify_modes
 from frfdd.structures import fte
 from frfdd.structures.fte_parametric import FteParametricModel
 from frfdd.settings_checks import (
@@ -31,6 +33,7 @@ from frfdd.settings_checks import (
     number_in,
 )
 from frfdd.structures.fte_rig import RigSettings, VirtualRig, damage_labels
+from frfdd.studies.fte_update_report import PAPER_COSTS, update_summary, write_update_report
 from frfdd.updating import (
     AntiresonanceTarget,
     FrequencyTarget,
@@ -40,9 +43,11 @@ from frfdd.updating import (
     penalty_update,
 )
 
-__all__ = ["UpdateStudySettings", "UpdateOutcome", "run_update_study", "frf_cost", "identified_targets", "model_frf"]
+__all__ = ["UpdateStudySettings", "UpdateStudyResult", "compute_update", "write_update_report", "update_summary",
+           "UpdateOutcome", "run_update_study", "frf_cost", "identified_targets", "model_frf", "PAPER_COSTS",
+           "PARAMETER_UNITS"]
 
-PAPER_COSTS = {"initial": 76.17, "non-AR": 13.59, "AR": 7.03}
+#: Units of the update parameters.
 PARAMETER_UNITS = {"E_L": "Pa", "I_batt": "m^4", "d_K": "m", "d_B": "m", "d_RB": "m", "d_TP": "m", "d_MP": "m"}
 
 
@@ -158,20 +163,94 @@ def _damping_for(params: fte.Parameters, naturals: Sequence[FrequencyTarget], id
     return (zeta if zeta.size else np.array([mean])), mean
 
 
-def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | None = None,
-                     progress: Callable[[str], None] | None = None) -> UpdateOutcome:
-    """Run the updating study and write Tables 1–2, pairing tables, plots and ``update_summary.json``.
+@dataclass(frozen=True, eq=False)
+class UpdateStudyResult:
+    """Everything the updating study computed, and all its report needs.
+
+    Attributes
+    ----------
+    settings
+        The :class:`UpdateStudySettings` of the run.
+    measured
+        The measured undamaged set used (:class:`~frfdd.measure.MeasuredFRF`).
+    identified
+        The identified modes of good quality (:class:`~frfdd.measure.IdentifiedMode`), in order.
+    naturals, zeros
+        The update targets: natural frequencies (with shapes) and antiresonances of the input-1 column.
+    all_zeros
+        Every minimum of ``|H|`` found in the input-1 column (the poor ones too).
+    parameters
+        The update parameters (initial values, std, bounds 0.05–3 × initial, units).
+    ar, non_ar
+        The antiresonant update and the frequency-only update (:class:`~frfdd.updating.UpdateResult`).
+    models
+        ``"initial"``, ``"non-AR"``, ``"AR"`` → the model's parameters.
+    damping
+        The same keys → ``(ζ by model mode, ζ of the other modes)``, identified ζ placed by MAC pairing.
+    model_frfs
+        The same keys → the model's accelerances on the rig's lines.
+    costs
+        The same keys → eq 10 on each column: ``input1_used``, ``input2_held_out`` and
+        ``<label>_held_out`` for each held-out damaged configuration.
+    elapsed_s
+        Wall time of the computation, s.
+    """
+
+    settings: UpdateStudySettings
+    measured: MeasuredFRF
+    identified: list[IdentifiedMode]
+    naturals: list[FrequencyTarget]
+    zeros: list[AntiresonanceTarget]
+    all_zeros: list[IdentifiedAntiresonance]
+    parameters: list[Parameter]
+    ar: UpdateResult
+    non_ar: UpdateResult
+    models: dict[str, fte.Parameters]
+    damping: dict[str, tuple[np.ndarray, float]]
+    model_frfs: dict[str, FRF]
+    costs: dict[str, dict[str, float]]
+    elapsed_s: float
+
+    @property
+    def ar_params(self) -> fte.Parameters:
+        """The antiresonant-updated model."""
+        return self.models["AR"]
+
+    @property
+    def ar_damping(self) -> ModalDamping:
+        """Its identified damping (ζ by mode, the mean ζ beyond)."""
+        zeta, mean = self.damping["AR"]
+        return ModalDamping(zeta, default=mean)
+
+    @property
+    def first_identified_hz(self) -> float | None:
+        """The first identified natural frequency, Hz (``None`` if no mode was identified)."""
+        return self.identified[0].freq if self.identified else None
+
+    def outcome(self, summary: dict) -> UpdateOutcome:
+        """The :class:`UpdateOutcome` of this result with its ``summary``."""
+        return UpdateOutcome(summary, self.measured, self.ar_params, self.ar_damping)
+
+
+def compute_update(settings: UpdateStudySettings | None = None,
+                   progress: Callable[[str], None] | None = None) -> UpdateStudyResult:
+    """The updating study's numbers: one measured set, identification, both updates, eq 10 costs.
+
+    Nothing is written and nothing is plotted; the numbers are those of :func:`run_update_study`.
+
+    Parameters
+    ----------
+    settings
+        :class:`UpdateStudySettings` (defaults from the spec).
+    progress
+        Called with the ``[update i/5]`` lines and the updates' iterations.
 
     Returns
     -------
-    UpdateOutcome
-        The summary (parameters, costs, iterations, times, counts), the measured set, and the
-        antiresonant-updated parameters with their identified damping.
+    UpdateStudyResult
     """
     settings = settings or UpdateStudySettings()
     say = progress or (lambda message: None)
-    out = Path(output_dir)
-    out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     rig_settings = settings.rig
     say("[update 1/5] virtual test: one undamaged set")
@@ -182,12 +261,6 @@ def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | Non
     identified, naturals, zeros, all_zeros = identified_targets(
         measured, natural_std=settings.natural_std, antiresonance_std=settings.antiresonance_std,
         fmin=rig_settings.fmin, fmax=rig_settings.fmax)
-    write_table([{"mode": i + 1, "freq_hz": m.freq, "freq_std_hz": m.freq_std, "zeta_pct": 100 * m.zeta,
-                  "zeta_std_pct": 100 * m.zeta_std, "fit_error": m.fit_error} for i, m in enumerate(identified)],
-                out / "identified_modes", "Identified modes (undamaged set)")
-    write_table([{"output": z.output, "input": z.input, "freq_hz": z.freq, "freq_std_hz": z.freq_std,
-                  "depth_decades": z.depth, "coherence": z.coherence, "quality": z.quality} for z in all_zeros],
-                out / "identified_antiresonances", "Minima of |H|, input 1 column (good ones are update targets)")
 
     parameters = [Parameter(name, getattr(fte.INITIAL, name), fte.PARAMETER_STD[name],
                             lower=0.05 * getattr(fte.INITIAL, name), upper=3.0 * getattr(fte.INITIAL, name),
@@ -208,103 +281,31 @@ def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | Non
     damping = {name: _damping_for(p, naturals, identified) for name, p in models.items()}
     H_models = {name: model_frf(p, lines, *damping[name]) for name, p in models.items()}
     input1, input2 = [fte.INPUTS[0]], [fte.INPUTS[1]]
-    cost_rows = []
+    costs: dict[str, dict[str, float]] = {}
     for name, H in H_models.items():
-        row = {"model": name,
-               "input1_used": frf_cost(measured.frf.select(inputs=input1), H.select(inputs=input1)),
-               "input2_held_out": frf_cost(measured.frf.select(inputs=input2), H.select(inputs=input2))}
-        cost_rows.append(row)
+        costs[name] = {"input1_used": frf_cost(measured.frf.select(inputs=input1), H.select(inputs=input1)),
+                       "input2_held_out": frf_cost(measured.frf.select(inputs=input2), H.select(inputs=input2))}
     states = {s.label: s for s in fte.damage_states()}
     for label in settings.held_out:
         damaged = rig.measure(states[label], 1, seed=settings.seed + 1)[0]
-        for row, (name, p) in zip(cost_rows, models.items()):
+        for name, p in models.items():
             H = model_frf(p, lines, *damping[name], damage=states[label])
-            row[f"{label}_held_out"] = frf_cost(damaged.frf, H)
-    for row in cost_rows:
-        row["paper_input1"] = PAPER_COSTS[row["model"]]
-    write_table(cost_rows, out / "table2_frf_cost", "Table 2: FRF log-magnitude cost (eq 10); lower is better")
-
-    table1 = []
-    for name in fte.UPDATE_PARAMETERS:
-        table1.append({"parameter": name, "unit": PARAMETER_UNITS[name], "initial": getattr(fte.INITIAL, name),
-                       "non_AR": nar.values[name], "AR": ar.values[name], "AR_posterior_std": ar.std[name],
-                       "as_built_nominal": getattr(rig_settings.as_built, name),
-                       "at_bound": _bound_flags(name, ar, nar)})
-    write_table(table1, out / "table1_parameters",
-                "Table 1: update parameters (the as-built values are nominal: the rig adds model-form error)")
-    write_table(ar.pair_table(), out / "pairs_ar", "Antiresonant update: paired targets at the final iterate")
-    write_table(nar.pair_table(), out / "pairs_non_ar", "Frequency-only update: paired targets at the final iterate")
-
-    from frfdd.plot import plot_frf_overlay
-
-    curves = {"measured": measured.frf, **{f"{k} model": v for k, v in H_models.items()}}
-    for output in ("41:ux", "81:ux"):
-        plot_frf_overlay(curves, output, fte.INPUTS[0], out / f"update_frf_{output.replace(':', '')}.png",
-                         title=f"Measured vs models, H({output}, {fte.INPUTS[0]})")
-
-    elapsed = time.perf_counter() - started
-    costs = {row["model"]: {k: v for k, v in row.items() if k != "model"} for row in cost_rows}
-    summary = {
-        "settings": {"rig": rig_settings.as_dict(), "seed": settings.seed, "natural_std": settings.natural_std,
-                     "antiresonance_std": settings.antiresonance_std,
-                     "frequency_only_weight": settings.frequency_only_weight, "held_out": list(settings.held_out)},
-        "measured_seed": measured.meta["seed"],
-        "n_identified_modes": len(identified), "n_antiresonance_targets": len(zeros),
-        "first_identified_hz": identified[0].freq if identified else None,
-        "n_minima_found": len(all_zeros),
-        "ar": _result_summary(ar), "non_ar": _result_summary(nar),
-        "costs": costs, "paper_costs": PAPER_COSTS, "elapsed_s": elapsed,
-    }
-    (out / "update_summary.json").write_text(json.dumps(summary, indent=2, default=float))
-    report = [
-        "# FTE truss: antiresonant vs frequency-only update",
-        "",
-        f"Measured set seed {measured.meta['seed']}, noise ε = {rig_settings.noise:g}; "
-        f"{len(identified)} modes and {len(zeros)} antiresonances identified "
-        f"({len(all_zeros)} minima found, the rest flagged poor).",
-        "",
-        "## Table 1 — parameters",
-        markdown_table(table1, digits=5),
-        f"AR update: {ar.summary()}.  Non-AR update: {nar.summary()}.",
-        "",
-        f"Bounds (0.05–3 × initial): AR update — {ar.bound_note()}; non-AR update — {nar.bound_note()}.",
-        "",
-        "## Table 2 — FRF cost (eq 10)",
-        markdown_table(cost_rows, digits=2),
-        "The input-2 column and the damaged configurations were not used in either update.",
-        "",
-        "The paper's costs come from its measured FRFs (its noise floor, damping and lines), these from the "
-        "virtual rig's, so only the ratios between the rows compare: initial/non-AR/AR = "
-        + _ratios([row["input1_used"] for row in cost_rows]) + " here, "
-        + _ratios([PAPER_COSTS[row["model"]] for row in cost_rows]) + " in the paper.",
-        "",
-        "Lowest cost per column: " + "; ".join(
-            f"{column}: {min(cost_rows, key=lambda r: r[column])['model']}"
-            for column in cost_rows[0] if column not in ("model", "paper_input1")) + ".",
-        "",
-        f"Unpaired at the AR update's end: {', '.join(ar.unpaired) if ar.unpaired else 'none'}.",
-        "",
-        f"Run time {elapsed:.1f} s.",
-    ]
-    (out / "update_report.md").write_text("\n".join(report) + "\n")
-    zeta, mean = damping["AR"]
-    return UpdateOutcome(summary, measured, models["AR"], ModalDamping(zeta, default=mean))
+            costs[name][f"{label}_held_out"] = frf_cost(damaged.frf, H)
+    return UpdateStudyResult(settings, measured, identified, naturals, zeros, all_zeros, parameters, ar, nar, models,
+                             damping, H_models, costs, time.perf_counter() - started)
 
 
-def _ratios(costs: Sequence[float]) -> str:
-    """Costs relative to the last one, e.g. ``10.8 : 1.9 : 1``."""
-    return " : ".join(f"{c / costs[-1]:.3g}" for c in costs[:-1]) + " : 1"
+def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | None = None,
+                     progress: Callable[[str], None] | None = None) -> UpdateOutcome:
+    """Run the updating study and write Tables 1–2, pairing tables, plots and ``update_summary.json``.
 
+    :func:`compute_update` then :func:`write_update_report`.
 
-def _bound_flags(name: str, ar: UpdateResult, nar: UpdateResult) -> str:
-    """``"AR lower"``, ``"non-AR upper"``… for a parameter that ends at a bound in an update."""
-    flags = [f"{label} {result.at_bounds()[name]}" for label, result in (("AR", ar), ("non-AR", nar))
-             if name in result.at_bounds()]
-    return ", ".join(flags)
-
-
-def _result_summary(result: UpdateResult) -> dict:
-    return {"values": result.values, "std": result.std, "iterations": result.iterations,
-            "at_bounds": result.at_bounds(), "bound_note": result.bound_note(),
-            "converged": result.converged, "cost": result.cost, "wall_time_s": result.wall_time,
-            "n_paired": len(result.pairs), "unpaired": result.unpaired}
+    Returns
+    -------
+    UpdateOutcome
+        The summary (parameters, costs, iterations, times, counts), the measured set, and the
+        antiresonant-updated parameters with their identified damping.
+    """
+    result = compute_update(settings, progress)
+    return result.outcome(write_update_report(output_dir, result).summary)
