@@ -149,6 +149,13 @@ def _build_parser() -> argparse.ArgumentParser:
     update = studies.add_parser("fte-update", help="the truss updating study (Tables 1–2 of the paper)")
     update.add_argument("--output", "-o", default="frfdd-output/fte-update", help="output folder (default: %(default)s)")
     _add_rig_options(update)
+    robust = studies.add_parser("fte-robustness", help="the truss detectors against each nuisance and at severities "
+                                                        "the catalogue does not hold (about 2 minutes)")
+    robust.add_argument("--output", "-o", default="frfdd-output/fte-robustness",
+                        help="output folder (default: %(default)s)")
+    robust.add_argument("--sets", type=_POSITIVE_INT, default=None,
+                        help="test sets per configuration at each nuisance level (default 3)")
+    robust.add_argument("--n-jobs", type=_POSITIVE_INT, default=2, help="worker processes (default %(default)s)")
     bridge = studies.add_parser("z24", help="the bridge study: damage functions, trust-region Gauss-Newton "
                                              "(simulated two-stage update and the paper's frequencies)")
     bridge.add_argument("--output", "-o", default="frfdd-output/z24", help="output folder (default: %(default)s)")
@@ -433,6 +440,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         print("        [--noise EPS]")
         print("        [--as-built NAME=VALUE ...]   the truss study: update, catalogue, detection (Tables 1-3)")
         print("  frfdd study fte-update [same options]   the truss updating study (Tables 1-2)")
+        print("  frfdd study fte-robustness [--output DIR] [--sets N] [--n-jobs N]   detectors against nuisances")
         print("  frfdd study z24 [--output DIR] [--seed N] [--seeds N] [--set NAME=VALUE ...]   the bridge study")
         print("  frfdd catalogue build SPEC.toml [--n-jobs N] [--backend loky|dask] [--scheduler ADDR]")
         print("  frfdd catalogue info FILE | frfdd catalogue verify FILE")
@@ -462,6 +470,15 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
             run_update_study(args.output, _update_settings(args), progress=say)
             print(f"report in {args.output}/update_report.md")
+            return 0
+        if args.study == "fte-robustness":
+            from frfdd.studies.fte_robustness import RobustnessSettings
+            from frfdd.studies.fte_robustness_report import run_robustness_study
+
+            settings = RobustnessSettings()
+            if args.sets is not None:
+                settings = settings.with_values(sets_per_configuration=args.sets)
+            run_robustness_study(args.output, settings, n_jobs=args.n_jobs, progress=say)
             return 0
         if args.study == "z24":
             from frfdd.studies.z24 import Z24StudySettings, run_z24_study

@@ -52,6 +52,7 @@ _DETECTION_CHECKS: dict[str, SettingCheck] = {
     "training_base_stiffness": increasing_pair(0.0),
     "training_damping_std": number_in(0.0, 1.0, upper_open=True),
     "false_alarm": number_in(0.0, 1.0, lower_open=True, upper_open=True),
+    "baseline_pairs": integer_at_least(20),
     "n_jobs": integer_at_least(1),
     "configurations_per_task": integer_at_least(1),
     "shown_configuration": damage_labels(single=True),
@@ -99,7 +100,11 @@ class DetectionSettings:
     training_damping_std
         Relative std of each modal damping ratio.
     false_alarm
-        α of the healthy test of the healthy-first classifiers (healthy training variants called damaged).
+        α of the healthy test of the healthy-first classifiers (healthy training variants called damaged)
+        and of the baseline change test of the baseline-checked classifiers.
+    baseline_pairs
+        Healthy model variants measured twice that calibrate the baseline change test (half set
+        each feature's scale, half the threshold).
     n_jobs
         Worker processes for the test sets.
     configurations_per_task
@@ -128,6 +133,7 @@ class DetectionSettings:
     training_base_stiffness: tuple[float, float] = (2e7, 1e9)
     training_damping_std: float = 0.15
     false_alarm: float = 0.01
+    baseline_pairs: int = 600
     n_jobs: int = 2
     configurations_per_task: int = 8
     shown_configuration: str = "D3F1-50"

@@ -45,12 +45,14 @@ from frfdd.detect import (
     log_magnitude_features,
     pair_indices,
 )
+from frfdd.detect.baseline import BaselineChangeTest, BaselineCheckedClassifier
 from frfdd.detect.evaluation import Evaluation
 from frfdd.dynamics import ModalDamping
 from frfdd.errors import OptionError
 from frfdd.measure import MeasuredFRF
 from frfdd.parallel import map_tasks, one_blas_thread
 from frfdd.structures import fte
+from frfdd.structures.fte_baseline import remeasured_differences
 from frfdd.structures.fte_catalogue import FteCatalogue
 from frfdd.structures.fte_rig import RigSettings, VirtualRig
 from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
@@ -73,13 +75,16 @@ class Detector:
     Attributes
     ----------
     kind
-        ``"direct"`` (the test set's features) or ``"shift"`` (the test set's features minus those
-        of its draw's measured undamaged baseline).
+        ``"direct"`` (the test set's features), ``"shift"`` (the test set's features minus those
+        of its draw's measured undamaged baseline) or ``"baseline"`` (the features and the
+        baseline's, for :class:`~frfdd.detect.baseline.BaselineCheckedClassifier`).
     sensors
         The sensor set, a key of ``SENSOR_SETS`` (``frfdd.studies.fte_detect_settings``).
     model
         A fitted :class:`~frfdd.detect.CurveFitMatcher`, :class:`~frfdd.detect.NearestOnly` or
-        :class:`~frfdd.detect.HealthyFirstClassifier` (anything with ``predict(X) → labels``).
+        :class:`~frfdd.detect.HealthyFirstClassifier` (anything with ``predict(X) → labels``), or
+        for ``"baseline"`` a :class:`~frfdd.detect.baseline.BaselineCheckedClassifier`
+        (``predict(X, baseline) → labels``).
     """
 
     kind: str
@@ -91,9 +96,14 @@ class Detector:
         """Labels of the sets whose features (sensor set → ``(n_sets, n_features)``) are given.
 
         ``baseline``: sensor set → the baseline features, one row per set or one for all
-        (needed by a ``"shift"`` detector only).
+        (needed by ``"shift"`` and ``"baseline"`` detectors).
         """
         x = features[self.sensors]
+        if self.kind == "baseline":
+            if baseline is None:
+                raise OptionError("a baseline-checked detector needs the measured undamaged baseline of the test sets' "
+                                  "structure")
+            return [str(p) for p in self.model.predict(x, np.atleast_2d(baseline[self.sensors]))]
         if self.kind == "shift":
             if baseline is None:
                 raise OptionError("a shift detector needs the measured undamaged baseline of the test sets' structure")
@@ -169,6 +179,18 @@ def _training_data(settings: DetectionSettings, rig: RigSettings, params: fte.Pa
     return features, y
 
 
+def _baseline_differences(settings: DetectionSettings, rig: RigSettings, params: fte.Parameters,
+                          damping: ModalDamping, lines: np.ndarray) -> dict[str, np.ndarray]:
+    """Calibration of the change test: healthy physics variants measured twice (sensor set → differences)."""
+    variability = PhysicsVariability(settings.training_diagonal_std, settings.training_joint_std,
+                                     settings.training_base_stiffness, modulus_std=settings.training_modulus_std,
+                                     damping_std=settings.training_damping_std, noise=rig.noise, n_avg=rig.n_avg)
+    generator = TrainingGenerator(params, damping, lines, variability)
+    pairs = {name: pair_indices(fte.OUTPUTS, fte.INPUTS, p) for name, p in SENSOR_SETS.items()}
+    with one_blas_thread():
+        return remeasured_differences(generator, settings.baseline_pairs, settings.training_seed, pairs)
+
+
 def train_detectors(settings: DetectionSettings, rig_settings: RigSettings, params: fte.Parameters,
                     damping: ModalDamping, *, calibration_params: fte.Parameters | None = None,
                     catalogue_dir: str | Path | None = None,
@@ -218,6 +240,7 @@ def train_detectors(settings: DetectionSettings, rig_settings: RigSettings, para
     say(f"[detect 2/4] detectors: curve fit, shift method, pattern classifiers (training: {settings.training})")
     cat_features = sensor_features(data)
     training, y = _training_data(settings, rig_settings, params, damping, lines, data, labels)
+    differences = _baseline_differences(settings, rig_settings, params, damping, lines)
     detectors = {}
     for sensors in SENSOR_SETS:
         feats = cat_features[sensors]
@@ -229,6 +252,9 @@ def train_detectors(settings: DetectionSettings, rig_settings: RigSettings, para
                                                 false_alarm=settings.false_alarm).fit(training.pop(sensors), y)
         detectors[f"classifier, {sensors}"] = Detector("direct", sensors, NearestOnly(classifier))
         detectors[f"healthy-first classifier, {sensors}"] = Detector("direct", sensors, classifier)
+        change = BaselineChangeTest(false_alarm=settings.false_alarm).fit(differences[sensors])
+        detectors[f"baseline-checked classifier, {sensors}"] = Detector(
+            "baseline", sensors, BaselineCheckedClassifier(change, classifier, "undamaged"))
     calibration = None
     if calibration_params is not None:
         calibration_spec = CatalogueSpec(FteCatalogue(calibration_params), lines, list(fte.INPUTS), list(fte.OUTPUTS),

@@ -1,0 +1,194 @@
+"""Member and severity beyond a catalogue's grid: interpolation along each member's ladder of classes.
+
+A catalogue holds each member at a few severities (the truss: intact, half area, removed).  A
+structure damaged at a severity in between is nearest to one of them, but its member and
+severity are still readable from where it lies between the classes.  For each member the
+classes form a *ladder* ``(s_0, c_0), (s_1, c_1), …`` of severities (fractions, ascending; the
+healthy class at ``s = 0``) and their centroids in the classifier's whitened principal-component
+space.  A sample ``z``:
+
+1. *member*: the member whose damaged classes (``s > 0``) hold the nearest centroid (Mahalanobis
+   distance of the fitted :class:`~frfdd.detect.classifier.NearestRegionClassifier`), unless the
+   healthy class is nearer than all of them (then no member);
+2. *severity*: the nearest point of the member's polyline ``c_0 → c_1 → …``; on the segment
+   ``i`` at ``t ∈ [0, 1]`` it reads ``s_i + t (s_{i+1} − s_i)``;
+3. *interval*: ``± k σ``, with ``σ`` the root-mean-square difference between the estimate and
+   the nominal severity over the training rows of the ladders' damaged classes (their scatter
+   about the class included), computed at :meth:`SeverityInterpolator.fit`.
+
+Nothing here knows the structure: the ladders are labels and numbers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from frfdd.detect.classifier import NearestRegionClassifier
+from frfdd.errors import OptionError
+
+__all__ = ["SeverityEstimate", "SeverityInterpolator"]
+
+
+@dataclass(frozen=True)
+class SeverityEstimate:
+    """Member and severity of each sample.
+
+    Attributes
+    ----------
+    member
+        The damaged member's name per sample (``None``: the healthy class is nearest).
+    severity
+        Estimated severity per sample (a fraction of the ladder's scale, e.g. area lost; 0 when healthy).
+    low, high
+        The interval ``severity ± k σ``, clipped to the ladder's range.
+    """
+
+    member: list[str | None]
+    severity: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+
+
+class SeverityInterpolator:
+    """Severity of a member's damage between the classes of a catalogue's grid.
+
+    Parameters
+    ----------
+    classifier
+        A fitted :class:`~frfdd.detect.classifier.NearestRegionClassifier` (or subclass) whose
+        classes include every ladder's labels.
+    ladders
+        Member name → ``[(severity, step), …]`` with severities as fractions, strictly ascending,
+        the first ``0.0`` with the healthy class (the same label in every ladder).  A step is a
+        class label (its centroid) or a feature vector ``(n_features,)`` of that severity (e.g. a
+        model's FRFs at a severity the catalogue does not hold), projected like a sample.
+    k
+        Interval half-width in units of the calibrated σ (2: about 95 % for Gaussian errors).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(1)
+    >>> centres = {"ok": [0.0, 0.0], "A-50": [2.0, 0.0], "A": [4.0, 0.0], "B-50": [0.0, 2.0], "B": [0.0, 4.0]}
+    >>> X = np.vstack([rng.normal(c, 0.1, (30, 2)) for c in centres.values()])
+    >>> y = np.repeat(list(centres), 30)
+    >>> clf = NearestRegionClassifier(n_components=2).fit(X, y)
+    >>> ladders = {"A": [(0.0, "ok"), (0.5, "A-50"), (1.0, "A")], "B": [(0.0, "ok"), (0.5, "B-50"), (1.0, "B")]}
+    >>> est = SeverityInterpolator(clf, ladders).fit(X, y).estimate([[3.0, 0.0], [0.0, 1.5]])
+    >>> est.member, np.round(est.severity, 2).tolist()
+    (['A', 'B'], [0.75, 0.38])
+    """
+
+    def __init__(self, classifier: NearestRegionClassifier, ladders: Mapping[str, Sequence[tuple[float, str]]],
+                 k: float = 2.0):
+        if not hasattr(classifier, "centroids_"):
+            raise OptionError("classifier: give a fitted NearestRegionClassifier (call fit first)")
+        classes = [str(c) for c in classifier.classes_]
+        self.classifier = classifier
+        self.k = float(k)
+        self._ladders: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        healthy = None
+        n_features = classifier.components_.shape[1]
+        for member, steps in ladders.items():
+            steps = list(steps)
+            severities = np.array([float(s) for s, _ in steps])
+            if len(steps) < 2 or severities[0] != 0.0 or np.any(np.diff(severities) <= 0):
+                raise OptionError(f"ladders[{member!r}]: needs at least two (severity, step) pairs with strictly "
+                                  f"ascending severities from 0.0 (the healthy class), got {len(steps)} steps "
+                                  f"at {severities.tolist()}")
+            rows, points = [], []
+            for _, step in steps:
+                if isinstance(step, str):
+                    if step not in classes:
+                        raise OptionError(f"ladders[{member!r}]: label {step!r} is not a class of the classifier")
+                    rows.append(classes.index(step))
+                    points.append(classifier.centroids_[rows[-1]])
+                else:
+                    vector = np.asarray(step, dtype=float)
+                    if vector.shape != (n_features,):
+                        raise OptionError(f"ladders[{member!r}]: a feature step must have shape ({n_features},), "
+                                          f"got {vector.shape}")
+                    rows.append(-1)
+                    points.append(self._project_with(classifier, vector[None])[0])
+            if rows[0] < 0:
+                raise OptionError(f"ladders[{member!r}]: the first step must be the healthy class's label")
+            if healthy is not None and classes[rows[0]] != healthy:
+                raise OptionError(f"ladders[{member!r}]: the healthy class {classes[rows[0]]!r} differs from {healthy!r}")
+            healthy = classes[rows[0]]
+            self._ladders[member] = (severities, np.array(rows), np.array(points))
+        if not self._ladders:
+            raise OptionError("ladders: give at least one member's ladder")
+        self.healthy_label = healthy
+        self._healthy_index = classes.index(healthy)
+        self.sigma_: float | None = None
+
+    @staticmethod
+    def _project_with(classifier: NearestRegionClassifier, X: np.ndarray) -> np.ndarray:
+        return (np.asarray(X, dtype=float) - classifier.mean_) @ classifier.components_.T
+
+    def _project(self, X: np.ndarray) -> np.ndarray:
+        return self._project_with(self.classifier, X)
+
+    def _along(self, z: np.ndarray, member: str) -> float:
+        """Severity of the nearest point of ``member``'s polyline to ``z`` (projected coordinates)."""
+        severities, _, c = self._ladders[member]
+        P = self.classifier.precision_
+        best, best_distance = 0.0, np.inf
+        for i in range(len(c) - 1):
+            step = c[i + 1] - c[i]
+            length = float(step @ P @ step)
+            t = 0.0 if length <= 0 else float(np.clip((z - c[i]) @ P @ step / length, 0.0, 1.0))
+            r = z - c[i] - t * step
+            distance = float(r @ P @ r)
+            if distance < best_distance:  # ties: the lower segment (lower severity)
+                best, best_distance = severities[i] + t * (severities[i + 1] - severities[i]), distance
+        return best
+
+    def _members(self, Z: np.ndarray) -> list[str | None]:
+        c, P = self.classifier.centroids_, self.classifier.precision_
+        zp = Z @ P  # (z − c)ᵀ P (z − c) expanded, as the classifier's distances
+        d = (np.einsum("nk,nk->n", zp, Z)[:, None] - 2.0 * zp @ c.T
+             + np.einsum("ck,ck->c", c @ P, c)[None, :])
+        out = []
+        for row in d:
+            best, best_d = None, row[self._healthy_index]
+            for member, (_, rows, _) in self._ladders.items():
+                damaged = rows[1:][rows[1:] >= 0]  # the member's catalogue classes
+                if damaged.size and row[damaged].min() < best_d:  # ties: healthy first, then the ladders' order
+                    best, best_d = member, row[damaged].min()
+            out.append(best)
+        return out
+
+    def fit(self, X, y) -> "SeverityInterpolator":
+        """Calibrate σ on training rows ``X`` with labels ``y`` (the rows of the ladders' damaged classes are used)."""
+        X = np.asarray(X, dtype=float)
+        y = np.asarray(y).astype(str)
+        Z = self._project(X)
+        errors = []
+        for member, (severities, rows, _) in self._ladders.items():
+            for s, row in zip(severities[1:], rows[1:]):
+                if row < 0:
+                    continue
+                label = str(self.classifier.classes_[row])
+                for z in Z[y == label]:
+                    errors.append(self._along(z, member) - s)
+        if not errors:
+            raise OptionError("fit: the training rows hold none of the ladders' damaged classes")
+        self.sigma_ = float(np.sqrt(np.mean(np.square(errors))))
+        return self
+
+    def estimate(self, X) -> SeverityEstimate:
+        """Member, severity and interval of each row of ``X`` (the classifier's features)."""
+        if self.sigma_ is None:
+            raise OptionError("estimate: call fit first (it calibrates the interval)")
+        Z = self._project(np.atleast_2d(np.asarray(X, dtype=float)))
+        members = self._members(Z)
+        severity = np.array([0.0 if m is None else self._along(z, m) for z, m in zip(Z, members)])
+        top = max(float(s[-1]) for s, _, _ in self._ladders.values())
+        half = self.k * self.sigma_
+        low = np.where([m is None for m in members], 0.0, np.clip(severity - half, 0.0, top))
+        high = np.where([m is None for m in members], 0.0, np.clip(severity + half, 0.0, top))
+        return SeverityEstimate(members, severity, low, high)

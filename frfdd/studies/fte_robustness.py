@@ -1,0 +1,326 @@
+"""Robustness of the truss detectors: accuracy against each nuisance, and severities not in the catalogue.
+
+Implements the robustness part of ``shared/specs/fte-study.md`` §3.  The detectors of Table 3 are
+trained once (the updated model, physics-based training, :func:`~frfdd.studies.fte_detectors.train_detectors`)
+and then tested on as-built structures that differ from the study's rig in one nuisance at a time:
+
+=====================  =========================================  ===========================
+nuisance               levels (default)                           the rig's setting
+=====================  =========================================  ===========================
+sensor noise           ε = 0.5, 1 (spec), 2, 4 %                  ``rig.noise``
+re-assembly scatter    0, 5, 10 (spec), 15 % per diagonal         ``rig.reassembly_std``
+base stiffness         1e7, 5e7 (spec), 2.5e8 N/m, clamped        ``rig.base`` (rotational × 1e-3)
+temperature            δ std 0.2 (spec), 0.5, 1 %                  ``rig.temperature_std``
+=====================  =========================================  ===========================
+
+Each level is one draw of the as-built structure (the spec's scatter seed, a re-assembly and test
+seed of its own) with ``sets_per_configuration`` sets of all 113 configurations.
+
+*Unseen severities.*  Diagonals that lost 25–90 % of their area (the catalogue holds 50 % and
+removal) are measured on the study's realisations; the member and its severity come from the
+16-FRF classifier by interpolation along each member's ladder (:mod:`frfdd.detect.severity`):
+intact, the model's FRFs at 10 … 90 % loss (shifted to the classes' centroids), half area,
+removed.  The interval's σ is calibrated on physics variants drawn with a seed the training
+did not use.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from frfdd.detect.features import log_magnitude_features, pair_indices
+from frfdd.detect.severity import SeverityInterpolator
+from frfdd.dynamics import ModalDamping, frf
+from frfdd.parallel import map_tasks
+from frfdd.settings_checks import SettingCheck, check_settings, integer_at_least, is_sequence
+from frfdd.structures import fte
+from frfdd.structures.fte_rig import RigSettings, VirtualRig
+from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
+from frfdd.studies.fte_detect_settings import DetectionSettings
+from frfdd.studies.fte_detectors import TrainedDetectors, run_test_sets
+from frfdd.studies.fte_realisations import Draw, realisation_draws
+
+__all__ = ["RobustnessSettings", "NuisanceLevel", "SeverityResult", "RobustnessResult", "nuisance_levels",
+           "test_nuisances", "severity_ladders", "test_unseen_severities", "compute_robustness", "LADDER_GRID"]
+
+#: Interpolation points of each member's ladder between the catalogue's severities (area lost).
+LADDER_GRID = (0.1, 0.2, 0.3, 0.4, 0.6, 0.7, 0.8, 0.9)
+_SEVERITY_DETECTOR = "healthy-first classifier, 16 FRFs"
+
+
+def _positive_numbers(v) -> bool:
+    return is_sequence(v) and len(v) > 0 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                  and x >= 0 for x in v)
+
+
+def _bases(v) -> bool:
+    return is_sequence(v) and len(v) > 0 and all(x is None or (isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                                and x > 0) for x in v)
+
+
+def _losses(v) -> bool:
+    return is_sequence(v) and len(v) > 0 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                  and 0 < x < 1 for x in v)
+
+
+_CHECKS: dict[str, SettingCheck] = {
+    "sets_per_configuration": integer_at_least(1),
+    "noise": SettingCheck("a non-empty sequence of noise ratios >= 0", _positive_numbers, tuple),
+    "reassembly_std": SettingCheck("a non-empty sequence of relative stds >= 0", _positive_numbers, tuple),
+    "base_translational": SettingCheck("a non-empty sequence of spring stiffnesses > 0 N/m or None (clamped)",
+                                       _bases, tuple),
+    "temperature_std": SettingCheck("a non-empty sequence of relative stds >= 0", _positive_numbers, tuple),
+    "severities": SettingCheck("a non-empty sequence of area-loss fractions in (0, 1)", _losses, tuple),
+    "severity_sets": integer_at_least(1),
+    "seed": integer_at_least(0),
+}
+
+
+@dataclass(frozen=True)
+class RobustnessSettings:
+    """What the robustness study varies (ratios as fractions, SI units).
+
+    Attributes
+    ----------
+    sets_per_configuration
+        Test sets of each of the 113 configurations at each nuisance level.
+    noise, reassembly_std, base_translational, temperature_std
+        The levels of each nuisance (``None`` in ``base_translational``: a clamped base).
+    severities
+        Area losses of the unseen-severity test (each diagonal at each loss on every realisation).
+    severity_sets
+        Test sets of each (diagonal, loss, realisation).
+    seed
+        Base of the levels' re-assembly and test seeds and of the severity calibration variants.
+
+    Raises
+    ------
+    ModelError
+        At construction, for a value out of its range (named ``robustness.<name>``).
+    """
+
+    sets_per_configuration: int = 3
+    noise: tuple[float, ...] = (0.005, 0.01, 0.02, 0.04)
+    reassembly_std: tuple[float, ...] = (0.0, 0.05, 0.10, 0.15)
+    base_translational: tuple[float | None, ...] = (1e7, 5e7, 2.5e8, None)
+    temperature_std: tuple[float, ...] = (0.002, 0.005, 0.01)
+    severities: tuple[float, ...] = (0.25, 0.35, 0.65, 0.75, 0.9)
+    severity_sets: int = 2
+    seed: int = 3000
+
+    def __post_init__(self) -> None:
+        check_settings(self, "robustness", _CHECKS)
+
+    def with_values(self, **values) -> "RobustnessSettings":
+        """A copy with some settings replaced (validated like a new instance)."""
+        return replace(self, **values)
+
+
+@dataclass(frozen=True)
+class NuisanceLevel:
+    """One level of one nuisance: its name, value (for tables), and the as-built structure tested."""
+
+    nuisance: str
+    value: str
+    draw: Draw
+
+
+def nuisance_levels(rig: RigSettings, settings: RobustnessSettings) -> list[NuisanceLevel]:
+    """Every (nuisance, level) as a draw of the as-built structure, seeds derived from ``settings.seed``.
+
+    Examples
+    --------
+    >>> levels = nuisance_levels(RigSettings(), RobustnessSettings())
+    >>> [(x.nuisance, x.value) for x in levels][:3]
+    [('noise', '0.5 %'), ('noise', '1 %'), ('noise', '2 %')]
+    """
+    out: list[tuple[str, str, RigSettings]] = []
+    out += [("noise", f"{100 * v:g} %", rig.with_values(noise=float(v))) for v in settings.noise]
+    out += [("re-assembly scatter", f"{100 * v:g} %", rig.with_values(reassembly_std=float(v)))
+            for v in settings.reassembly_std]
+    for k in settings.base_translational:
+        if k is None:
+            out.append(("base stiffness", "clamped", rig.with_values(base=None)))
+        else:
+            base = fte.FlexibleBase() if rig.base is None else rig.base
+            out.append(("base stiffness", f"{k:.3g} N/m", rig.with_values(
+                base=replace(base, translational=float(k), rotational=float(k) * 1e-3))))
+    out += [("temperature", f"{100 * v:g} %", rig.with_values(temperature_std=float(v)))
+            for v in settings.temperature_std]
+    levels = []
+    for i, (nuisance, value, level_rig) in enumerate(out):
+        seeds = np.random.SeedSequence([int(settings.seed)], spawn_key=(i,)).generate_state(3)
+        level_rig = level_rig.with_values(reassembly_seed=int(seeds[0]))
+        levels.append(NuisanceLevel(nuisance, value, Draw(f"{nuisance} {value}", i + 1, level_rig, int(seeds[1]),
+                                                          int(seeds[2]))))
+    return levels
+
+
+def test_nuisances(trained: TrainedDetectors, levels: Sequence[NuisanceLevel], n_sets: int, *, n_jobs: int = 1,
+                   progress: Callable[[str], None] | None = None) -> list[dict]:
+    """Every detector's accuracy, false-alarm and missed-damage rates at each level (one row per level and detector)."""
+    evaluated = run_test_sets(trained, [level.draw for level in levels], n_sets, n_jobs=n_jobs, progress=progress)
+    rows = []
+    for level, evaluations in zip(levels, evaluated.evaluations):
+        for name, e in evaluations.items():
+            rows.append({"nuisance": level.nuisance, "level": level.value, "detector": name,
+                         "overall %": 100 * e.accuracy, "50 % cases %": 100 * e.category_accuracy("50%"),
+                         "false alarm %": 100 * e.false_alarm_rate, "missed damage %": 100 * e.missed_damage_rate,
+                         "sets": sum(e.tests_total.values())})
+    return rows
+
+
+# --- unseen severities ------------------------------------------------------------------------------------
+def _nominal_features(params: fte.Parameters, damping: ModalDamping, lines: np.ndarray,
+                      damages: list[fte.Damage]) -> np.ndarray:
+    pairs = pair_indices(fte.OUTPUTS, fte.INPUTS, None)
+    out = []
+    for damage in damages:
+        system = fte.build(params, damage).assemble()
+        H = frf(system, lines, fte.INPUTS, fte.OUTPUTS, damping=damping, quantity="accelerance").data
+        out.append(log_magnitude_features(H[None], pairs)[0])
+    return np.array(out)
+
+
+def severity_ladders(classifier, params: fte.Parameters, damping: ModalDamping, lines: np.ndarray, *,
+                     n_jobs: int = 1) -> dict[str, list]:
+    """Each diagonal's ladder: intact, the model at :data:`LADDER_GRID` losses, half area, removed.
+
+    The model's FRF features at a loss ``s`` are shifted by the classes' offsets from the model
+    (centroid − model at 0, 0.5 and 1, interpolated linearly in ``s``), so that the ladder passes
+    through the classes the classifier learned.
+    """
+    names = fte.diagonal_names()
+    damages = [fte.UNDAMAGED]
+    for name in names:
+        damages += [fte.Damage(half_area=(name,), label=f"{name}-50"), fte.Damage(removed=(name,), label=name)]
+        damages += [fte.Damage(area_loss=((name, s),), label=f"{name}-{round(100 * s)}") for s in LADDER_GRID]
+    chunks = [damages[k:k + 40] for k in range(0, len(damages), 40)]
+    features = np.concatenate(list(map_tasks(_nominal_features, [(params, damping, lines, c) for c in chunks], n_jobs)))
+    by_label = dict(zip([d.label for d in damages], features))
+    classes = [str(c) for c in classifier.classes_]
+
+    def centroid(label: str) -> np.ndarray:
+        return classifier.centroids_[classes.index(label)] @ classifier.components_ + classifier.mean_
+
+    ladders = {}
+    for name in names:
+        offsets = {0.0: centroid("undamaged") - by_label["undamaged"], 0.5: centroid(f"{name}-50") - by_label[f"{name}-50"],
+                   1.0: centroid(name) - by_label[name]}
+        steps: list = [(0.0, "undamaged")]
+        for s in sorted((*LADDER_GRID, 0.5)):
+            if s == 0.5:
+                steps.append((0.5, f"{name}-50"))
+                continue
+            low, high = (0.0, 0.5) if s < 0.5 else (0.5, 1.0)
+            w = (s - low) / (high - low)
+            steps.append((s, by_label[f"{name}-{round(100 * s)}"] + (1 - w) * offsets[low] + w * offsets[high]))
+        steps.append((1.0, name))
+        ladders[name] = steps
+    return ladders
+
+
+_SEVERITY_RIGS: dict[str, VirtualRig] = {}  # a worker's rigs (one per realisation)
+
+
+def _severity_task(rigs: list[RigSettings], seeds: list[int], states: list[fte.Damage], n_sets: int) -> list:
+    """Features of ``n_sets`` test sets of each state on each rig: ``(label, rig index, features)``."""
+    pairs = pair_indices(fte.OUTPUTS, fte.INPUTS, None)
+    out = []
+    for state in states:
+        for r, (rig_settings, seed) in enumerate(zip(rigs, seeds)):
+            key = repr(rig_settings)
+            if key not in _SEVERITY_RIGS:
+                _SEVERITY_RIGS[key] = VirtualRig(rig_settings)
+            rig = _SEVERITY_RIGS[key]
+            sets = rig.measure(state, n_sets, seed=seed)
+            rig.forget(state)
+            out.append((state.label, r, log_magnitude_features(np.stack([s.frf.data for s in sets]), pairs)))
+    return out
+
+
+@dataclass(frozen=True)
+class SeverityResult:
+    """The unseen-severity test: one row per loss, and every set's estimate."""
+
+    rows: list[dict]
+    estimates: list[dict] = field(repr=False)
+    sigma: float = float("nan")
+
+
+def test_unseen_severities(classifier, params: fte.Parameters, damping: ModalDamping, lines: np.ndarray,
+                           draws: Sequence[Draw], settings: RobustnessSettings, training: DetectionSettings,
+                           rig: RigSettings, *, n_jobs: int = 1) -> SeverityResult:
+    """Member located and severity estimated for diagonals at losses the catalogue does not hold."""
+    ladders = severity_ladders(classifier, params, damping, lines, n_jobs=n_jobs)
+    # σ of the interval from physics variants of the ladders' classes, a seed the training did not use
+    variability = PhysicsVariability(training.training_diagonal_std, training.training_joint_std,
+                                     training.training_base_stiffness, modulus_std=training.training_modulus_std,
+                                     damping_std=training.training_damping_std, noise=rig.noise, n_avg=rig.n_avg)
+    generator = TrainingGenerator(params, damping, lines, variability)
+    calibration_states = [s for s in fte.damage_states() if s.category in ("50%", "100%")]
+    pairs = {"16 FRFs": pair_indices(fte.OUTPUTS, fte.INPUTS, None)}
+    X = training_features(generator, calibration_states, 10, settings.seed + 1, pairs, n_jobs=n_jobs)["16 FRFs"]
+    y = np.repeat([s.label for s in calibration_states], 10)
+    interpolator = SeverityInterpolator(classifier, ladders).fit(X, y)
+    states = [fte.Damage(area_loss=((name, float(s)),), label=f"{name}-{round(100 * s)}", category="unseen")
+              for s in settings.severities for name in fte.diagonal_names()]
+    chunks = [states[k:k + 16] for k in range(0, len(states), 16)]
+    results = map_tasks(_severity_task, [([d.rig for d in draws], [d.test_seed for d in draws], c,
+                                          settings.severity_sets) for c in chunks], n_jobs)
+    estimates = []
+    by_label = {s.label: s for s in states}
+    for batch in results:
+        for label, r, features in batch:
+            (name, loss), = by_label[label].area_loss
+            e = interpolator.estimate(features)
+            for member, severity, low, high in zip(e.member, e.severity, e.low, e.high):
+                estimates.append({"member": name, "loss": loss, "draw": draws[r].name, "located": member == name,
+                                  "estimated member": member or "healthy", "severity": float(severity),
+                                  "low": float(low), "high": float(high)})
+    rows = []
+    for loss in settings.severities:
+        sel = [e for e in estimates if e["loss"] == float(loss)]
+        hit = [e for e in sel if e["located"]]
+        err = np.array([e["severity"] - e["loss"] for e in hit])
+        rows.append({"area loss %": 100 * float(loss), "sets": len(sel),
+                     "member located %": 100 * len(hit) / len(sel),
+                     "called healthy %": 100 * sum(e["estimated member"] == "healthy" for e in sel) / len(sel),
+                     "severity within ±10 points %": 100 * float(np.count_nonzero(np.abs(err) <= 0.1)) / len(sel),
+                     "truth in interval %": 100 * float(sum(e["low"] <= e["loss"] <= e["high"] for e in hit)) / len(sel),
+                     "bias (points)": 100 * float(err.mean()) if err.size else float("nan"),
+                     "rms error (points)": 100 * float(np.sqrt(np.mean(err**2))) if err.size else float("nan")})
+    return SeverityResult(rows, estimates, interpolator.sigma_)
+
+
+@dataclass(frozen=True)
+class RobustnessResult:
+    """Everything the robustness report shows."""
+
+    settings: RobustnessSettings
+    nuisance_rows: list[dict]
+    severity: SeverityResult
+    elapsed_s: float
+
+
+def compute_robustness(settings: RobustnessSettings, rig: RigSettings, detection: DetectionSettings,
+                       trained: TrainedDetectors, params: fte.Parameters, damping: ModalDamping, *, n_jobs: int = 1,
+                       realisations: int = 5, progress: Callable[[str], None] | None = None) -> RobustnessResult:
+    """The nuisance table and the unseen-severity test for trained detectors."""
+    say = progress or (lambda message: None)
+    started = time.perf_counter()
+    levels = nuisance_levels(rig, settings)
+    say(f"[robustness 1/2] {len(levels)} nuisance levels × 113 configurations × {settings.sets_per_configuration} sets")
+    rows = test_nuisances(trained, levels, settings.sets_per_configuration, n_jobs=n_jobs,
+                          progress=lambda m: say(m) if m.split("/")[0].endswith(("56", "113")) else None)
+    draws = realisation_draws(rig, detection.test_seed, realisations)
+    say(f"[robustness 2/2] unseen severities {[round(100 * s) for s in settings.severities]} % of 32 diagonals "
+        f"× {len(draws)} realisations × {settings.severity_sets} sets")
+    classifier = trained.detectors[_SEVERITY_DETECTOR].model
+    severity = test_unseen_severities(classifier, params, damping, trained.lines, draws, settings, detection, rig,
+                                      n_jobs=n_jobs)
+    return RobustnessResult(settings, rows, severity, time.perf_counter() - started)
