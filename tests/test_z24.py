@@ -13,13 +13,15 @@ from frfdd.structures import z24
 from frfdd.studies import z24 as study
 from frfdd.updating import MeasuredMode, ModalFitProblem, correction_model
 
+import z24_runs  # the bridge runs shared with test_z24_seeds (once per session)
+
 ELEMENT = 58.0 / 8  # one damage element, m
 LOCATED_8, COMPLETE_8 = 8, 6  # the slow test's floors (see its docstring)
 
 
 @pytest.fixture(scope="module")
 def bridge():
-    return study.BridgeSetup()
+    return z24_runs.bridge()
 
 
 def test_initial_model_meets_the_spec_check(bridge):
@@ -99,13 +101,14 @@ def test_full_residual_jacobian_matches_finite_differences(bridge):
 
 @pytest.fixture(scope="module")
 def simulated():
-    return study.run_simulated_study(study.Z24StudySettings(seed=1))
+    return z24_runs.simulated(1)
 
 
 def test_simulated_crack_zone_is_identified(simulated):
     """Done-when of the bridge issue, on seed 1 (0.7 % frequency, 2 % shape noise), default
-    (maximum-likelihood weights, whitened shape ratios, joint refinement): bending 38.4 %,
-    torsion 18.1 %, both at 43.5 m (with w_s = 0.1 and no whitening: 37.9 % and 23.0 %)."""
+    (maximum-likelihood weights, whitened shape ratios, coarse-to-fine damage functions, joint
+    refinement): bending 38.3 %, torsion 27.6 %, both at 43.5 m (coarse mesh only: 38.4 % and
+    18.1 %; with w_s = 0.1, no whitening and the coarse mesh: 37.9 % and 23.0 %)."""
     peaks = simulated.peaks
     assert abs(peaks["bending_peak_x"] - 44.0) <= ELEMENT
     assert peaks["bending_peak"] == pytest.approx(0.35, abs=0.10)
@@ -116,14 +119,14 @@ def test_simulated_crack_zone_is_identified(simulated):
         # within about 2σ_f: with the data's own weights the shapes pull as hard as the frequencies
         assert all(abs(row["after_error"]) < 0.015 for row in stage.comparison), stage.comparison
         assert min(row["mac_after"] for row in stage.comparison) >= 0.95
-    # the identified fields follow the true ones, not only their peaks (seed 1: correlation 0.94
-    # and 0.91; mean loss 0.21 and 0.11 within 44 m ± 6 m, −0.01 and 0.00 elsewhere; with
-    # w_s = 0.1 and no whitening 0.84 and 0.59)
+    # the identified fields follow the true ones, not only their peaks (seed 1: correlation 0.97
+    # and 0.82; mean loss 0.17 and 0.12 within 44 m ± 6 m, 0.00 elsewhere; coarse mesh only:
+    # 0.94 and 0.91; with w_s = 0.1, no whitening and the coarse mesh 0.84 and 0.59)
     grid = np.linspace(0.0, 58.0, 581)
     stage = simulated.stage2
     zone = np.abs(grid - 44.0) <= 6.0
-    for identified, true, least in ((stage.field("E", grid), study.crack_pattern(grid)[0], 0.85),
-                                    (stage.field("G", grid), study.crack_pattern(grid)[1], 0.8)):
+    for identified, true, least in ((stage.field("E", grid), study.crack_pattern(grid)[0], 0.9),
+                                    (stage.field("G", grid), study.crack_pattern(grid)[1], 0.75)):
         assert np.corrcoef(identified, true)[0, 1] > least
         assert identified[zone].mean() > 0.08 and abs(identified[~zone].mean()) < 0.03
 
@@ -153,14 +156,23 @@ def test_shape_weight_setting_takes_noise_or_a_number():
 
 def test_trust_region_history_on_the_bridge(simulated):
     assert simulated.sequential is not None
-    for stage, n_unknowns in zip(simulated.sequential, (16, 14)):
+    coarse = simulated.refinement.coarse[0]
+    for stage in (*simulated.sequential, coarse):
         result = stage.result
-        # the two torsion hats over the side spans are held as not determined (see test_z24_seeds)
-        assert len(stage.names) == n_unknowns - len(stage.dropped)
-        assert sorted(row["parameter"] for row in stage.dropped) == ["G at 50.75 m", "G at 7.25 m"]
+        # the two torsion hats over the side spans are held as not determined (see test_z24_seeds);
+        # stage 2 on the refined mesh: 7 + 4 bending and 7 + 1 torsion functions (a refined
+        # torsion function taken out again), the same two held
+        n_soil = 2 if stage is simulated.sequential[0] else 0
+        n_functions = sum(stage.fields[prop].nodes.size - 2 for prop in ("E", "G"))
+        held = [row for row in stage.dropped if row["held"] == "zero"]
+        assert len(stage.names) == n_functions + n_soil - len(held)
+        assert sorted(row["parameter"] for row in held) == ["G at 50.75 m", "G at 7.25 m"]
         costs = [h["cost"] for h in result.history]
         assert all(b <= a for a, b in zip(costs, costs[1:]))  # never increases
-        assert costs[-1] < 0.5 * costs[0]
+        if stage is simulated.sequential[1]:  # the refined fit starts at the coarse one's field
+            assert costs[-1] <= coarse.result.cost
+        else:
+            assert costs[-1] < 0.5 * costs[0]
         n_damage = len(stage.columns("E")) + len(stage.columns("G"))
         assert np.all(result.p[:n_damage] >= -0.5) and np.all(result.p[:n_damage] <= 0.9)
         assert all({"radius", "rho", "accepted"} <= set(h) for h in result.history)
@@ -275,11 +287,12 @@ def test_bad_bridge_states_are_named(bridge):
 
 @pytest.mark.slow
 def test_simulated_study_over_eight_seeds():
-    """The noise-level spread (about 100 s) with the default pipeline, seeds 1–8: bending peak at
-    43.5 m with 28.1–38.4 % in 8 of 8, torsion at 43.5 m with 16.5–24.1 % in 8 of 8 (w_s = 0.1,
-    stages apart: 6 and 3 of 8).  Frequencies after updating miss by up to ~1.5 σ_f (seeds 1,
-    2: 1.05 %, 1.15 %), hence the 1.5 % criterion; the floor of 6 complete of 8 is not yet
-    re-measured over all eight."""
+    """The noise-level spread (about 50 s) with the default pipeline (coarse-to-fine damage
+    functions), seeds 1–8: bending peak at 43.5 m (seed 3: 47.1 m, within one damage element)
+    with 27.5–38.3 % in 8 of 8, torsion at 39.9–43.5 m with 15.9–27.6 % in 8 of 8 (coarse mesh
+    only: 28.1–38.4 % and 16.5–24.1 %; w_s = 0.1, stages apart: 6 and 3 of 8).  Frequencies after
+    updating miss by up to ~2.5 σ_f (seeds 7, 8: 1.72 %, 1.53 %), so 6 of 8 are complete under
+    the 1.5 % criterion (measured)."""
     located = complete = 0
     for seed in range(1, 9):
         result = study.run_simulated_study(study.Z24StudySettings(seed=seed))

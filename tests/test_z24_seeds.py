@@ -16,6 +16,8 @@ from frfdd.updating.uncertainty import (
     shape_whitening,
 )
 
+import z24_runs  # the bridge runs shared with test_z24 (once per session)
+
 
 def test_sandwich_covariance_matches_monte_carlo_of_a_weighted_linear_fit():
     """A linear least-squares fit with weights that are not the data's: the sandwich covariance
@@ -90,39 +92,46 @@ def test_secondary_losses_are_judged_against_their_band():
 
 @pytest.fixture(scope="module")
 def single():
-    return study.run_simulated_study(study.Z24StudySettings(seed=1))
+    return z24_runs.simulated(1)
 
 
 def test_side_span_torsion_is_not_determined_and_is_reported(single):
     """The cause of the torsion peaks at 50.75 m: the 4 vertical modes barely twist the side spans
     (the pier walls and the abutment columns hold the twist), so the torsion hats at 7.25 and
-    50.75 m have a Gauss–Markov std of 0.24–0.30 (measured, seed 1) against 0.02–0.09 elsewhere:
-    they are held, not given a value."""
-    for stage in (single.stage1, single.stage2):
-        held = {row["parameter"]: row["gauss_markov_std"] for row in stage.dropped}
+    50.75 m have a Gauss–Markov std of 0.25–0.30 (measured, seed 1) against 0.02–0.09 elsewhere:
+    they are held, not given a value.  On the refined mesh of stage 2 the torsion function at
+    47.125 m (std 0.70) is taken out again: the coarse interpolation stands there."""
+    for stage in (single.sequential[0], single.sequential[1]):
+        held = {row["parameter"]: row["gauss_markov_std"] for row in stage.dropped if row["held"] == "zero"}
         assert set(held) == {"G at 7.25 m", "G at 50.75 m"}
         assert min(held.values()) > 0.2
+    taken_out = {row["parameter"]: row["gauss_markov_std"] for row in single.stage2.dropped if row["held"] == "coarse"}
+    assert set(taken_out) == {"G at 47.125 m"} and taken_out["G at 47.125 m"] > 0.5
     u = single.uncertainty2
-    # what is left the data determine, but for the torsion at 29 m once the reference's error is
-    # included (joint posterior, seed 1: 0.11; 0.03–0.07 elsewhere): it is reported as such
-    undetermined = [name for name, ok in zip(single.stage2.names, u.determined) if not ok]
-    assert undetermined == ["G3"] and 0.1 < u.gauss_markov_std[single.stage2.names.index("G3")] < 0.15
-    assert np.nanmax(np.delete(u.gauss_markov_std, single.stage2.names.index("G3"))) < 0.08
-    # the posterior band at the crack: the loss exceeds it (seed 1: 38.4 % ± 2.8 %, 18.1 % ± 3.3 %;
-    # with w_s = 0.1, no whitening and stages apart: 37.9 % ± 5.0 %, 23.0 % ± 4.8 %)
-    for prop in ("E", "G"):
+    # what is left the data determine at the start, but, once the reference's error is included
+    # (joint posterior, seed 1), not the torsion at 29 m (0.12) nor the refined bending function
+    # at 18.125 m (0.15; 0.03–0.09 elsewhere): they are reported as such
+    names = single.stage2.names
+    undetermined = [name for name, ok in zip(names, u.determined) if not ok]
+    assert undetermined == ["E3", "G3"]
+    assert single.stage2.fields["E"].nodes[single.stage2.fields["E"].free_nodes[2]] == 18.125
+    assert 0.1 < u.gauss_markov_std[names.index("G3")] < 0.15 and 0.1 < u.gauss_markov_std[names.index("E3")] < 0.2
+    assert np.nanmax(np.delete(u.gauss_markov_std, [names.index("E3"), names.index("G3")])) < 0.1
+    # the posterior band at the crack: the loss exceeds it (seed 1, refined mesh: 38.3 % ± 3.4 %,
+    # 27.6 % ± 5.5 %; on the coarse mesh 38.4 % ± 2.8 %, 18.1 % ± 3.3 %)
+    for prop, top in (("E", 0.045), ("G", 0.07)):
         loss, band = single.stage2.field(prop, study.FIELD_GRID), single.band[prop]
         k = int(np.argmax(loss))
-        assert 0.015 < band[k] < 0.05 and loss[k] > 2 * band[k]
+        assert 0.015 < band[k] < top and loss[k] > 2 * band[k]
 
 
 @pytest.mark.slow
 def test_posterior_std_agrees_with_the_spread_over_ten_seeds():
     """Issue 20: the single-run posterior std (joint fit: the reference's error included) against
     the empirical std over 10 seeds, within a factor of 2 at the crack node and for every node the
-    data determine (posterior std ≤ 0.1).  Measured (seeds 1, 3, …, 19, default pipeline):
-    bending 0.034 vs 0.029, torsion 0.041 vs 0.033 at 43.5 m (w_s = 0.1, stages apart: 0.092
-    vs 0.114 and 0.069 vs 0.048).  About 130 s."""
+    data determine (posterior std ≤ 0.1).  Measured (seeds 1, 3, …, 19, default pipeline with the
+    coarse-to-fine damage functions): bending 0.030 vs 0.034, torsion 0.065 vs 0.060 at 43.5 m
+    (coarse mesh only: 0.034 vs 0.029 and 0.041 vs 0.033).  About 60 s."""
     seeds = run_seeds_study(study.Z24StudySettings(seed=1), 10)
     rows = seeds.node_rows()
     crack = [r for r in rows if r["x_m"] == 43.5]
@@ -130,6 +139,7 @@ def test_posterior_std_agrees_with_the_spread_over_ten_seeds():
     determined = [r for r in rows if r["posterior_std"] <= 0.1]
     assert len(determined) >= 4 and all(0.5 <= r["std_ratio"] <= 2.0 for r in determined), determined
     counts = seeds.counts()
-    # measured: 9 and 7 of 10 (w_s = 0.1, stages apart: 6 and 5; before issue 20: 4 and 0 on seeds 1-10);
-    # torsion misses are a bias of the 7.25 m mesh (noise-free data give 20.9 % for the true 24 %)
+    # measured: bending 8, torsion 6 (value alone 8) of 10 (coarse mesh: 9, 7 and 7; w_s = 0.1,
+    # stages apart: 6 and 5; before issue 20: 4 and 0 on seeds 1-10).  The refined torsion
+    # function's noise (std 0.065 at the crack) is what keeps torsion below 9 of 10
     assert counts["bending_ok"] >= 8 and counts["torsion_ok"] >= 6 and counts["converged"] == 10

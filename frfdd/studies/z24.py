@@ -19,7 +19,13 @@ Before each fit the damage functions the data cannot determine (Gauss–Markov s
 deviation above ``resolution``; the torsion hats over the side spans, see
 :func:`frfdd.studies.z24_stages.select_functions`) are held at zero and reported as such;
 after it the posterior covariance of the multipliers follows from the final Jacobian and the
-data's stated accuracy, stage 1's error propagated into stage 2.
+data's stated accuracy, stage 1's error propagated into stage 2.  Stage 2 is then refined
+coarse-to-fine (the paper's section 2.2, ``refine_levels``): the damage elements next to every
+loss above ``refine_sigma`` posterior std are halved and stage 2 fitted again, a refined function
+the data cannot determine being taken out again
+(:func:`frfdd.studies.z24_stages.run_coarse_to_fine`), and the refinement kept only if the data
+support it (``refine_test``, on by default: its misfit drop must beat chance).  With ``joint``
+both stages are finally refined together.
 
 Paper data: the five and four frequencies of the paper's Table 2, with no shapes
 (:mod:`frfdd.studies.z24_paper`).  Many realisations of the noise: :mod:`frfdd.studies.z24_seeds`.
@@ -45,8 +51,10 @@ from frfdd.studies.z24_stages import (
     FIELD_GRID,
     PROPERTIES,
     VERTICAL_MODES,
+    CoarseToFine,
     StageResult,
     damage_peaks,
+    run_coarse_to_fine,
     run_stage,
     simulated_modes,
     joint_uncertainty,
@@ -123,6 +131,10 @@ class SimulatedStudy:
     sequential
         With ``settings.joint``: the two stages as fitted one after the other, before the joint
         refinement (``stage1``/``stage2`` are then the refined ones); else None.
+    refinement
+        With ``settings.refine_levels``: the coarse-to-fine stage 2 (its coarse fits, the
+        significant losses and the nodes added); ``sequential[1]`` and ``stage2`` are on its
+        final mesh.  Else None.
     """
 
     reference_truth: BridgeState
@@ -135,6 +147,7 @@ class SimulatedStudy:
     uncertainty2: ParameterUncertainty | None = None
     band: dict | None = None
     sequential: tuple[StageResult, StageResult] | None = None
+    refinement: CoarseToFine | None = None
 
 
 def run_simulated_study(settings: Z24StudySettings | None = None, *, bridge: BridgeSetup | None = None,
@@ -165,6 +178,12 @@ def run_simulated_study(settings: Z24StudySettings | None = None, *, bridge: Bri
         progress("bridge, simulated stage 2: 4 vertical modes, up to 14 unknowns")
     stage2 = run_stage(bridge, stage1.state, measured_damaged, update_soil=False, settings=s, name="stage 2",
                        progress=progress)
+    refinement = None
+    if s.refine_levels:
+        if progress:
+            progress("bridge, simulated stage 2: coarse-to-fine damage functions where the loss is significant")
+        refinement = run_coarse_to_fine(bridge, stage1, stage2, measured_damaged, s, progress=progress)
+        stage2 = refinement.stage
     sequential = None
     if s.joint:
         if progress:
@@ -181,7 +200,7 @@ def run_simulated_study(settings: Z24StudySettings | None = None, *, bridge: Bri
     true_peaks = {"bending_peak_x": s.crack_centre, "bending_peak": s.bending_loss,
                   "torsion_peak_x": s.crack_centre, "torsion_peak": s.torsion_loss}
     return SimulatedStudy(reference, damaged, stage1, stage2, damage_peaks(stage2), true_peaks, uncertainty1,
-                          uncertainty2, band, sequential)
+                          uncertainty2, band, sequential, refinement)
 
 
 def _band_at(study: SimulatedStudy, prop: str) -> float:
@@ -236,7 +255,7 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
         from frfdd.studies.z24_seeds import run_seeds_study
 
         say(f"bridge: seeds study, {seeds} realisations")
-        seeds_study = run_seeds_study(s, seeds, bridge=bridge, progress=progress)
+        seeds_study = run_seeds_study(s, seeds, bridge=bridge, progress=progress, first=simulated)
         write_table(seeds_study.node_rows(), out / "z24_seeds",
                     f"Identified loss per damage-mesh node over {seeds} noise seeds")
         write_table(seeds_study.peak_rows(), out / "z24_seeds_peaks", f"Loss peaks per seed ({seeds} seeds)")
@@ -274,7 +293,12 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
                       "K_ha": float(simulated.stage1.state.soil["K_ha"]),
                       "not_determined": [f"{stage.name}: {row['parameter']}" for stage in (simulated.stage1,
                                                                                      simulated.stage2)
-                                         for row in stage.dropped],
+                                         for row in stage.dropped if row.get("held") != "coarse"],
+                      "refinements_not_resolved": [row["parameter"] for row in simulated.stage2.dropped
+                                                   if row.get("held") == "coarse"],
+                      "coarse_peaks": (damage_peaks(simulated.refinement.coarse[0])
+                                       if simulated.refinement is not None and simulated.refinement.coarse else None),
+                      "refined_nodes": simulated.refinement.refined if simulated.refinement is not None else None,
                       "bending_peak_std": _band_at(simulated, "E"), "torsion_peak_std": _band_at(simulated, "G")},
         "seeds": seeds_counts,
         "paper": {"P1_max_frequency_error": max(abs(r["after_error"]) for r in paper.reference.comparison),

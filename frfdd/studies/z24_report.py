@@ -208,12 +208,92 @@ def findings(study: SimulatedStudy, settings) -> list[str]:
             lines.append(f"  - secondary loss {100 * row['loss']:.0f} % ± {100 * row['std']:.0f} % at "
                          f"{row['peak_x_m']:.1f} m: {verdict}.")
     lines += weighting_lines(study, settings)
+    lines += refinement_lines(study, settings)
     for stage_ in (study.stage1, study.stage2):
         for held in stage_.dropped:
+            if held.get("held") == "coarse":
+                lines.append(f"- {stage_.name}: the refined function {held['parameter']} is not determined by the data "
+                             f"(Gauss–Markov std {held['gauss_markov_std']:.2f} > {settings.resolution:g}): taken out "
+                             "again, the coarser mesh's interpolation stands there.")
+                continue
             lines.append(f"- {stage_.name}: {held['parameter']} not determined by the data (Gauss–Markov std "
                          f"{held['gauss_markov_std']:.2f} > {settings.resolution:g}): held at the reference value, "
                          "no loss can be claimed or excluded there.")
     return lines
+
+
+def mesh_representation(functions, x: np.ndarray, truth: np.ndarray, grid: np.ndarray = FIELD_GRID) -> float:
+    """The peak of the best (least-squares over the elements at ``x``) representation of the
+    field ``truth`` by ``functions``: what the mesh can show of it at all, noise aside."""
+    N = functions.matrix
+    p = np.linalg.lstsq(N, truth, rcond=None)[0] if N.shape[1] else np.zeros(0)
+    return float(functions.field(p, grid).max())
+
+
+def _peak_std(stage, uncertainty, prop: str, x: float) -> float:
+    return float(uncertainty.field_std(stage.fields[prop].field_matrix([x]), stage.columns(prop))[0])
+
+
+def refinement_lines(study: SimulatedStudy, settings) -> list[str]:
+    """What the coarse-to-fine step did and what it bought: significant losses, nodes added and
+    taken out, the peaks and their posterior std on each mesh, and (the truth being known) the
+    peak of the true loss the coarse and the refined meshes can represent at all."""
+    from frfdd.studies.z24 import crack_pattern
+
+    c2f = study.refinement
+    if c2f is None:
+        return ["- damage functions: the coarse mesh only (refine_levels = 0)."]
+    if not c2f.coarse and c2f.rejected:
+        tried = c2f.rejected[0]
+        where = ", ".join(f"{row['property']} at {row['x_m']:g} m" for row in tried["rows"])
+        return [f"- coarse-to-fine: refining next to the significant losses ({where}) lowers the misfit by "
+                f"Δχ² = {tried['delta_chi2']:.2f} with {tried['added']} more functions (p = {tried['p_value']:.2f} ≥ 0.05): "
+                "not supported by the data (refine_test), the coarse fit stands."]
+    if not c2f.coarse:
+        return ["- coarse-to-fine: no loss on the coarse mesh exceeds "
+                f"{settings.refine_sigma:g} posterior std: no refinement."]
+    lines = []
+    x = study.stage2.fields["E"].centres
+    truth = dict(zip(("E", "G"), crack_pattern(x, settings)))
+    peak_truth = {"E": settings.bending_loss, "G": settings.torsion_loss}
+    for level, (rows, stage, posterior) in enumerate(zip(c2f.steps, c2f.coarse, c2f.posteriors)):
+        where = "; ".join(f"{row['property']} at {row['x_m']:g} m ({100 * row['loss']:.1f} % ± {100 * row['std']:.1f} %"
+                          f" → new nodes {row['added']} m, kept {row.get('kept', 'all')})" for row in rows)
+        lines.append(f"- coarse-to-fine, step {level + 1} (a loss above {settings.refine_sigma:g} posterior std calls "
+                     f"for halving the damage elements next to it): {where}.")
+    from frfdd.studies.z24_stages import refinement_support
+
+    coarse, posterior = c2f.coarse[0], c2f.posteriors[0]
+    fine_fit = study.sequential[1] if study.sequential is not None else study.stage2  # the stages apart, as coarse
+    for prop, label in (("E", "bending"), ("G", "torsion")):
+        v0, v1 = coarse.field(prop, FIELD_GRID), study.stage2.field(prop, FIELD_GRID)
+        k0, k1 = int(np.argmax(v0 >= v0.max())), int(np.argmax(v1 >= v1.max()))
+        s0 = _peak_std(coarse, posterior, prop, FIELD_GRID[k0])
+        s1 = float(study.band[prop][k1])
+        v2 = fine_fit.field(prop, FIELD_GRID)
+        k2 = int(np.argmax(v2 >= v2.max()))
+        final = "final (both stages refined jointly)" if study.sequential is not None else "final"
+        lines.append(f"  - {label} peak: coarse mesh {100 * v0[k0]:.1f} % ± {100 * s0:.1f} % at {FIELD_GRID[k0]:.1f} m "
+                     f"(stages apart), refined mesh {100 * v2[k2]:.1f} % at {FIELD_GRID[k2]:.1f} m (stages apart), "
+                     f"{final} {100 * v1[k1]:.1f} % ± {100 * s1:.1f} % at {FIELD_GRID[k1]:.1f} m; the "
+                     f"true loss's best representation on the coarse mesh peaks at "
+                     f"{100 * mesh_representation(coarse.fields[prop], x, truth[prop]):.1f} %, on the refined one at "
+                     f"{100 * mesh_representation(study.stage2.fields[prop], x, truth[prop]):.1f} % (truth "
+                     f"{100 * peak_truth[prop]:.0f} %). The refinement trades the coarse mesh's bias at the peak "
+                     f"for a posterior std {s1 / s0:.1f} times the coarse fit's.")
+    lines.append("  - " + support_sentence(refinement_support(coarse, fine_fit, settings)))
+    return lines
+
+
+def support_sentence(support: dict) -> str:
+    """Whether the misfit drop of a refinement exceeds what its added functions give by chance."""
+    verdict = ("more than chance gives (p < 0.05): the data support the refinement" if support["p_value"] < 0.05
+               else "no more than chance gives (p ≥ 0.05): at the stated accuracy the data do not tell the "
+                    "refined field from the coarse one; the refinement shows what the coarse mesh cannot "
+                    "represent, not what the data require")
+    return (f"the refined fit lowers the misfit (in units of the stated accuracy) by Δχ² = "
+            f"{support['delta_chi2']:.2f} with {support['added']} more functions (p = {support['p_value']:.2f}), "
+            f"{verdict}.")
 
 
 def weighting_lines(study: SimulatedStudy, settings) -> list[str]:
@@ -228,6 +308,18 @@ def weighting_lines(study: SimulatedStudy, settings) -> list[str]:
            f"{2 * settings.data_freq_std / settings.data_shape_std:.3g})")
     lines = [f"- weighting: {how}; shape ratios {'whitened for their common reference noise' if settings.whiten_shapes else 'weighted one by one (eq 21)'}"
              f"; {'both stages refined jointly (the damaged data inform the reference)' if settings.joint else 'stages fitted one after the other'}."]
+    if study.uncertainty2 is not None and study.uncertainty2.gauss_markov_covariance is not None:
+        parts = []
+        for prop, label in (("E", "bending"), ("G", "torsion")):
+            x = study.peaks[f"{label}_peak_x"]
+            M = study.stage2.fields[prop].field_matrix([x])
+            used = float(study.uncertainty2.field_std(M, study.stage2.columns(prop))[0])
+            best = float(study.uncertainty2.field_std(M, study.stage2.columns(prop), gauss_markov=True)[0])
+            parts.append(f"{label} {100 * used:.1f} % against {100 * best:.1f} % (×{used / best:.2f})")
+        lines.append("  - posterior std of the loss at its peak with these weights against the least the data allow "
+                     "(Gauss–Markov, the data's own weights): " + "; ".join(parts)
+                     + (". Weights other than the data's own give a noisier estimate by these factors."
+                        if settings.shape_weight != NOISE_WEIGHT else "."))
     if settings.shape_weight == NOISE_WEIGHT and settings.whiten_shapes:
         for stage in (study.stage1, study.stage2):
             m = stage.result.residual.size
@@ -301,9 +393,57 @@ def seeds_section(seeds) -> list[str]:
                     f"{peak[prop]['posterior_std']:.3f} (ratio {peak[prop]['std_ratio']:.2f})" for prop in ("E", "G"))
         + ".",
         "",
+        *_seeds_comment(seeds, peak),
+        "",
+        "Per node of the coarse mesh (a refined mesh differs between seeds; the values are those of each seed's "
+        "identified field at the node):",
+        "",
         markdown_table(node_rows, 4),
         markdown_table(seeds.peak_rows(), 4),
         "![seeds](z24_seeds_bands.png)",
         "",
     ]
+    return lines
+
+
+def _seeds_comment(seeds, peak: dict) -> list[str]:
+    """What the seeds say about each target: the mean and spread at the crack node against the
+    truth there, and the share of runs a ±tolerance window around the true peak could hold
+    with that spread even without any bias (normal errors)."""
+    from math import erf, sqrt
+
+    from frfdd.studies.z24_seeds import TARGETS
+
+    s = seeds.settings
+    lines = []
+    for prop, label, true_peak in (("E", "bending", s.bending_loss), ("G", "torsion", s.torsion_loss)):
+        row, tol = peak[prop], TARGETS[prop][0]
+        best = erf(tol / (row["std"] * sqrt(2.0))) if row["std"] > 0 else 1.0
+        lines.append(f"- {label} at {row['x_m']:g} m: mean {100 * row['mean']:.1f} % (truth there "
+                     f"{100 * row['truth']:.1f} %, peak {100 * true_peak:.0f} %), spread {100 * row['std']:.1f} points: "
+                     f"with this spread and no bias a ±{100 * tol:.0f}-point window holds about {100 * best:.0f} % "
+                     "of the runs" + (" — the target of 9 in 10 asks for less noise than the data leave at this "
+                                      "mesh's resolution." if best < 0.9 else "."))
+    refined = [run for run in seeds.runs if run.refinement is not None]
+    if refined:
+        supported = sum(run.refinement["p_value"] < 0.05 for run in refined)
+        kept = sum(any(run.refinement["added_nodes"].values()) for run in refined)
+        lines.append(f"- coarse-to-fine: a refinement was made in {len(refined)} of {len(seeds.runs)} runs and kept in "
+                     f"{kept}; its misfit drop exceeds "
+                     f"chance (p < 0.05) in {supported} of them (about {0.05 * len(refined):.1f} expected if the "
+                     "refinement fits noise only): " + ("the data support the refined fields." if supported > 0.5 * len(refined)
+                                                          else "at the stated accuracy the data do not, as a rule, "
+                                                               "tell the refined fields from the coarse ones."))
+    uncovered = [row for row in seeds.peak_rows()
+                 if row["bending_secondary_uncovered"] + row["torsion_secondary_uncovered"]]
+    if uncovered:
+        lines.append(f"- secondary losses above 10 % beyond twice their posterior std in {len(uncovered)} of "
+                     f"{len(seeds.runs)} runs: " + "; ".join(
+                         f"seed {row['seed']}: " + ", ".join(
+                             text for prop in ("bending", "torsion")
+                             for text in [f"{prop} {part}" for part in row[f"{prop}_secondary"].split("; ")
+                                          if "significant" in part]) for row in uncovered)
+                     + ". Elsewhere the secondary losses lie within their bands (noise can make them).")
+    else:
+        lines.append("- no run has a secondary loss above 10 % beyond twice its posterior std.")
     return lines

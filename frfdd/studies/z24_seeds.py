@@ -66,6 +66,9 @@ class SeedRun:
         Per property, the nodes (m) held at zero in stage 2 as not determined.
     converged, max_frequency_error, min_mac
         Both stages converged; the largest absolute frequency error and the smallest MAC after updating.
+    refinement
+        :func:`~frfdd.studies.z24_stages.refinement_support` of the coarse-to-fine step (None
+        without one), and ``added_nodes``: per property the nodes it added and kept (m).
     """
 
     seed: int
@@ -78,25 +81,53 @@ class SeedRun:
     converged: bool
     max_frequency_error: float
     min_mac: float
+    refinement: dict | None = None
 
 
-def run_summary(study, seed: int) -> SeedRun:
-    """A :class:`SeedRun` from a :class:`~frfdd.studies.z24.SimulatedStudy`."""
+def run_summary(study, seed: int, nodes: np.ndarray | None = None,
+                settings: Z24StudySettings | None = None) -> SeedRun:
+    """A :class:`SeedRun` from a :class:`~frfdd.studies.z24.SimulatedStudy`.
+
+    ``nodes`` (m): where the per-node values are taken (default: the coarse mesh's nodes,
+    ``settings.n_damage_elements`` equal elements), the same for every realisation whatever
+    its refined mesh.  The posterior std there is that of the field (:meth:`~frfdd.updating.uncertainty.ParameterUncertainty.field_std`);
+    NaN at a node held at zero as not determined or where a function there is at a bound.
+    ``settings`` (default: the defaults): the stated accuracy for the refinement's support.
+    """
     stage = study.stage2
+    if nodes is None:
+        first = study.refinement.coarse[0] if study.refinement is not None and study.refinement.coarse else stage
+        nodes = first.fields["E"].nodes
+    nodes = np.asarray(nodes, dtype=float)
     node_values, node_std, held = {}, {}, {}
     for prop in PROPERTIES:
         functions = stage.fields[prop]
-        nodes = functions.nodes
         node_values[prop] = stage.field(prop, nodes)
-        std = np.full(nodes.size, np.nan)
-        std[functions.free_nodes] = study.uncertainty2.std[stage.columns(prop)]
+        std = study.uncertainty2.field_std(functions.field_matrix(nodes), stage.columns(prop))
+        own = study.uncertainty2.std[stage.columns(prop)]
+        held_x = [float(functions.nodes[j]) for j in functions.held_zero if 0 < j < functions.nodes.size - 1]
+        for i, x in enumerate(nodes):
+            at = [k for k, j in enumerate(functions.free_nodes) if abs(functions.nodes[j] - x) <= 1e-9]
+            if any(abs(x - h) <= 1e-9 for h in held_x) or (at and not np.isfinite(own[at[0]])) or x in (nodes[0], nodes[-1]):
+                std[i] = np.nan
         node_std[prop] = std
-        held[prop] = [float(nodes[j]) for j in functions.held_zero if 0 < j < nodes.size - 1]
+        held[prop] = held_x
     rows = study.stage1.comparison + stage.comparison
+    refinement = None
+    if study.refinement is not None and study.refinement.coarse:
+        from frfdd.studies.z24_stages import refinement_support
+
+        fine = study.sequential[1] if study.sequential is not None else stage
+        refinement = {**refinement_support(study.refinement.coarse[0], fine, settings or Z24StudySettings()),
+                      "added_nodes": {prop: list(study.refinement.refined[prop]) for prop in PROPERTIES}}
+    elif study.refinement is not None and study.refinement.rejected:  # refine_test: tried, not supported
+        tried = study.refinement.rejected[0]
+        refinement = {key: tried[key] for key in ("delta_chi2", "added", "p_value")}
+        refinement["added_nodes"] = {prop: [] for prop in PROPERTIES}
     return SeedRun(seed, dict(study.peaks), {prop: stage.field(prop, FIELD_GRID) for prop in PROPERTIES},
                    dict(study.band), node_values, node_std, held,
                    bool(study.stage1.result.converged and stage.result.converged),
-                   max(abs(r["after_error"]) for r in rows), min(r["mac_after"] for r in rows))
+                   max(abs(r["after_error"]) for r in rows), min(r["mac_after"] for r in rows), refinement)
 
 
 def secondary_losses(x: np.ndarray, loss: np.ndarray, std: np.ndarray, settings: Z24StudySettings) -> list[dict]:
@@ -187,6 +218,11 @@ class SeedsStudy:
                     f"{100 * r['loss']:.0f} % at {r['peak_x_m']:.1f} m ({'significant' if r['significant'] else 'within 2σ'})"
                     for r in secondary) or "none"
                 row[f"{label}_secondary_uncovered"] = sum(r["significant"] for r in secondary)
+            if run.refinement is not None:
+                row["refined_nodes"] = "; ".join(f"{prop} {', '.join(f'{x:g}' for x in nodes)}"
+                                                 for prop, nodes in run.refinement["added_nodes"].items() if nodes) \
+                    or "none"
+                row["refinement_p"] = run.refinement["p_value"]
             row["converged"] = run.converged
             row["max_frequency_error"] = run.max_frequency_error
             row["min_mac"] = run.min_mac
@@ -202,20 +238,29 @@ class SeedsStudy:
                                         for r in rows),
                 "no_uncovered_secondary": sum(r["bending_secondary_uncovered"] + r["torsion_secondary_uncovered"] == 0
                                               for r in rows),
+                "refinement_supported": sum(run.refinement is not None and run.refinement["p_value"] < 0.05
+                                            for run in self.runs),
                 "converged": sum(r["converged"] for r in rows)}
 
 
 def run_seeds_study(settings: Z24StudySettings | None = None, n_seeds: int = 10, *, bridge: BridgeSetup | None = None,
-                    progress: Callable[[str], None] | None = None) -> SeedsStudy:
-    """The simulated study on ``n_seeds`` noise realisations (seeds from :func:`realisation_seeds`)."""
+                    progress: Callable[[str], None] | None = None, first=None) -> SeedsStudy:
+    """The simulated study on ``n_seeds`` noise realisations (seeds from :func:`realisation_seeds`).
+
+    ``first``: the :class:`~frfdd.studies.z24.SimulatedStudy` of ``settings`` itself, if already
+    run (it is realisation 0; ``frfdd study z24 --seeds N`` passes its single run).
+    """
     from frfdd.studies.z24 import crack_pattern, run_simulated_study
 
     s = settings or Z24StudySettings()
     bridge = bridge or BridgeSetup()
     runs = []
     for k, seed in enumerate(realisation_seeds(s.seed, n_seeds)):
-        study = run_simulated_study(replace(s, seed=seed), bridge=bridge)
-        runs.append(run_summary(study, seed))
+        if k == 0 and first is not None:
+            study = first
+        else:
+            study = run_simulated_study(replace(s, seed=seed), bridge=bridge)
+        runs.append(run_summary(study, seed, bridge.functions(s.n_damage_elements).nodes, replace(s, seed=seed)))
         if progress:
             p = study.peaks
             progress(f"bridge seeds {k + 1}/{n_seeds} (seed {seed}): bending {100 * p['bending_peak']:.1f} % at "

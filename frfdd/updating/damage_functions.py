@@ -101,6 +101,41 @@ class DamageFunctions:
         """The same mesh with further nodes held at zero (node indices into ``nodes``)."""
         return DamageFunctions(self.centres, self.nodes, tuple(self.held_zero) + tuple(int(j) for j in nodes))
 
+    def bisected(self, around: Sequence[int], *, min_length: float = 0.0) -> "DamageFunctions":
+        """The coarse-to-fine step (bridge paper, section 2.2): the damage elements on either
+        side of the nodes ``around`` (indices into ``nodes``) halved, each new mid-node carrying
+        a function; held nodes stay held.  An element shorter than ``2 min_length`` (m) is not
+        halved.  Any field of this mesh is one of the refined mesh (same values at the old nodes).
+
+        >>> df = DamageFunctions([1.0, 3.0, 5.0, 7.0], [0.0, 4.0, 8.0], held_zero=(0, -1))
+        >>> fine = df.bisected([1])
+        >>> fine.nodes.tolist(), fine.held_zero
+        ([0.0, 2.0, 4.0, 6.0, 8.0], (0, 4))
+        """
+        nodes = self.nodes
+        added = set()
+        for j in sorted({int(j) % nodes.size for j in around}):
+            for a, b in ((j - 1, j), (j, j + 1)):
+                if 0 <= a and b < nodes.size and nodes[b] - nodes[a] >= 2.0 * min_length - 1e-12:
+                    added.add(0.5 * (nodes[a] + nodes[b]))
+        fine = np.array(sorted(set(nodes.tolist()) | added))
+        held = [int(np.flatnonzero(np.isclose(fine, nodes[h], rtol=0.0, atol=1e-9))[0]) for h in self.held_zero]
+        return DamageFunctions(self.centres, fine, tuple(held))
+
+    def without(self, nodes: Sequence[int]) -> "DamageFunctions":
+        """The mesh with some nodes (indices into ``nodes``, not the two ends) taken out: the
+        field is then interpolated across them (a refinement the data do not resolve undone).
+
+        >>> DamageFunctions([1.0, 3.0], [0.0, 2.0, 3.0, 4.0], held_zero=(0, -1)).without([2]).nodes.tolist()
+        [0.0, 2.0, 4.0]
+        """
+        drop = {int(j) % self.nodes.size for j in nodes}
+        if drop & {0, self.nodes.size - 1}:
+            raise UpdateError("the end nodes of a damage mesh cannot be taken out")
+        keep = [j for j in range(self.nodes.size) if j not in drop]
+        held = [keep.index(h) for h in self.held_zero if h in keep]
+        return DamageFunctions(self.centres, self.nodes[keep], tuple(held))
+
 
 @dataclass(frozen=True)
 class UniformFunction:

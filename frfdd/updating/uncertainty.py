@@ -43,6 +43,7 @@ __all__ = [
     "residual_noise_covariance",
     "shape_ratio_covariance",
     "shape_whitening",
+    "whitened_chi_square",
 ]
 
 DEFAULT_RESOLUTION = 0.1
@@ -145,12 +146,15 @@ class ParameterUncertainty:
         return ParameterUncertainty(list(names) if names is not None else [self.names[k] for k in index],
                                     self.covariance[np.ix_(index, index)], free, s, vectors, self.resolution, gm)
 
-    def field_std(self, matrix: np.ndarray, columns: Sequence[int]) -> np.ndarray:
+    def field_std(self, matrix: np.ndarray, columns: Sequence[int], *, gauss_markov: bool = False) -> np.ndarray:
         """Standard deviation of a linear field ``f = M p[columns]`` (e.g. a damage field on a grid).
 
-        Held parameters count as exact (zero variance).
+        Held parameters count as exact (zero variance).  ``gauss_markov``: that of the best
+        estimate the data allow (``gauss_markov_covariance``, the data's own weights) instead
+        of the estimate's with the weights used.
         """
-        cov = np.nan_to_num(self.covariance[np.ix_(columns, columns)], nan=0.0)
+        source = self.gauss_markov_covariance if gauss_markov else self.covariance
+        cov = np.nan_to_num(source[np.ix_(columns, columns)], nan=0.0)
         M = np.asarray(matrix, dtype=float)
         return np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", M, cov, M), 0.0))
 
@@ -322,3 +326,24 @@ def gauss_newton_covariance(jacobian: np.ndarray, noise_covariance: np.ndarray, 
         if row[lead] < 0:
             vwt[k] = -row
     return ParameterUncertainty(list(names), covariance, keep, sw, vwt.T, resolution, gauss_markov)
+
+
+def whitened_chi_square(residual: np.ndarray, noise_covariance: np.ndarray) -> float:
+    """``rᵀ Σ⁻¹ r`` over the rows with noise (prior rows, of zero variance, left out): the misfit
+    in units of the data's stated accuracy, whatever the weights of the fit.
+
+    Two nested fits of the same data (the finer one with ``k`` more parameters) differ in it by
+    about ``χ²_k`` when the extra parameters only fit noise (Wilks): a larger drop is the data's
+    support for them.
+
+    >>> whitened_chi_square(np.array([0.2, -0.1, 0.0]), np.diag([0.01, 0.01, 0.0]))
+    5.0
+    """
+    r = np.asarray(residual, dtype=float)
+    sigma = np.asarray(noise_covariance, dtype=float)
+    if sigma.shape != (r.size, r.size):
+        raise UpdateError(f"residual of {r.size} rows and noise covariance {sigma.shape} do not match")
+    data = np.diag(sigma) > 0
+    L = np.linalg.cholesky(sigma[np.ix_(data, data)])
+    z = np.linalg.solve(L, r[data])
+    return float(z @ z)
