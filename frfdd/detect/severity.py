@@ -9,7 +9,8 @@ space.  A sample ``z``:
 
 1. *member*: the member whose damaged classes (``s > 0``) hold the nearest centroid (Mahalanobis
    distance of the fitted :class:`~frfdd.detect.classifier.NearestRegionClassifier`), unless the
-   healthy class is nearer than all of them (then no member);
+   healthy class is nearer than all of them (then no member) and the sample is not known to have
+   changed (a baseline change test);
 2. *severity*: the nearest point of the member's polyline ``c_0 → c_1 → …``; on the segment
    ``i`` at ``t ∈ [0, 1]`` it reads ``s_i + t (s_{i+1} − s_i)``;
 3. *interval*: ``± k σ``, with ``σ`` the root-mean-square difference between the estimate and
@@ -147,14 +148,14 @@ class SeverityInterpolator:
                 best, best_distance = severities[i] + t * (severities[i + 1] - severities[i]), distance
         return best
 
-    def _members(self, Z: np.ndarray) -> list[str | None]:
+    def _members(self, Z: np.ndarray, changed: np.ndarray) -> list[str | None]:
         c, P = self.classifier.centroids_, self.classifier.precision_
         zp = Z @ P  # (z − c)ᵀ P (z − c) expanded, as the classifier's distances
         d = (np.einsum("nk,nk->n", zp, Z)[:, None] - 2.0 * zp @ c.T
              + np.einsum("ck,ck->c", c @ P, c)[None, :])
         out = []
-        for row in d:
-            best, best_d = None, row[self._healthy_index]
+        for row, known_changed in zip(d, changed):
+            best, best_d = None, np.inf if known_changed else row[self._healthy_index]
             for member, (_, rows, _) in self._ladders.items():
                 damaged = rows[1:][rows[1:] >= 0]  # the member's catalogue classes
                 if damaged.size and row[damaged].min() < best_d:  # ties: healthy first, then the ladders' order
@@ -180,12 +181,18 @@ class SeverityInterpolator:
         self.sigma_ = float(np.sqrt(np.mean(np.square(errors))))
         return self
 
-    def estimate(self, X) -> SeverityEstimate:
-        """Member, severity and interval of each row of ``X`` (the classifier's features)."""
+    def estimate(self, X, changed=None) -> SeverityEstimate:
+        """Member, severity and interval of each row of ``X`` (the classifier's features).
+
+        ``changed``: per row, whether the structure is known to have changed (e.g. by
+        :class:`~frfdd.detect.baseline.BaselineChangeTest` against its baseline); such rows get the
+        nearest damaged member even when the healthy class is nearer.  Default: no row known.
+        """
         if self.sigma_ is None:
             raise OptionError("estimate: call fit first (it calibrates the interval)")
         Z = self._project(np.atleast_2d(np.asarray(X, dtype=float)))
-        members = self._members(Z)
+        known = np.zeros(Z.shape[0], bool) if changed is None else np.broadcast_to(np.asarray(changed, bool), Z.shape[:1])
+        members = self._members(Z, known)
         severity = np.array([0.0 if m is None else self._along(z, m) for z, m in zip(Z, members)])
         top = max(float(s[-1]) for s, _, _ in self._ladders.values())
         half = self.k * self.sigma_

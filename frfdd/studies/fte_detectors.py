@@ -66,7 +66,7 @@ from frfdd.studies.fte_detect_settings import CATEGORIES, SENSOR_SETS, Detection
 from frfdd.studies.fte_realisations import Draw
 
 __all__ = ["BuiltCatalogue", "Detector", "TrainedDetectors", "EvaluatedDraws", "CATALOGUE_FILE", "CALIBRATION_FILE",
-           "build_detection_catalogue", "sensor_features", "train_detectors", "run_test_sets"]
+           "build_detection_catalogue", "sensor_features", "train_detectors", "run_test_sets", "baseline_features"]
 
 @dataclass(frozen=True, eq=False)
 class Detector:
@@ -353,9 +353,10 @@ def _test_task(rigs: list[RigSettings], seeds: list[int], baselines: list[dict[s
     return results
 
 
-def _baselines(draws: Sequence[Draw], baseline_set: MeasuredFRF | None) -> list[dict[str, np.ndarray]]:
-    """The shift method's baseline features of each draw: ``baseline_set`` for a draw without a
-    baseline seed, else a measured undamaged set of that structure."""
+def baseline_features(draws: Sequence[Draw], baseline_set: MeasuredFRF | None = None
+                      ) -> list[dict[str, np.ndarray]]:
+    """The measured baseline's features of each draw (sensor set → row): ``baseline_set`` for a draw
+    without a baseline seed, else a measured undamaged set of that structure (seed ``baseline_seed``)."""
     baselines = []
     for draw in draws:
         if draw.baseline_seed is None:
@@ -419,7 +420,7 @@ def run_test_sets(trained: TrainedDetectors, draws: Sequence[Draw], n_sets: int,
         raise OptionError(f"configurations_per_task = {configurations_per_task!r}: must be an integer >= 1")
     n_sets = int(n_sets)
     states = fte.damage_states()
-    baselines = _baselines(draws, baseline_set)
+    baselines = baseline_features(draws, baseline_set)
     chunks = [list(range(k, min(k + configurations_per_task, len(states))))
               for k in range(0, len(states), configurations_per_task)]
     args = ([d.rig for d in draws], [d.test_seed for d in draws], baselines)

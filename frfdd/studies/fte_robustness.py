@@ -41,7 +41,7 @@ from frfdd.structures import fte
 from frfdd.structures.fte_rig import RigSettings, VirtualRig
 from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
 from frfdd.studies.fte_detect_settings import DetectionSettings
-from frfdd.studies.fte_detectors import TrainedDetectors, run_test_sets
+from frfdd.studies.fte_detectors import TrainedDetectors, baseline_features, run_test_sets
 from frfdd.studies.fte_realisations import Draw, realisation_draws
 
 __all__ = ["RobustnessSettings", "NuisanceLevel", "SeverityResult", "RobustnessResult", "nuisance_levels",
@@ -50,6 +50,7 @@ __all__ = ["RobustnessSettings", "NuisanceLevel", "SeverityResult", "RobustnessR
 #: Interpolation points of each member's ladder between the catalogue's severities (area lost).
 LADDER_GRID = (0.1, 0.2, 0.3, 0.4, 0.6, 0.7, 0.8, 0.9)
 _SEVERITY_DETECTOR = "healthy-first classifier, 16 FRFs"
+_BASELINE_DETECTOR = "baseline-checked classifier, 16 FRFs"
 
 
 def _positive_numbers(v) -> bool:
@@ -254,8 +255,14 @@ class SeverityResult:
 
 def test_unseen_severities(classifier, params: fte.Parameters, damping: ModalDamping, lines: np.ndarray,
                            draws: Sequence[Draw], settings: RobustnessSettings, training: DetectionSettings,
-                           rig: RigSettings, *, n_jobs: int = 1) -> SeverityResult:
-    """Member located and severity estimated for diagonals at losses the catalogue does not hold."""
+                           rig: RigSettings, *, change_test=None, baselines: Sequence[np.ndarray] | None = None,
+                           n_jobs: int = 1) -> SeverityResult:
+    """Member located and severity estimated for diagonals at losses the catalogue does not hold.
+
+    With ``change_test`` (a fitted :class:`~frfdd.detect.baseline.BaselineChangeTest`) and each
+    draw's measured baseline features (``baselines``), a set that changed since its baseline gets
+    the nearest damaged member (the baseline-checked rule); rows for both rules are reported.
+    """
     ladders = severity_ladders(classifier, params, damping, lines, n_jobs=n_jobs)
     # σ of the interval from physics variants of the ladders' classes, a seed the training did not use
     variability = PhysicsVariability(training.training_diagonal_std, training.training_joint_std,
@@ -277,17 +284,22 @@ def test_unseen_severities(classifier, params: fte.Parameters, damping: ModalDam
     for batch in results:
         for label, r, features in batch:
             (name, loss), = by_label[label].area_loss
-            e = interpolator.estimate(features)
-            for member, severity, low, high in zip(e.member, e.severity, e.low, e.high):
-                estimates.append({"member": name, "loss": loss, "draw": draws[r].name, "located": member == name,
-                                  "estimated member": member or "healthy", "severity": float(severity),
-                                  "low": float(low), "high": float(high)})
+            rules = [("classifier", None)]
+            if change_test is not None and baselines is not None:
+                rules.append(("baseline-checked", change_test.predict(features - baselines[r][None])))
+            for rule, changed in rules:
+                e = interpolator.estimate(features, changed)
+                for member, severity, low, high in zip(e.member, e.severity, e.low, e.high):
+                    estimates.append({"rule": rule, "member": name, "loss": loss, "draw": draws[r].name,
+                                      "located": member == name, "estimated member": member or "healthy",
+                                      "severity": float(severity), "low": float(low), "high": float(high)})
     rows = []
-    for loss in settings.severities:
-        sel = [e for e in estimates if e["loss"] == float(loss)]
+    for rule, loss in [(rule, loss) for rule in dict.fromkeys(e["rule"] for e in estimates)
+                       for loss in settings.severities]:
+        sel = [e for e in estimates if e["loss"] == float(loss) and e["rule"] == rule]
         hit = [e for e in sel if e["located"]]
         err = np.array([e["severity"] - e["loss"] for e in hit])
-        rows.append({"area loss %": 100 * float(loss), "sets": len(sel),
+        rows.append({"rule": rule, "area loss %": 100 * float(loss), "sets": len(sel),
                      "member located %": 100 * len(hit) / len(sel),
                      "called healthy %": 100 * sum(e["estimated member"] == "healthy" for e in sel) / len(sel),
                      "severity within ±10 points %": 100 * float(np.count_nonzero(np.abs(err) <= 0.1)) / len(sel),
@@ -321,6 +333,9 @@ def compute_robustness(settings: RobustnessSettings, rig: RigSettings, detection
     say(f"[robustness 2/2] unseen severities {[round(100 * s) for s in settings.severities]} % of 32 diagonals "
         f"× {len(draws)} realisations × {settings.severity_sets} sets")
     classifier = trained.detectors[_SEVERITY_DETECTOR].model
+    checked = trained.detectors.get(_BASELINE_DETECTOR)
+    baselines = [b["16 FRFs"] for b in baseline_features(draws)]
     severity = test_unseen_severities(classifier, params, damping, trained.lines, draws, settings, detection, rig,
-                                      n_jobs=n_jobs)
+                                      change_test=None if checked is None else checked.model.change_test,
+                                      baselines=baselines, n_jobs=n_jobs)
     return RobustnessResult(settings, rows, severity, time.perf_counter() - started)

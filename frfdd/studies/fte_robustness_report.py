@@ -59,7 +59,9 @@ def plot_unseen_severities(estimates: list[dict], path: str | Path) -> Path:
     """Estimated against true area loss of every located set, with the intervals; the ±10-point band."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.0, 4.4))
-    located = [e for e in estimates if e["located"]]
+    rules = list(dict.fromkeys(e.get("rule", "classifier") for e in estimates))
+    rule = "baseline-checked" if "baseline-checked" in rules else rules[0]
+    located = [e for e in estimates if e["located"] and e.get("rule", "classifier") == rule]
     rng = np.random.default_rng(0)  # horizontal jitter only, for legibility
     x = np.array([100 * e["loss"] for e in located]) + rng.uniform(-1.5, 1.5, len(located))
     y = np.array([100 * e["severity"] for e in located])
@@ -75,7 +77,7 @@ def plot_unseen_severities(estimates: list[dict], path: str | Path) -> Path:
     ax.set_xlim(0, 100)
     ax.set_ylim(0, 105)
     ax.legend(fontsize=7, loc="upper left")
-    ax.set_title("Severities the catalogue does not hold (dashed: the catalogue's)", fontsize=9)
+    ax.set_title(f"Severities the catalogue does not hold ({rule}; dashed: the catalogue's)", fontsize=8)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)
@@ -122,7 +124,9 @@ def write_robustness_report(output_dir: str | Path, result: RobustnessResult) ->
         f"Each of the 32 diagonals at each area loss, {s.severity_sets} set(s) on every realisation; the member "
         "and the severity from the 16-FRF classifier's ladder of classes (intact, the model at 10 … 90 % loss, "
         f"half area, removed); interval ± 2σ with σ = {100 * result.severity.sigma:.1f} points calibrated on held-out "
-        "physics variants of the catalogue's 50 % and removed classes.",
+        "physics variants of the catalogue's 50 % and removed classes. Rule `classifier`: the member is the nearest "
+        "damaged class unless the healthy class is nearer; `baseline-checked`: a set that changed since its "
+        "structure's measured baseline always gets a member.",
         "",
         markdown_table(result.severity.rows, digits=1),
         "![accuracy against nuisances](robustness.png)",
