@@ -22,7 +22,7 @@ import numpy as np
 
 import frfdd as fd
 from frfdd.structures import z24
-from frfdd.studies.tables import markdown_table, write_table
+from frfdd.io.tables import markdown_table, write_table
 
 CALIBRATED = ("I_vertical", "I_lateral", "J", "I_polar", "pier_factor", "skew_deg", "pier_lateral_area",
               "abutment_lat_area", "abutment_long_area", "K_vp", "K_ha")

@@ -29,7 +29,7 @@ from frfdd.studies.fte_realisations import (
     spread_table,
 )
 from frfdd.studies.study_report import StudyReport
-from frfdd.studies.tables import markdown_table, write_table
+from frfdd.io.tables import markdown_table, write_table
 
 if TYPE_CHECKING:
     from frfdd.studies.fte_detect import DetectionStudyResult

@@ -16,7 +16,7 @@ from frfdd.structures import fte
 from frfdd.studies.fte_detect_report import write_detection_report
 from frfdd.studies.fte_update_report import write_update_report
 from frfdd.studies.study_report import StudyReport
-from frfdd.studies.tables import markdown_table, write_table
+from frfdd.io.tables import markdown_table, write_table
 
 if TYPE_CHECKING:
     from frfdd.studies.fte import FteStudyResult

@@ -13,7 +13,7 @@ import numpy as np
 
 from frfdd.plot.backend import pyplot
 from frfdd.studies.fte_robustness import RobustnessResult
-from frfdd.studies.tables import markdown_table, write_table
+from frfdd.io.tables import markdown_table, write_table
 
 __all__ = ["write_robustness_report", "run_robustness_study", "plot_robustness", "plot_unseen_severities"]
 

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 from frfdd.structures import fte
 from frfdd.studies.study_report import StudyReport
-from frfdd.studies.tables import markdown_table, write_table
+from frfdd.io.tables import markdown_table, write_table
 from frfdd.updating import UpdateResult
 
 if TYPE_CHECKING:

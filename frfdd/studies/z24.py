@@ -44,7 +44,7 @@ import numpy as np
 from frfdd.dynamics.modes import normal_modes
 from frfdd.structures import z24
 from frfdd.structures.z24_states import BridgeSetup, BridgeState, bridge_state
-from frfdd.studies.tables import write_table
+from frfdd.io.tables import write_table
 from frfdd.studies.z24_paper import PaperUpdate, run_paper_update
 from frfdd.studies.z24_settings import Z24StudySettings
 from frfdd.studies.z24_stages import (

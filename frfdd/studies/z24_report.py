@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from frfdd.structures import z24
-from frfdd.studies.tables import markdown_table
+from frfdd.io.tables import markdown_table
 from frfdd.studies.z24 import FIELD_GRID
 
 if TYPE_CHECKING:
