@@ -132,3 +132,78 @@ def test_features_refuse_zeros_and_mismatched_grids(truss_catalogue):
         CurveFitMatcher(feats, labels).costs(feats[:, :100])
     with pytest.raises(ValueError, match="not all among"):
         pair_indices(fte.OUTPUTS, fte.INPUTS, [("99:ux", "81:ux")])
+
+
+def _whole_array_logs(data, pairs, dtype=np.float64):
+    """The reference form of the features: every chosen FRF gathered, then ``log10|H|``."""
+    data = data[None] if data.ndim == 3 else data
+    o, i = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+    logs = np.log10(np.abs(data[:, :, o, i]))
+    return np.ascontiguousarray(logs.transpose(0, 2, 1).reshape(data.shape[0], -1), dtype=dtype)
+
+
+@pytest.mark.parametrize("block", [None, 150])
+def test_blocked_features_are_the_whole_array_logs_bit_for_bit(block, monkeypatch):
+    """Blocks of sets, FRFs read in place or gathered: the same numbers as one whole-array evaluation."""
+    from frfdd.detect import features
+
+    if block:
+        monkeypatch.setattr(features, "BLOCK_VALUES", block)  # a few sets per block (and one set, over it)
+    rng = np.random.default_rng(8)
+    data = (rng.standard_normal((23, 50, 8, 2)) + 1j * rng.standard_normal((23, 50, 8, 2))) * 10.0 ** rng.uniform(-3, 2)
+    every = pair_indices(fte.OUTPUTS, fte.INPUTS, None)
+    for pairs in (every, pair_indices(fte.OUTPUTS, fte.INPUTS, list(fte.DRIVING_POINTS)), [(7, 1), (0, 0), (7, 1)]):
+        for dtype in (np.float64, np.float32):
+            np.testing.assert_array_equal(log_magnitude_features(data, pairs, dtype), _whole_array_logs(data, pairs, dtype))
+    np.testing.assert_array_equal(log_magnitude_features(data[3], every), _whole_array_logs(data[3], every))
+    np.testing.assert_array_equal(log_magnitude_features(data[:, ::3], every), _whole_array_logs(data[:, ::3], every))
+    assert log_magnitude_features(data, every, np.float32).dtype == np.float32
+
+
+def _fitted(dim=30, classes=6, per=40, seed=4, dtype=np.float64):
+    rng = np.random.default_rng(seed)
+    centres = rng.normal(0, 3, (classes, dim))
+    X = np.vstack([c + rng.normal(0, 1, (per, dim)) for c in centres]).astype(dtype)
+    y = np.repeat([f"c{k}" for k in range(classes)], per)
+    return X, y, rng
+
+
+def test_classifier_distances_are_the_three_term_form_and_shared_predictions_agree():
+    """The whitened one-product distances match the reference form to round-off, predictions unchanged;
+    the healthy-first and nearest rules from one evaluation are each rule's own predictions."""
+    from frfdd.detect import HealthyFirstClassifier, NearestOnly
+
+    X, y, rng = _fitted()
+    for shrinkage in (0.1, 0.0):
+        model = HealthyFirstClassifier(n_components=12, shrinkage=shrinkage, healthy_class="c0", false_alarm=0.05)
+        model.fit(X.astype(np.float32), y)
+        tests = X[::7] + rng.normal(0, 0.5, X[::7].shape)
+        fast, reference = model._distances(tests), model._reference_distances(tests)
+        np.testing.assert_allclose(fast, reference, rtol=0, atol=1e-11 * reference.max())
+        plain = NearestRegionClassifier.predict(model, tests)
+        np.testing.assert_array_equal(plain, model.classes_[np.argmin(reference, axis=1)])
+        both = model.predict_with_nearest(tests)
+        np.testing.assert_array_equal(both[0], model.predict(tests))
+        np.testing.assert_array_equal(both[1], NearestOnly(model).predict(tests))
+        # float32 rows (the fit's healthy threshold) take the reference form, in their own precision
+        np.testing.assert_array_equal(model._distances(tests.astype(np.float32)),
+                                      model._reference_distances(tests.astype(np.float32)))
+    legacy = NearestRegionClassifier(n_components=12).fit(X, y)  # fitted before the whitened form existed
+    expected = legacy.predict(tests)
+    for name in ("projection_", "offset_", "whitened_centroids_", "centroid_norms_"):
+        delattr(legacy, name)
+    np.testing.assert_array_equal(legacy.predict(tests), expected)
+
+
+def test_matcher_costs_are_the_direct_misfits_and_ties_go_to_the_first_case():
+    from frfdd.detect.curve_fit import log_magnitude_misfit
+
+    X, _, rng = _fitted(dim=200, classes=9, per=1)
+    catalogue = np.vstack([X, X[4]])  # case 9 is case 4 again: a tie to round-off
+    labels = [f"case{k}" for k in range(catalogue.shape[0])]
+    matcher = CurveFitMatcher(catalogue, labels)
+    tests = catalogue[[4, 2, 7]] + rng.normal(0, 1e-3, (3, 200))
+    costs = matcher.costs(tests)
+    direct = np.array([[log_magnitude_misfit(t, f) for f in catalogue] for t in tests])
+    np.testing.assert_allclose(costs, direct, rtol=1e-9, atol=1e-9 * direct.max())
+    assert list(matcher.predict(tests)) == ["case4", "case2", "case7"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -11,12 +13,21 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.utils.estimator_checks import parametrize_with_checks
 from threadpoolctl import threadpool_limits
 
-from frfdd.detect import HealthyFirstClassifier, NearestOnly, NearestRegionClassifier, log_magnitude_features
+from frfdd.detect import (
+    HealthyFirstClassifier,
+    NearestOnly,
+    NearestRegionClassifier,
+    log_magnitude_features,
+)
 from frfdd.dynamics import ModalDamping
 from frfdd.errors import ModelError
 from frfdd.measure.estimation import h1_estimate_sampled
 from frfdd.structures import fte
-from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
+from frfdd.structures.fte_training import (
+    PhysicsVariability,
+    TrainingGenerator,
+    training_features,
+)
 
 
 @pytest.fixture(scope="module")
@@ -187,3 +198,41 @@ def test_a_saved_detector_gives_the_same_predictions(tmp_path):
     np.testing.assert_array_equal(loaded.predict_proba(tests), fitted.predict_proba(tests))
     np.testing.assert_array_equal(loaded.decision_function(tests), fitted.decision_function(tests))
     assert loaded.threshold_ == fitted.threshold_
+
+
+def _whole_array_h1(gen: TrainingGenerator, H: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The reference H1 draw: the Bartlett factor, the noise and the back substitution over whole arrays."""
+    n, n_freq, _, n_in = H.shape
+    L = np.zeros((n, n_freq, n_in, n_in), dtype=complex)
+    for j in range(n_in):
+        L[..., j, j] = np.sqrt(rng.gamma(gen.variability.n_avg - j, 1.0, (n, n_freq)))
+        for k in range(j):
+            L[..., j, k] = (rng.standard_normal((n, n_freq)) + 1j * rng.standard_normal((n, n_freq))) / np.sqrt(2)
+    A = (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) / np.sqrt(2) * gen.noise_std[None, None, :, None]
+    X = np.empty_like(A)
+    for j in range(n_in - 1, -1, -1):
+        rest = A[..., j].copy()
+        for k in range(j + 1, n_in):
+            rest -= X[..., k] * L[:, :, None, k, j]
+        X[..., j] = rest / L[:, :, None, j, j]
+    return H + X
+
+
+def test_blocked_variants_are_the_whole_array_computation_bit_for_bit(generator):
+    """Blocks of variants (a count that is not a multiple of the block), the H1 of two inputs in closed
+    form, features written block by block: the numbers of the whole-array evaluation, bit for bit."""
+    state = next(s for s in fte.damage_states() if s.label == "D6F2+D6F3")
+    n = 37
+    H = generator.exact_frf(state, generator.draw(n, np.random.default_rng(2)))
+    np.testing.assert_array_equal(generator.measure(H, np.random.default_rng(4)),
+                                  _whole_array_h1(generator, H, np.random.default_rng(4)))
+    rng = np.random.default_rng(np.random.SeedSequence([5, zlib.crc32(state.label.encode())], spawn_key=(7,)))
+    composed = generator.measure(generator.exact_frf(state, generator.draw(n, rng)), rng)
+    np.testing.assert_array_equal(generator.variants(state, n, 5), composed)
+    pairs = [[(4, 0), (5, 1)], [(o, i) for o in range(8) for i in range(2)]]
+    out = [np.empty((n, len(p) * generator.lines.size), dtype=np.float32) for p in pairs]
+    generator.variant_features(state, n, 5, pairs, out)
+    for p, o in zip(pairs, out):
+        np.testing.assert_array_equal(o, log_magnitude_features(composed, p, dtype=np.float32))
+    with pytest.raises(ModelError, match="two inputs"):
+        generator.measure(H[..., :1], np.random.default_rng(4))

@@ -4,6 +4,13 @@ A scikit-learn estimator: centring and a principal-component projection to
 ``n_components`` dimensions, then class regions as Gaussians with a pooled, shrunk
 covariance; a sample belongs to the region of least Mahalanobis distance, and
 ``predict_proba`` is the softmax of ``−d²/2``.
+
+*Distances.*  With the precision ``P = R Rᵀ``, ``d²_c(x) = ‖y − ν_c‖²`` for the whitened
+coordinates ``y = x A − b`` (``A = Cᵀ R``, ``b = x̄ A``, ``C`` the components) and centroids
+``ν_c = μ_c R``: one matrix product with the features per call, ``‖y‖² − 2 y·ν_c + ‖ν_c‖²``
+with the norms of the centroids precomputed.  Float64 features take this path; other types
+(float32 training rows) the reference three-term form in the components' precision, which
+the fit's healthy threshold uses.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from sklearn.utils.extmath import randomized_svd
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from frfdd.detect.features import scratch_array
 from frfdd.errors import OptionError
 from frfdd.ties import first_minimum
 
@@ -34,6 +42,8 @@ class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
     ----------
     classes_, mean_, components_, centroids_, precision_
         Fitted state.
+    projection_, offset_, whitened_centroids_, centroid_norms_
+        The whitened form of the regions (``A``, ``b``, ``ν_c``, ``‖ν_c‖²`` of the module's note).
 
     Examples
     --------
@@ -59,7 +69,7 @@ class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
             raise OptionError(f"n_components must be a positive integer, got {self.n_components!r}")
         self.classes_, codes = np.unique(y, return_inverse=True)
         self.mean_ = X.mean(axis=0)
-        centred = X - self.mean_
+        centred = np.subtract(X, self.mean_, out=scratch_array(X.shape, np.result_type(X, self.mean_)))
         wanted = int(self.n_components)
         if 4 * (wanted + 10) < min(X.shape):
             # large problems: a randomised truncated SVD (fixed seed: the fit stays deterministic)
@@ -78,13 +88,31 @@ class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
         covariance = (1.0 - self.shrinkage) * covariance + self.shrinkage * scale * np.eye(k)
         precision = np.linalg.pinv(covariance)
         self.precision_ = 0.5 * (precision + precision.T)  # symmetric, as the expanded distance assumes
+        values, vectors = np.linalg.eigh(self.precision_)
+        root = vectors * np.sqrt(np.clip(values, 0.0, None))  # P = R Rᵀ (P is positive semi-definite)
+        self.projection_ = self.components_.T.astype(np.float64) @ root
+        self.offset_ = self.mean_.astype(np.float64) @ self.projection_
+        self.whitened_centroids_ = self.centroids_.astype(np.float64) @ root
+        self.centroid_norms_ = np.einsum("ck,ck->c", self.whitened_centroids_, self.whitened_centroids_)
         return self
 
     def _distances(self, X) -> np.ndarray:
+        """Squared Mahalanobis distances ``(n_samples, n_classes)`` of the rows of ``X`` to the class centroids."""
         check_is_fitted(self, "centroids_")
         X = validate_data(self, X, reset=False)
+        if X.dtype != np.float64 or not hasattr(self, "projection_"):
+            return self._reference_distances(X)
+        y = X @ self.projection_  # the whitened coordinates: one matrix product
+        y -= self.offset_
+        d = y @ self.whitened_centroids_.T
+        d *= -2.0
+        d += np.einsum("nk,nk->n", y, y)[:, None]
+        d += self.centroid_norms_[None, :]
+        return np.maximum(d, 0.0, out=d)
+
+    def _reference_distances(self, X: np.ndarray) -> np.ndarray:
+        """``(z − μ)ᵀ P (z − μ)`` in the three-term form, ``z`` projected in the precision of ``X`` and the components."""
         Z = (X - self.mean_) @ self.components_.T
-        # (z − μ)ᵀ P (z − μ) expanded: two matrix products instead of a three-operand einsum
         zp = Z @ self.precision_
         centroid_terms = np.einsum("ck,ck->c", self.centroids_ @ self.precision_, self.centroids_)
         d = np.einsum("nk,nk->n", zp, Z)[:, None] - 2.0 * zp @ self.centroids_.T + centroid_terms[None, :]

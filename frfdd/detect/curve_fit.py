@@ -81,12 +81,20 @@ class CurveFitMatcher:
 
     def costs(self, tests: np.ndarray) -> np.ndarray:
         """Cost of every test against every case, ``(n_test, n_case)`` (vectorised)."""
+        return self._costs(tests)[0]
+
+    def _costs(self, tests: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The costs ``‖t‖² + ‖f‖² − 2 t·f`` (one matrix product, in place) and each test's ``‖t‖²``."""
         tests = np.atleast_2d(np.asarray(tests, dtype=float))
         if tests.shape[1] != self.features.shape[1]:
             raise OptionError(f"test features have {tests.shape[1]} columns, the catalogue {self.features.shape[1]} "
                              "(different FRFs or frequency lines?)")
-        cost = np.einsum("ij,ij->i", tests, tests)[:, None] + self._norms[None, :] - 2.0 * tests @ self.features.T
-        return np.maximum(cost, 0.0)
+        product = tests @ self.features.T
+        product *= 2.0
+        norms = np.einsum("ij,ij->i", tests, tests)
+        cost = np.add.outer(norms, self._norms)
+        cost -= product
+        return np.maximum(cost, 0.0, out=cost), norms
 
     def _scale(self, tests: np.ndarray) -> np.ndarray:
         """Per test, ``‖t‖² + max ‖f‖²``: the size of the round-off in its expanded costs."""
@@ -95,7 +103,8 @@ class CurveFitMatcher:
 
     def predict(self, tests: np.ndarray) -> np.ndarray:
         """Best case label per test; costs equal to round-off go to the case listed first."""
-        best = first_minimum(self.costs(tests), axis=1, scale=self._scale(tests))
+        cost, norms = self._costs(tests)
+        best = first_minimum(cost, axis=1, scale=norms + self._norms.max(initial=0.0))
         return np.array(self.labels, dtype=object)[best]
 
     def rank(self, tests: np.ndarray, top: int = 5) -> list[Match]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mmap
 from collections.abc import Sequence
 
 import numpy as np
@@ -9,7 +10,32 @@ import numpy as np
 from frfdd.dofs import format_dof
 from frfdd.errors import MatrixError, OptionError
 
-__all__ = ["log_magnitude_features", "pair_indices"]
+__all__ = ["log_magnitude_features", "pair_indices", "scratch_array"]
+
+#: FRF values per block of :func:`log_magnitude_features` (a block's temporaries stay within the cache).
+BLOCK_VALUES = 32768
+#: Bytes from which numpy asks the kernel for transparent huge pages (and ``scratch_array`` does not).
+LARGE_ARRAY = 1 << 22
+
+
+def scratch_array(shape: tuple[int, ...], dtype) -> np.ndarray:
+    """An uninitialised array; one of ``LARGE_ARRAY`` bytes or more in anonymous memory of small pages.
+
+    Numpy advises the kernel to back its large arrays with transparent huge pages, which a
+    virtual machine can be slow to supply the first time: measured on this project's machine,
+    96 MB of float32 features faulted in 0.4–1.1 s that way and in 0.07–0.1 s in small pages
+    (``mmap``; the memory goes back when the array is collected).
+
+    Examples
+    --------
+    >>> scratch_array((2, 3), np.float32).shape
+    (2, 3)
+    """
+    dtype = np.dtype(dtype)
+    count = int(np.prod(shape))
+    if count * dtype.itemsize < LARGE_ARRAY:
+        return np.empty(shape, dtype=dtype)
+    return np.frombuffer(mmap.mmap(-1, count * dtype.itemsize), dtype=dtype, count=count).reshape(shape)
 
 
 def pair_indices(outputs: Sequence[str], inputs: Sequence[str], pairs: Sequence[tuple[str, str]] | None
@@ -28,26 +54,47 @@ def pair_indices(outputs: Sequence[str], inputs: Sequence[str], pairs: Sequence[
 def log_magnitude_features(data: np.ndarray, pairs: Sequence[tuple[int, int]], dtype=np.float64) -> np.ndarray:
     """``log10 |H|`` of the chosen FRFs, flattened per set.
 
+    Computed in blocks of sets of about ``BLOCK_VALUES`` values (the FRFs are read in place
+    when ``pairs`` are all of them in order, else gathered per block), each value as
+    ``log10(abs(H))`` in the data's precision and then rounded to ``dtype``: the same numbers as
+    a whole-array evaluation.
+
     Parameters
     ----------
     data
         FRF sets ``(n_sets, n_freq, n_out, n_in)`` or one set ``(n_freq, n_out, n_in)``.
     pairs
         ``(output index, input index)`` of the FRFs to use.
+    dtype
+        Type of the features.
 
     Returns
     -------
     numpy.ndarray
         ``(n_sets, len(pairs) · n_freq)``, FRF-major (all lines of the first FRF, then the next).
+
+    Raises
+    ------
+    MatrixError
+        If a chosen value is zero, NaN or infinite.
     """
     data = np.asarray(data)
     if data.ndim == 3:
         data = data[None]
-    o = np.array([p[0] for p in pairs])
-    i = np.array([p[1] for p in pairs])
-    chosen = data[:, :, o, i]  # (n_sets, n_freq, n_pairs)
-    with np.errstate(divide="ignore"):
-        logs = np.log10(np.abs(chosen))
-    if not np.all(np.isfinite(logs)):
-        raise MatrixError("FRF data hold zeros, NaN or infinities: log-magnitudes are undefined")
-    return np.ascontiguousarray(logs.transpose(0, 2, 1).reshape(data.shape[0], -1), dtype=dtype)
+    n, n_freq = data.shape[:2]
+    index = np.array([p[0] for p in pairs], dtype=int) * data.shape[3] + np.array([p[1] for p in pairs], dtype=int)
+    if index.size and (index.min() < 0 or index.max() >= data.shape[2] * data.shape[3]):
+        raise IndexError(f"FRF pairs {list(pairs)} out of range for {data.shape[2]} outputs × {data.shape[3]} inputs")
+    flat = data.reshape(n, n_freq, -1)
+    everything = index.size == flat.shape[2] and bool(np.all(index == np.arange(index.size)))
+    out = np.empty((n, index.size, n_freq), dtype=dtype)
+    step = max(1, BLOCK_VALUES // max(1, n_freq * index.size))
+    for start in range(0, n, step):
+        chunk = flat[start:start + step] if everything else flat[start:start + step][:, :, index]
+        logs = np.abs(chunk)
+        with np.errstate(divide="ignore"):
+            np.log10(logs, out=logs)
+        if not np.all(np.isfinite(logs)):
+            raise MatrixError("FRF data hold zeros, NaN or infinities: log-magnitudes are undefined")
+        out[start:start + step] = logs.transpose(0, 2, 1)
+    return out.reshape(n, -1)

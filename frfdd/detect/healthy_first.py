@@ -99,10 +99,11 @@ class HealthyFirstClassifier(NearestRegionClassifier):
         healthy = d[:, h] * ((loo / (loo - 1.0)) ** 2 if loo else 1.0)
         return healthy - np.delete(d, h, axis=1).min(axis=1)
 
-    def _scores(self, X) -> np.ndarray:
+    def _scores(self, X, d: np.ndarray | None = None) -> np.ndarray:
         """Per class: ``(m − d²_c)/2`` for the damaged classes (``m`` the least of them, so the best is 0)
-        and ``(τ − d²_h)/2`` for the healthy one — the largest score is the decision."""
-        d = self._distances(X)
+        and ``(τ − d²_h)/2`` for the healthy one — the largest score is the decision (``d``: the
+        distances of ``X`` if already known)."""
+        d = self._distances(X) if d is None else d
         h = getattr(self, "healthy_index_", None)
         if h is None or d.shape[1] < 2:
             return -0.5 * d
@@ -135,6 +136,16 @@ class HealthyFirstClassifier(NearestRegionClassifier):
         """Healthy if ``d²_h ≤ τ``, else the nearest damaged class (ties: the class listed first)."""
         scores = self._scores(X)
         return self.classes_[first_minimum(-scores, axis=1)]
+
+    def predict_with_nearest(self, X) -> tuple[np.ndarray, np.ndarray]:
+        """``(predict(X), NearestOnly(self).predict(X))`` from one evaluation of the distances.
+
+        The two detectors of a study that share these regions (the healthy-first rule and the
+        plain nearest-region rule) cost one matrix product with the features instead of two.
+        """
+        d = self._distances(X)
+        nearest = self.classes_[first_minimum(d, axis=1)]
+        return self.classes_[first_minimum(-self._scores(X, d), axis=1)], nearest
 
 
 class NearestOnly:

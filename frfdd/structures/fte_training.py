@@ -34,12 +34,12 @@ Each configuration is the undamaged model with its low-rank change (as the catal
 Woodbury update) and gets one Ritz basis: the undamaged truss's ``n_basis`` lowest modes plus
 static shapes (base-DOF loads, each diagonal's axial deformation, the damaged members'
 deformations), from one Cholesky factor and one small eigenproblem.  Every variant is then
-the small eigenproblem ``Ψᵀ K Ψ = Λ + Σ_g ((1 + t) f_g − 1) Ψᵀ K_g Ψ + (s − s₀) Ψᵀ K_s Ψ``,
-batched over variants; modes up to twice the top line are summed with damping, the rest
-enter by static and first dynamic residual terms (as the virtual rig's fast path,
-``VirtualRig._reduced``).  Measured against the directly built
-model with every nuisance at once: median log10|H| error 4e-4 (``tests/test_training.py``);
-about 2 ms per variant on one core.
+the small eigenproblem ``Ψᵀ K Ψ = Λ + Σ_g ((1 + t) f_g − 1) Ψᵀ K_g Ψ + (s − s₀) Ψᵀ K_s Ψ``;
+modes up to twice the top line are summed with damping, the rest enter by static and first
+dynamic residual terms (as ``VirtualRig._reduced``): median log10|H| error 4e-4 against the
+directly built model (``tests/test_training.py``).  Variants run in blocks of 16 (FRFs, H1 in
+closed form, features: every temporary within the cache): ≈ 1 ms each on one core (a quarter
+of the truss's dense eigh), 40 % of it the batched eigenproblems (``scripts/bench_detect.py``).
 
 Seeds: configuration ``label`` draws from ``SeedSequence([seed, crc32(label)], spawn_key=(7,))``,
 a stream no test set uses (test sets draw from ``default_rng([seed, crc32(label), set])``).
@@ -48,14 +48,17 @@ a stream no test set uses (test sets draw from ``default_rng([seed, crc32(label)
 from __future__ import annotations
 
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
+from frfdd.detect.features import log_magnitude_features, scratch_array
 from frfdd.dynamics import ModalDamping
 from frfdd.errors import ModelError
 from frfdd.fe.elements import Spring
+from frfdd.measure.estimation import noise_levels
 from frfdd.parallel import map_tasks
 from frfdd.structures import fte
 
@@ -63,6 +66,12 @@ __all__ = ["PhysicsVariability", "TrainingGenerator"]
 
 _STREAM = 7  # spawn key of the training streams (test sets use none)
 _BASE_DOFS = 24  # 4 corners × 6: the static shapes added to each Ritz basis
+_BLOCK = 16  # variants per block: every temporary stays within the cache (fresh memory is slow to fault in)
+
+
+def _blocks(n: int, size: int = _BLOCK) -> list[slice]:
+    """Consecutive row blocks of ``size`` covering ``range(n)``."""
+    return [slice(start, min(n, start + size)) for start in range(0, n, size)]
 
 
 @dataclass(frozen=True)
@@ -71,24 +80,17 @@ class PhysicsVariability:
 
     Attributes
     ----------
-    diagonal_std
-        Relative std of each diagonal's stiffness.
-    joint_std
-        Relative std of the stiffness of each bay's longerons and each level's battens.
-    base_stiffness
-        ``(low, high)`` translational base-spring stiffness, N/m, drawn log-uniformly.
-    base_rotational_ratio
-        Rotational / translational base stiffness, m²/rad.
+    diagonal_std, joint_std
+        Relative std of each diagonal's stiffness, and of each bay's longerons' and each level's battens'.
+    base_stiffness, base_rotational_ratio
+        ``(low, high)`` translational base-spring stiffness, N/m, drawn log-uniformly; rotational /
+        translational base stiffness, m²/rad.
     base_plate_mass, base_plate_inertia
         Base plate at each corner, kg and kg·m².
-    modulus_std
-        Relative std of the common modulus factor of all members.
-    damping_std
-        Relative std of each modal damping ratio.
-    noise
-        Sensor noise ratio ε.
-    n_avg
-        Blocks per H1 estimate.
+    modulus_std, damping_std
+        Relative std of the common modulus factor of all members, and of each modal damping ratio.
+    noise, n_avg
+        Sensor noise ratio ε, and blocks per H1 estimate.
     """
 
     diagonal_std: float = 0.12
@@ -125,11 +127,6 @@ class _CaseBasis:
     phi_in: np.ndarray      # (n_in, n_basis)
     residual: np.ndarray    # (n_out, n_in) Σ_high φφᵀ/ω², m/N
     residual2: np.ndarray   # (n_out, n_in) Σ_high φφᵀ/ω⁴
-
-
-def _stiffest(k: np.ndarray, count: int) -> np.ndarray:
-    """The ``count`` eigenvectors of an element stiffness of largest eigenvalue (its axial deformation first)."""
-    return np.linalg.eigh(k)[1][:, ::-1][:, :count]
 
 
 def _groups(model) -> tuple[list[str], dict[str, list[int]], list[int]]:
@@ -187,12 +184,8 @@ class TrainingGenerator:
         self.base_nominal = float(np.sqrt(v.base_stiffness[0] * v.base_stiffness[1]))  # geometric middle, N/m
         self._basis: dict[str, _CaseBasis] = {}
         self._model_parts: dict | None = None
-        nominal = self.nominal_frf(fte.UNDAMAGED)
-        from frfdd.measure import noise_levels
+        self.noise_std = noise_levels(self.nominal_frf(fte.UNDAMAGED), v.noise)
 
-        self.noise_std = noise_levels(nominal, v.noise)
-
-    # -- model -----------------------------------------------------------------------------
     def _base(self, translational: float) -> fte.FlexibleBase:
         v = self.variability
         return fte.FlexibleBase(translational, translational * v.base_rotational_ratio, v.base_plate_mass,
@@ -237,8 +230,8 @@ class TrainingGenerator:
             self._model_parts = {"K": K, "M": M, "dofs": system.dofs, "shapes": shapes, "base_loads": base_loads,
                                  "groups": groups, "springs": [model.element_matrices(e) for e in springs],
                                  "halves": halves, "masses": masses,
-                                 "axial": {**{(d, False): _stiffest(groups[d][0].K, 6) for d in fte.diagonal_names()},
-                                           **{(d, True): _stiffest(halves[d].K, 6) for d in fte.diagonal_names()}}}
+                                 "axial": {(d, half): np.linalg.eigh((halves[d] if half else groups[d][0]).K)[1][:, ::-1][:, :6]
+                                           for half in (False, True) for d in fte.diagonal_names()}}  # stiffest first
         return self._model_parts
 
     def _case(self, damage: fte.Damage) -> _CaseBasis:
@@ -271,20 +264,17 @@ class TrainingGenerator:
         K, M = 0.5 * (K + K.T), 0.5 * (M + M.T)
         n = K.shape[0]
         factor = scipy.linalg.cho_factor(K, check_finite=False)
+        # loads: unit loads at the base DOFs, each present diagonal's stiffest (axial) deformation, and the
+        # damaged members' every deformation (rank 6 of 12), each at its member's DOFs
+        deforming = [(p, parts["axial"][(d, d in damage.half_area)][:, :self.n_member_shapes])
+                     for d in fte.diagonal_names() for p in groups[d]]
+        deforming += [(parts["groups"][d][0], parts["axial"][(d, False)]) for d in damage.members]
         loads = [parts["base_loads"]]
-        for name in fte.diagonal_names():  # each diagonal's stiffest (axial) deformation as a load
-            for part in groups[name]:
-                load = np.zeros((n, self.n_member_shapes))
-                load[np.asarray(part.dofs)] = parts["axial"][(name, name in damage.half_area)][:, :self.n_member_shapes]
-                loads.append(load)
-        for name in damage.members:  # the damaged members' every deformation (rank 6 of 12)
-            part = parts["groups"][name][0]
-            load = np.zeros((n, 6))
-            load[np.asarray(part.dofs)] = parts["axial"][(name, False)]
-            loads.append(load)
+        for part, deformations in deforming:
+            loads.append(np.zeros((n, deformations.shape[1])))
+            loads[-1][np.asarray(part.dofs)] = deformations
         static = scipy.linalg.cho_solve(factor, np.hstack(loads), check_finite=False)
-        shapes = parts["shapes"]
-        trial = np.linalg.qr(np.hstack([shapes, static]))[0]
+        trial = np.linalg.qr(np.hstack([parts["shapes"], static]))[0]
         small_k, small_m = trial.T @ K @ trial, trial.T @ M @ trial
         lam, rot = scipy.linalg.eigh(0.5 * (small_k + small_k.T), 0.5 * (small_m + small_m.T), driver="gvd",
                                      check_finite=False)
@@ -298,7 +288,8 @@ class TrainingGenerator:
         for part in parts["springs"]:
             p = psi[np.asarray(part.dofs)]
             terms[-1] += p.T @ part.K @ p / self.base_nominal
-        terms = 0.5 * (terms + terms.transpose(0, 2, 1))
+        for term in terms:  # symmetric parts, in place (no whole-array temporaries)
+            np.multiply(np.add(term, term.T, out=term), 0.5, out=term)
         dofs = parts["dofs"]
         out_idx, in_idx = dofs.indices(list(fte.OUTPUTS)), dofs.indices(list(fte.INPUTS))
         # the complement of the basis: K⁻¹ = Σ φφᵀ/ω², K⁻¹ M K⁻¹ = Σ φφᵀ/ω⁴ over all modes, minus the basis's part
@@ -319,7 +310,6 @@ class TrainingGenerator:
         return [*fte.diagonal_names(), *(f"L{b}" for b in range(1, fte.N_BAYS + 1)),
                 *(f"B{b}" for b in range(1, fte.N_BAYS + 1))]
 
-    # -- variants ----------------------------------------------------------------------------
     def draw(self, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
         """``n`` nuisance draws: ``factors`` (n, n_groups), ``modulus`` (n,), ``base`` (n,) N/m, ``damping`` (n, n_basis)."""
         v = self.variability
@@ -334,6 +324,44 @@ class TrainingGenerator:
         damping = np.maximum(1.0 + v.damping_std * rng.standard_normal((n, self.n_basis + _BASE_DOFS + 32 * self.n_member_shapes)), 0.05)
         return {"factors": factors, "modulus": modulus, "base": base, "damping": damping}
 
+    def _modes(self, damage: fte.Damage, draws: dict[str, np.ndarray]
+               ) -> tuple[_CaseBasis, np.ndarray, np.ndarray, np.ndarray, int]:
+        """``(basis, ω² (n, nb), φ_out (n, n_out, nb), φ_in (n, n_in, nb), keep)``: one batched eigenproblem per
+        block of variants, the sensor rows of the vectors kept; ``keep`` modes (below ``mode_cutoff`` × the top line
+        in some variant) are summed with damping."""
+        c, n = self._case(damage), draws["modulus"].size
+        nb = c.omega2.size
+        scale = draws["modulus"][:, None] * draws["factors"] - 1.0
+        coefficients = np.concatenate([scale, (draws["base"] - self.base_nominal)[:, None]], axis=1)
+        stiffness = np.tensordot(coefficients, c.terms, axes=(1, 0))  # one product: its bits do not depend on blocks
+        stiffness[:, np.arange(nb), np.arange(nb)] += c.omega2
+        omega2, phi_out, phi_in = np.empty((n, nb)), np.empty((n, c.phi_out.shape[0], nb)), np.empty((n, c.phi_in.shape[0], nb))
+        for rows in _blocks(n):
+            values, rotation = np.linalg.eigh(stiffness[rows])  # batched, ascending
+            np.maximum(values, 1e-300, out=omega2[rows])
+            np.matmul(c.phi_out[None], rotation, out=phi_out[rows])
+            np.matmul(c.phi_in[None], rotation, out=phi_in[rows])
+        keep = int(np.searchsorted(omega2.min(axis=0), (self.mode_cutoff * 2.0 * np.pi * self.lines[-1]) ** 2)) if n else 0
+        return c, omega2, phi_out, phi_in, max(1, min(keep, nb))
+
+    def _accelerance(self, modes: tuple, rows: slice, draws: dict[str, np.ndarray], out: np.ndarray) -> None:
+        """Accelerances of the variants ``rows`` of ``_modes`` into ``out`` ``(b, n_freq, n_out, n_in)``."""
+        c, omega2, phi_out, phi_in, keep = modes[0], modes[1][rows], modes[2][rows], modes[3][rows], modes[4]
+        omega, b, (n_out, n_in) = 2.0 * np.pi * self.lines, omega2.shape[0], c.residual.shape
+        zeta, w = self.damping.ratios(keep)[None, :] * draws["damping"][rows, :keep], omega2[:, :keep]
+        denom = (w[:, None, :] - (omega**2)[None, :, None]).astype(np.complex64)  # single precision: ~1e-7 in log|H|
+        denom.imag = (2.0 * zeta * np.sqrt(w))[:, None, :] * omega[None, :, None]
+        pairs = (phi_out.transpose(0, 2, 1)[:, :keep, :, None]
+                 * phi_in.transpose(0, 2, 1)[:, :keep, None, :]).reshape(b, keep, n_out * n_in)
+        np.divide(1.0, denom, out=denom)
+        out[...] = np.matmul(denom, pairs.astype(np.float32)).reshape(b, omega.size, n_out, n_in)  # Σ φ_o φ_i / d_m
+        high_out, high_in, m = phi_out[:, :, keep:], phi_in[:, :, keep:].transpose(0, 2, 1), draws["modulus"][rows, None, None]
+        static = np.matmul(high_out / omega2[:, None, keep:], high_in)
+        dynamic = np.matmul(high_out / omega2[:, None, keep:] ** 2, high_in)
+        static, dynamic = static + c.residual[None] / m, dynamic + c.residual2[None] / m**2
+        out += static[:, None] + (omega**2)[None, :, None, None] * dynamic[:, None]
+        out *= -(omega**2)[None, :, None, None]
+
     def exact_frf(self, damage: fte.Damage, draws: dict[str, np.ndarray]) -> np.ndarray:
         """Noise-free accelerances ``(n, n_freq, n_out, n_in)`` of ``draws`` by the reduced basis (m/(N s²)).
 
@@ -341,94 +369,92 @@ class TrainingGenerator:
         damping; the reduced model's higher modes enter by their static and first dynamic terms
         (per variant), the modes outside the basis by the configuration's (nominal) ones.
         """
-        c = self._case(damage)
-        nb = c.omega2.size
-        n = draws["modulus"].size
-        scale = draws["modulus"][:, None] * draws["factors"] - 1.0
-        coefficients = np.concatenate([scale, (draws["base"] - self.base_nominal)[:, None]], axis=1)
-        stiffness = np.tensordot(coefficients, c.terms, axes=(1, 0))
-        stiffness[:, np.arange(nb), np.arange(nb)] += c.omega2
-        omega2, rotation = np.linalg.eigh(stiffness)  # batched, ascending
-        omega2 = np.maximum(omega2, 1e-300)
-        omega = 2.0 * np.pi * self.lines
-        keep = int(np.searchsorted(omega2.min(axis=0),
-                                          (self.mode_cutoff * omega[-1]) ** 2)) if nb else 0
-        keep = max(1, min(keep, nb))
-        phi_out = np.matmul(c.phi_out[None], rotation)  # (n, o, m)
-        phi_in = np.matmul(c.phi_in[None], rotation)    # (n, i, m)
-        zeta = self.damping.ratios(keep)[None, :] * draws["damping"][:, :keep]
-        w = omega2[:, :keep]
-        denom = (w[:, None, :] - (omega**2)[None, :, None]).astype(np.complex64)  # single precision: ~1e-7 in log|H|
-        denom.imag = (2.0 * zeta * np.sqrt(w))[:, None, :] * omega[None, :, None]
-        n_out, n_in = c.residual.shape
-        pairs = np.ascontiguousarray((phi_out.transpose(0, 2, 1)[:, :keep, :, None]
-                                      * phi_in.transpose(0, 2, 1)[:, :keep, None, :]).reshape(n, keep, n_out * n_in))
-        receptance = np.matmul(1.0 / denom, pairs.astype(np.float32)).reshape(n, omega.size, n_out, n_in)
-        receptance = receptance.astype(complex)  # Σ_m φ_o φ_i / d_m
-        high_out = phi_out[:, :, keep:]
-        static = np.matmul(high_out / omega2[:, None, keep:], phi_in[:, :, keep:].transpose(0, 2, 1))
-        dynamic = np.matmul(high_out / omega2[:, None, keep:] ** 2, phi_in[:, :, keep:].transpose(0, 2, 1))
-        m = draws["modulus"][:, None, None]
-        static, dynamic = static + c.residual[None] / m, dynamic + c.residual2[None] / m**2
-        receptance += static[:, None] + (omega**2)[None, :, None, None] * dynamic[:, None]
-        return -(omega**2)[None, :, None, None] * receptance
-
-    def _present(self, damage: fte.Damage) -> set[str]:
-        removed = set(damage.removed)
-        return {name for name in self.group_names() if name not in removed}
+        modes = self._modes(damage, draws)
+        out = np.empty((modes[1].shape[0], self.lines.size, *modes[0].residual.shape), dtype=complex)
+        for rows in _blocks(out.shape[0]):
+            self._accelerance(modes, rows, draws, out[rows])
+        return out
 
     def nominal_frf(self, damage: fte.Damage) -> np.ndarray:
         """Noise-free accelerances ``(n_freq, n_out, n_in)`` at the nominal factors (base at its middle)."""
-        nb = self.n_basis
-        nominal = {"factors": np.ones((1, len(self.group_names()))), "modulus": np.ones(1),
-                   "base": np.array([self.base_nominal]), "damping": np.ones((1, nb + _BASE_DOFS + 32 * self.n_member_shapes))}
-        return self.exact_frf(damage, nominal)[0]
+        return self.exact_frf(damage, {"factors": np.ones((1, len(self.group_names()))), "modulus": np.ones(1),
+                                       "base": np.array([self.base_nominal]),
+                                       "damping": np.ones((1, self.n_basis + _BASE_DOFS + 32 * self.n_member_shapes))})[0]
+
+    def _forces(self, rng: np.random.Generator, n: int, n_freq: int, n_in: int) -> np.ndarray:
+        """The Bartlett factors ``L`` ``(n, n_freq, n_in, n_in)`` of ``S_FF = L Lᴴ`` (complex Wishart)."""
+        L = np.zeros((n, n_freq, n_in, n_in), dtype=complex)
+        for j in range(n_in):
+            L[..., j, j] = np.sqrt(rng.gamma(self.variability.n_avg - j, 1.0, (n, n_freq)))
+            for k in range(j):
+                L[..., j, k] = (rng.standard_normal((n, n_freq)) + 1j * rng.standard_normal((n, n_freq))) / np.sqrt(2)
+        return L
+
+    def _noisy(self, H: np.ndarray, L: np.ndarray, real: np.ndarray, imag: np.ndarray) -> np.ndarray:
+        """``H + X`` of one block, ``X L = A = (real + i imag)/√2 · σ``: for the two inputs ``X₁ = A₁/L₁₁``,
+        ``X₀ = (A₀ − X₁ L₁₀)/L₀₀``, in real arithmetic with the roundings of the complex expression (a division
+        by the real ``L_jj`` is a product with its reciprocal; ``X₁ L₁₀`` numpy's complex product)."""
+        if H.shape[-1] != 2:
+            raise ModelError(f"H1 of the truss's two inputs: got FRFs of {H.shape[-1]} inputs")
+        out = np.empty(H.shape, dtype=complex)
+        v = out.view(np.float64).reshape(*H.shape, 2)
+        for j in (1, 0):  # X₁ = (z₁ · 1/√2 · σ) · 1/L₁₁, then X₀ = (z₀ · 1/√2 · σ − X₁ L₁₀) · 1/L₀₀
+            product = None if j else (out[..., 1] * L[:, :, None, 1, 0]).view(np.float64).reshape(*H.shape[:-1], 2)
+            for part, z in ((0, real), (1, imag)):
+                x = np.multiply(z[..., j], 1.0 / np.sqrt(2), out=v[..., j, part])
+                x *= self.noise_std[None, None, :]
+                if product is not None:
+                    x -= product[..., part]
+                x *= 1.0 / L[:, :, None, j, j].real
+        out += H
+        return out
 
     def measure(self, H: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """The H1 estimates of noise-free FRFs ``H`` ``(n, n_freq, n_out, n_in)``, as the virtual test draws them.
 
         ``H1 = H + A L⁻¹``: ``S_FF = L Lᴴ`` complex Wishart (Bartlett), ``A`` the noise in the
-        span of the forces, ``CN(0, σ_c²)`` (:func:`~frfdd.measure.estimation.h1_estimate_sampled`).
+        span of the forces, ``CN(0, σ_c²)`` (:func:`~frfdd.measure.estimation.h1_estimate_sampled`);
+        drawn as one array (``L``, the real parts of ``A``, its imaginary parts), computed by blocks.
         """
-        n, n_freq, n_out, n_in = H.shape
-        v = self.variability
-        L = np.zeros((n, n_freq, n_in, n_in), dtype=complex)
-        for j in range(n_in):
-            L[..., j, j] = np.sqrt(rng.gamma(v.n_avg - j, 1.0, (n, n_freq)))
-            for k in range(j):
-                L[..., j, k] = (rng.standard_normal((n, n_freq)) + 1j * rng.standard_normal((n, n_freq))) / np.sqrt(2)
-        A = (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) / np.sqrt(2) \
-            * self.noise_std[None, None, :, None]
-        # A L⁻¹ = (L⁻ᴴ... ) solved as (Lᵀ X ᵀ = Aᵀ): X = A L⁻¹  ⇔  X L = A
-        X = np.empty_like(A)  # back substitution over the inputs: X L = A, L lower triangular
-        for j in range(n_in - 1, -1, -1):
-            rest = A[..., j].copy()
-            for k in range(j + 1, n_in):
-                rest -= X[..., k] * L[:, :, None, k, j]
-            X[..., j] = rest / L[:, :, None, j, j]
-        return H + X
+        L, real, out = self._forces(rng, *H.shape[:2], H.shape[-1]), rng.standard_normal(H.shape), np.empty(H.shape, complex)
+        for rows in _blocks(H.shape[0]):  # the imaginary parts block by block: the same stream as one draw
+            out[rows] = self._noisy(H[rows], L[rows], real[rows], rng.standard_normal(H[rows].shape))
+        return out
+
+    def _measured(self, damage: fte.Damage, n: int, seed: int) -> Iterator[tuple[slice, np.ndarray]]:
+        """``(rows, H1)`` block by block: ``measure(exact_frf(damage, draw(n)))`` without the whole arrays."""
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), zlib.crc32(damage.label.encode())],
+                                                           spawn_key=(_STREAM,)))
+        draws = self.draw(n, rng)
+        modes = self._modes(damage, draws)
+        shape = (n, self.lines.size, *modes[0].residual.shape)
+        L, real = self._forces(rng, n, self.lines.size, shape[-1]), rng.standard_normal(shape)
+        block = np.empty((min(_BLOCK, n), *shape[1:]), dtype=complex)
+        for rows in _blocks(n):
+            self._accelerance(modes, rows, draws, H := block[:rows.stop - rows.start])
+            yield rows, self._noisy(H, L[rows], real[rows], rng.standard_normal(H.shape))
 
     def variants(self, damage: fte.Damage, n: int, seed: int) -> np.ndarray:
         """``n`` measured variants ``(n, n_freq, n_out, n_in)`` of one configuration (seeded by its label)."""
-        rng = np.random.default_rng(np.random.SeedSequence([int(seed), zlib.crc32(damage.label.encode())],
-                                                           spawn_key=(_STREAM,)))
-        draws = self.draw(int(n), rng)
-        return self.measure(self.exact_frf(damage, draws), rng)
+        out = np.empty((int(n), self.lines.size, len(fte.OUTPUTS), len(fte.INPUTS)), dtype=complex)
+        for rows, measured in self._measured(damage, int(n), seed):
+            out[rows] = measured
+        return out
+
+    def variant_features(self, damage: fte.Damage, n: int, seed: int, pairs: list[list[tuple[int, int]]],
+                         out: list[np.ndarray]) -> None:
+        """``log_magnitude_features(variants(damage, n, seed), pairs[k])`` written into ``out[k]``, block by block."""
+        for rows, measured in self._measured(damage, int(n), seed):
+            for p, target in zip(pairs, out):
+                target[rows] = log_magnitude_features(measured, p, dtype=target.dtype)
 
 
 def _features_task(generator: TrainingGenerator, states: list[fte.Damage], counts: list[int], seed: int,
                    pairs: dict[str, list[tuple[int, int]]]) -> dict[str, np.ndarray]:
     """Log-magnitude features (float32) of ``counts[k]`` variants of each configuration ``states[k]``."""
-    from frfdd.detect.features import log_magnitude_features
-
-    n_freq = generator.lines.size
-    out = {name: np.empty((sum(counts), len(p) * n_freq), dtype=np.float32) for name, p in pairs.items()}
-    row = 0
-    for state, count in zip(states, counts):  # BLAS pinned to one thread by map_tasks
-        data = generator.variants(state, count, seed)
-        for name, p in pairs.items():
-            out[name][row:row + count] = log_magnitude_features(data, p, dtype=np.float32)
-        row += count
+    out = {k: scratch_array((sum(counts), len(p) * generator.lines.size), np.float32) for k, p in pairs.items()}
+    for state, count, row in zip(states, counts, np.cumsum([0, *counts])):  # BLAS pinned to one thread by map_tasks
+        generator.variant_features(state, count, seed, list(pairs.values()), [o[row:row + count] for o in out.values()])
     return out
 
 
@@ -456,14 +482,19 @@ def training_features(generator: TrainingGenerator, states: list[fte.Damage], n_
     Returns
     -------
     dict
-        Sensor-set name → ``(Σ n_per_case, len(pairs) · n_freq)`` float32 ``log10|H|``.
+        Sensor-set name → ``(Σ n_per_case, len(pairs) · n_freq)`` float32 ``log10|H|`` (in small pages:
+        ``frfdd.detect.features.scratch_array``).
     """
     counts = [int(n_per_case)] * len(states) if np.ndim(n_per_case) == 0 else [int(n) for n in n_per_case]
     if len(counts) != len(states) or min(counts) < 1:
         raise ModelError(f"n_per_case: {n_per_case!r} must be a count >= 1 or one per configuration ({len(states)})")
-    step = int(configurations_per_task)
-    tasks = [(states[k:k + step], counts[k:k + step]) for k in range(0, len(states), step)]
-    if n_jobs == 1:
-        tasks = [(states, counts)]  # one task here: the same rows as any chunking
-    parts = list(map_tasks(_features_task, [(generator, chunk, n, seed, pairs) for chunk, n in tasks], n_jobs))
-    return {name: np.concatenate([p[name] for p in parts]) for name in pairs}
+    step = len(states) if n_jobs == 1 else int(configurations_per_task)  # one task here: the same rows
+    tasks = [(generator, states[k:k + step], counts[k:k + step], seed, pairs) for k in range(0, len(states), step)]
+    if len(tasks) == 1:
+        return next(iter(map_tasks(_features_task, tasks, 1)))
+    out, row = {k: scratch_array((sum(counts), len(p) * generator.lines.size), np.float32) for k, p in pairs.items()}, 0
+    for part in map_tasks(_features_task, tasks, n_jobs):  # each part copied as it arrives (its memory reused)
+        for name in pairs:
+            out[name][row:row + part[name].shape[0]] = part[name]
+        row += part[name].shape[0]
+    return out
