@@ -56,6 +56,7 @@ import scipy.linalg
 
 from frfdd.detect.features import log_magnitude_features, scratch_array
 from frfdd.dynamics import ModalDamping
+from frfdd.dynamics.response import modal_inverse
 from frfdd.errors import ModelError
 from frfdd.fe.elements import Spring
 from frfdd.measure.estimation import noise_levels
@@ -349,11 +350,10 @@ class TrainingGenerator:
         c, omega2, phi_out, phi_in, keep = modes[0], modes[1][rows], modes[2][rows], modes[3][rows], modes[4]
         omega, b, (n_out, n_in) = 2.0 * np.pi * self.lines, omega2.shape[0], c.residual.shape
         zeta, w = self.damping.ratios(keep)[None, :] * draws["damping"][rows, :keep], omega2[:, :keep]
-        denom = (w[:, None, :] - (omega**2)[None, :, None]).astype(np.complex64)  # single precision: ~1e-7 in log|H|
-        denom.imag = (2.0 * zeta * np.sqrt(w))[:, None, :] * omega[None, :, None]
+        # the one modal denominator, inverted in single precision (~1e-7 in log|H|, far below the scatter)
+        denom = modal_inverse(omega, w, 2.0 * zeta * np.sqrt(w), dtype=np.complex64)
         pairs = (phi_out.transpose(0, 2, 1)[:, :keep, :, None]
                  * phi_in.transpose(0, 2, 1)[:, :keep, None, :]).reshape(b, keep, n_out * n_in)
-        np.divide(1.0, denom, out=denom)
         out[...] = np.matmul(denom, pairs.astype(np.float32)).reshape(b, omega.size, n_out, n_in)  # Σ φ_o φ_i / d_m
         high_out, high_in, m = phi_out[:, :, keep:], phi_in[:, :, keep:].transpose(0, 2, 1), draws["modulus"][rows, None, None]
         static = np.matmul(high_out / omega2[:, None, keep:], high_in)
