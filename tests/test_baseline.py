@@ -50,7 +50,7 @@ def test_change_test_on_the_truss_model_holds_its_rate_and_sees_a_half_area_diag
     half = log_magnitude_features(gen.nominal_frf(fte.Damage(half_area=("D4F2",), label="D4F2-50"))[None], p["16"])
     assert test.statistic(half - intact)[0] > 3 * test.threshold_
     # pair k does not depend on how many pairs are drawn
-    fewer = remeasured_differences(gen, 250, seed=1, pairs=p)["16"]
+    fewer = remeasured_differences(gen, 250, seed=1, pairs=p, n_jobs=2)["16"]
     np.testing.assert_array_equal(fewer, remeasured_differences(gen, 400, seed=1, pairs=p)["16"][:250])
 
 

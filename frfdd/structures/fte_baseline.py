@@ -7,9 +7,9 @@ member, joint and base factor of the physics variability) and measures it twice 
 temperature, damping and sensor noise — everything that differs between a baseline test and a
 later test of the same assembly.  The rig's truth is never used.
 
-Seeds: block ``b`` of 100 structures from ``SeedSequence([seed, b], spawn_key=(11,))`` and pair
-``k``'s noise from ``SeedSequence([seed, k], spawn_key=(11, 1))``, streams neither the training
-(spawn key 7) nor any test set uses; pair ``k`` is the same for any ``n_pairs > k``.
+Seeds: block ``b`` of 100 pairs (structures and noise) from ``SeedSequence([seed, b],
+spawn_key=(11,))``, a stream neither the training (spawn key 7) nor any test set uses; a block is
+always drawn whole, so pair ``k`` is the same for any ``n_pairs > k`` and any worker count.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from frfdd.detect.features import log_magnitude_features
+from frfdd.parallel import map_tasks
 from frfdd.structures import fte
 from frfdd.structures.fte_training import TrainingGenerator
 
@@ -26,8 +27,19 @@ _STREAM = 11
 _BLOCK = 100  # variants per batch of the reduced model (its mode cut-off is chosen per batch)
 
 
+def _block(generator: TrainingGenerator, seed: int, block: int, count: int,
+           pairs: dict[str, list[tuple[int, int]]]) -> dict[str, np.ndarray]:
+    """Differences of the first ``count`` pairs of block ``block`` (the whole block is drawn and measured)."""
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), block], spawn_key=(_STREAM,)))
+    first, second = generator.draw(_BLOCK, rng), generator.draw(_BLOCK, rng)
+    second["factors"], second["base"] = first["factors"], first["base"]  # the same assembly
+    h1 = generator.measure(generator.exact_frf(fte.UNDAMAGED, first), rng)[:count]
+    h2 = generator.measure(generator.exact_frf(fte.UNDAMAGED, second), rng)[:count]
+    return {name: log_magnitude_features(h1, p) - log_magnitude_features(h2, p) for name, p in pairs.items()}
+
+
 def remeasured_differences(generator: TrainingGenerator, n_pairs: int, seed: int,
-                           pairs: dict[str, list[tuple[int, int]]]) -> dict[str, np.ndarray]:
+                           pairs: dict[str, list[tuple[int, int]]], n_jobs: int = 1) -> dict[str, np.ndarray]:
     """Feature differences of ``n_pairs`` healthy variants measured twice (sensor set → ``(n_pairs, n_features)``).
 
     Parameters
@@ -40,25 +52,16 @@ def remeasured_differences(generator: TrainingGenerator, n_pairs: int, seed: int
         Base seed of the pairs' stream.
     pairs
         Sensor-set name → ``(output index, input index)`` of its FRFs.
+    n_jobs
+        Worker processes (blocks of 100 pairs are the tasks; the values do not depend on it).
 
     Returns
     -------
     dict
         Sensor-set name → ``log10|H₁| − log10|H₂|`` per pair.
     """
-    out: dict[str, list[np.ndarray]] = {name: [] for name in pairs}
-    for start in range(0, int(n_pairs), _BLOCK):  # fixed blocks: pair k's values do not depend on n_pairs
-        count = min(_BLOCK, int(n_pairs) - start)
-        rng = np.random.default_rng(np.random.SeedSequence([int(seed), start // _BLOCK], spawn_key=(_STREAM,)))
-        first, second = generator.draw(_BLOCK, rng), generator.draw(_BLOCK, rng)
-        second["factors"], second["base"] = first["factors"], first["base"]  # the same assembly
-        exact1 = generator.exact_frf(fte.UNDAMAGED, first)[:count]
-        exact2 = generator.exact_frf(fte.UNDAMAGED, second)[:count]
-        h1, h2 = np.empty_like(exact1), np.empty_like(exact2)
-        for i in range(count):  # each pair's noise from its own stream
-            noise = np.random.default_rng(np.random.SeedSequence([int(seed), start + i], spawn_key=(_STREAM, 1)))
-            h1[i] = generator.measure(exact1[i:i + 1], noise)[0]
-            h2[i] = generator.measure(exact2[i:i + 1], noise)[0]
-        for name, p in pairs.items():
-            out[name].append(log_magnitude_features(h1, p) - log_magnitude_features(h2, p))
-    return {name: np.concatenate(parts) for name, parts in out.items()}
+    n_pairs = int(n_pairs)
+    tasks = [(generator, int(seed), b, min(_BLOCK, n_pairs - b * _BLOCK), pairs)
+             for b in range((n_pairs + _BLOCK - 1) // _BLOCK)]
+    parts = list(map_tasks(_block, tasks, n_jobs))
+    return {name: np.concatenate([part[name] for part in parts]) for name in pairs}

@@ -188,7 +188,8 @@ def _baseline_differences(settings: DetectionSettings, rig: RigSettings, params:
     generator = TrainingGenerator(params, damping, lines, variability)
     pairs = {name: pair_indices(fte.OUTPUTS, fte.INPUTS, p) for name, p in SENSOR_SETS.items()}
     with one_blas_thread():
-        return remeasured_differences(generator, settings.baseline_pairs, settings.training_seed, pairs)
+        return remeasured_differences(generator, settings.baseline_pairs, settings.training_seed, pairs,
+                                      n_jobs=settings.n_jobs)
 
 
 def train_detectors(settings: DetectionSettings, rig_settings: RigSettings, params: fte.Parameters,
