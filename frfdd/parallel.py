@@ -12,7 +12,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 
-__all__ = ["map_tasks", "one_blas_thread", "watch_parent"]
+__all__ = ["map_tasks", "one_blas_thread", "single_blas_thread", "watch_parent"]
 
 _CONTROLLER: list = []
 
@@ -25,6 +25,19 @@ def one_blas_thread():
 
         _CONTROLLER.append(ThreadpoolController())
     return _CONTROLLER[0].limit(limits=1)
+
+
+def single_blas_thread(function: Callable) -> Callable:
+    """Decorator: run ``function`` with one BLAS thread, so that its result does not depend on the
+    caller's thread count (LAPACK least squares and products round differently with more threads)."""
+    import functools
+
+    @functools.wraps(function)
+    def pinned(*args, **kwargs):
+        with one_blas_thread():
+            return function(*args, **kwargs)
+
+    return pinned
 
 
 def _pinned(function: Callable, task: tuple):

@@ -21,6 +21,7 @@ import scipy.optimize
 import scipy.signal
 
 from frfdd.dynamics.response import FRF, TWO_PI, modal_inverse
+from frfdd.parallel import single_blas_thread
 from frfdd.errors import FrequencyGridError
 
 __all__ = ["IdentifiedMode", "IdentifiedAntiresonance", "identify_modes", "identify_antiresonances",
@@ -157,6 +158,7 @@ def _window_fit(omega: np.ndarray, data: np.ndarray, f0: np.ndarray, zeta0: floa
     return freqs, zeta, freq_std, zeta_std, coef[:n], misfit
 
 
+@single_blas_thread  # the identified values feed discrete decisions: the same for any thread count
 def identify_modes(frf: FRF, *, fmin: float | None = None, fmax: float | None = None, min_prominence: float = 0.15,
                    second_ratio: float = 0.1, cluster_lines: int = 6, margin_lines: int = 6,
                    zeta0: float = 0.01) -> list[IdentifiedMode]:
@@ -238,6 +240,7 @@ def identify_modes(frf: FRF, *, fmin: float | None = None, fmax: float | None = 
     return sorted(found, key=lambda m: m.freq)
 
 
+@single_blas_thread
 def identify_antiresonances(frf: FRF, output, input, *, coherence: np.ndarray | None = None,
                             fmin: float | None = None, fmax: float | None = None, min_depth: float = 0.3,
                             neighbourhood: int = 10, min_coherence: float = 0.5) -> list[IdentifiedAntiresonance]:

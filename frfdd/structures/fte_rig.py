@@ -26,6 +26,7 @@ from frfdd.dynamics.response import TWO_PI, modal_inverse_parts
 from frfdd.fe.elements import Spring
 from frfdd.measure import MeasuredFRF, noise_levels
 from frfdd.measure.estimation import h1_draws, h1_from_draws
+from frfdd.parallel import single_blas_thread
 from frfdd.settings_checks import (
     SettingCheck,
     SettingRelation,
@@ -260,6 +261,7 @@ class VirtualRig:
     (50, 8, 2)
     """
 
+    @single_blas_thread  # the rig's draws must not depend on the caller's thread count
     def __init__(self, settings: RigSettings | None = None, n_basis: int = 60):
         self.settings = settings or RigSettings()
         self.n_basis = n_basis
@@ -341,6 +343,7 @@ class VirtualRig:
                                          "residual2": residual2}
         return self._configurations[key]
 
+    @single_blas_thread  # its eigenproblems and products are the same for any thread count
     def measure(self, damage: fte.Damage, n_sets: int = 1, seed: int = 0, *,
                 return_truth: bool = False) -> list[MeasuredFRF]:
         """Measured sets of one configuration.
