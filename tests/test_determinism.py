@@ -298,3 +298,19 @@ def test_detection_study_is_the_same_on_one_and_two_workers(tmp_path):
     assert one["accuracy"] == two["accuracy"]
     assert one["configurations_correct"] == two["configurations_correct"]
     assert (tmp_path / "one" / "confusions.csv").read_text() == (tmp_path / "two" / "confusions.csv").read_text()
+
+
+def test_rig_and_identification_do_not_depend_on_the_callers_threads():
+    """A rig built and measured under 2 BLAS threads gives the sets and identified modes of 1 thread."""
+    from frfdd.measure import identify_modes
+    from frfdd.structures import fte
+    from frfdd.structures.fte_rig import RigSettings, VirtualRig
+
+    out = {}
+    for threads in (1, 2):
+        with threadpool_limits(threads):
+            measured = VirtualRig(RigSettings()).measure(fte.UNDAMAGED, 1, seed=3)[0]
+            modes_found = identify_modes(measured.frf, fmin=2.0, fmax=56.0)
+            out[threads] = (measured.frf.data, np.array([[m.freq, m.zeta] for m in modes_found]))
+    assert np.array_equal(out[1][0], out[2][0])
+    assert np.array_equal(out[1][1], out[2][1])
