@@ -32,7 +32,7 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from frfdd.errors import OptionError
 
-__all__ = ["BaselineChangeTest"]
+__all__ = ["BaselineChangeTest", "BaselineCheckedClassifier"]
 
 
 class BaselineChangeTest(BaseEstimator):
