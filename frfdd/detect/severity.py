@@ -7,17 +7,20 @@ classes form a *ladder* ``(s_0, c_0), (s_1, c_1), …`` of severities (fractions
 healthy class at ``s = 0``) and their centroids in the classifier's whitened principal-component
 space.  A sample ``z``:
 
-1. *member*: the member whose damaged classes (``s > 0``) hold the nearest centroid (Mahalanobis
-   distance of the fitted :class:`~frfdd.detect.classifier.NearestRegionClassifier`), unless the
-   healthy class is nearer than all of them (then no member) and the sample is not known to have
-   changed (a baseline change test);
+1. *member*: the member whose ladder beyond its first step (severities from ``s_1`` on) passes
+   nearest (Mahalanobis distance of the fitted
+   :class:`~frfdd.detect.classifier.NearestRegionClassifier`), unless the healthy centroid is
+   nearer than all of them (then no member) and the sample is not known to have changed (a
+   baseline change test);
 2. *severity*: the nearest point of the member's polyline ``c_0 → c_1 → …``; on the segment
    ``i`` at ``t ∈ [0, 1]`` it reads ``s_i + t (s_{i+1} − s_i)``;
 3. *interval*: ``± k σ``, with ``σ`` the root-mean-square difference between the estimate and
    the nominal severity over the training rows of the ladders' damaged classes (their scatter
    about the class included), computed at :meth:`SeverityInterpolator.fit`.
 
-Nothing here knows the structure: the ladders are labels and numbers.
+Use it on sets a detector has called damaged: it answers "which member, how much", not
+"healthy or not" (its healthy verdict only says the healthy centroid is nearer than every
+ladder).  Nothing here knows the structure: the ladders are labels and numbers.
 """
 
 from __future__ import annotations
@@ -133,33 +136,39 @@ class SeverityInterpolator:
     def _project(self, X: np.ndarray) -> np.ndarray:
         return self._project_with(self.classifier, X)
 
-    def _along(self, z: np.ndarray, member: str) -> float:
-        """Severity of the nearest point of ``member``'s polyline to ``z`` (projected coordinates)."""
+    def _nearest(self, z: np.ndarray, member: str, first: int = 0) -> tuple[float, float]:
+        """Severity and squared distance of the nearest point of ``member``'s polyline to ``z``,
+        over its segments from ``first`` on (projected coordinates; ties: the lower severity)."""
         severities, _, c = self._ladders[member]
         P = self.classifier.precision_
         best, best_distance = 0.0, np.inf
-        for i in range(len(c) - 1):
+        for i in range(first, len(c) - 1):
             step = c[i + 1] - c[i]
             length = float(step @ P @ step)
             t = 0.0 if length <= 0 else float(np.clip((z - c[i]) @ P @ step / length, 0.0, 1.0))
             r = z - c[i] - t * step
             distance = float(r @ P @ r)
-            if distance < best_distance:  # ties: the lower segment (lower severity)
+            if distance < best_distance:
                 best, best_distance = severities[i] + t * (severities[i + 1] - severities[i]), distance
-        return best
+        return best, best_distance
+
+    def _along(self, z: np.ndarray, member: str) -> float:
+        """Severity of the nearest point of ``member``'s polyline to ``z`` (projected coordinates)."""
+        return self._nearest(z, member)[0]
 
     def _members(self, Z: np.ndarray, changed: np.ndarray) -> list[str | None]:
-        c, P = self.classifier.centroids_, self.classifier.precision_
-        zp = Z @ P  # (z − c)ᵀ P (z − c) expanded, as the classifier's distances
-        d = (np.einsum("nk,nk->n", zp, Z)[:, None] - 2.0 * zp @ c.T
-             + np.einsum("ck,ck->c", c @ P, c)[None, :])
+        """The member whose ladder beyond its first step passes nearest (``None``: the healthy centroid is
+        nearer, for rows not known to have changed); ties: the ladders' order."""
+        healthy = self.classifier.centroids_[self._healthy_index]
+        P = self.classifier.precision_
         out = []
-        for row, known_changed in zip(d, changed):
-            best, best_d = None, np.inf if known_changed else row[self._healthy_index]
-            for member, (_, rows, _) in self._ladders.items():
-                damaged = rows[1:][rows[1:] >= 0]  # the member's catalogue classes
-                if damaged.size and row[damaged].min() < best_d:  # ties: healthy first, then the ladders' order
-                    best, best_d = member, row[damaged].min()
+        for z, known_changed in zip(Z, changed):
+            r = z - healthy
+            best, best_d = None, np.inf if known_changed else float(r @ P @ r)
+            for member in self._ladders:
+                d = self._nearest(z, member, first=1)[1]
+                if d < best_d:
+                    best, best_d = member, d
             out.append(best)
         return out
 
