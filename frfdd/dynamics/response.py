@@ -44,12 +44,22 @@ def modal_inverse(omega: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     >>> modal_inverse(np.array([0.0, 10.0]), np.array([[100.0], [400.0]]), np.array([[2.0], [2.0]])).shape
     (2, 2, 1)
     """
-    omega = np.asarray(omega, dtype=float)
-    stiffness, damping = np.asarray(stiffness), np.asarray(damping)
-    denominator = stiffness[..., None, :] - omega[:, None] ** 2 + 1j * omega[:, None] * damping[..., None, :]
+    real, imag = _denominator(omega, stiffness, damping)
+    denominator = real + 1j * imag
     if np.dtype(dtype) == np.complex128:
         return 1.0 / denominator
     return 1.0 / denominator.astype(dtype)
+
+
+def _denominator(omega: np.ndarray, stiffness: np.ndarray, damping: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Real and imaginary parts of the modal denominator ``k_r − ω² + i ω c_r``, ``(..., n_freq, n_modes)``."""
+    omega = np.asarray(omega, dtype=float)
+    stiffness, damping = np.asarray(stiffness), np.asarray(damping, dtype=float)
+    real = stiffness.real[..., None, :] - omega[:, None] ** 2
+    imag = omega[:, None] * damping[..., None, :]
+    if np.iscomplexobj(stiffness):  # hysteretic: k_r (1 + iη)
+        imag = stiffness.imag[..., None, :] + imag
+    return real, imag
 
 def modal_inverse_parts(omega: np.ndarray, stiffness: np.ndarray, damping: np.ndarray) -> np.ndarray:
     """:func:`modal_inverse` in real arithmetic: ``(..., 2, n_freq, n_modes)``, real part then imaginary part.
@@ -66,10 +76,9 @@ def modal_inverse_parts(omega: np.ndarray, stiffness: np.ndarray, damping: np.nd
     array([[ 0.01,  0.  ],
            [ 0.  , -0.05]])
     """
-    omega = np.asarray(omega, dtype=float)
-    stiffness, damping = np.asarray(stiffness, dtype=float), np.asarray(damping, dtype=float)
-    real = stiffness[..., None, :] - omega[:, None] ** 2
-    imag = omega[:, None] * damping[..., None, :]
+    if np.iscomplexobj(stiffness):
+        raise OptionError("modal_inverse_parts is for viscous damping (real modal stiffness); use modal_inverse")
+    real, imag = _denominator(omega, stiffness, damping)
     scale = 1.0 / (real * real + imag * imag)
     out = np.empty(real.shape[:-2] + (2,) + real.shape[-2:])
     np.multiply(real, scale, out=out[..., 0, :, :])
