@@ -91,7 +91,7 @@ def test_the_data_do_not_demand_the_refinement_at_the_stated_accuracy():
     of torsion) moves the misfit far less than the data's noise: the refinement shows what the
     coarse mesh cannot represent, not what these data require (``refine_test`` would keep the
     coarse fit; measured over seeds 1, 3, …, 19: kept once, seed 15, p = 0.03)."""
-    from frfdd.studies.z24_stages import refinement_support
+    from frfdd.studies.z24_refinement import refinement_support
 
     s = study.Z24StudySettings()
     for run, k, low, high in ((z24_runs.simulated(1), 5, 5.0, 8.0),

@@ -23,7 +23,7 @@ data's stated accuracy, stage 1's error propagated into stage 2.  Stage 2 is the
 coarse-to-fine (the paper's section 2.2, ``refine_levels``): the damage elements next to every
 loss above ``refine_sigma`` posterior std are halved and stage 2 fitted again, a refined function
 the data cannot determine being taken out again
-(:func:`frfdd.studies.z24_stages.run_coarse_to_fine`), and the refinement kept only if the data
+(:func:`frfdd.studies.z24_refinement.run_coarse_to_fine`), and the refinement kept only if the data
 support it (``refine_test``, on by default: its misfit drop must beat chance).  With ``joint``
 both stages are finally refined together.
 
@@ -46,15 +46,14 @@ from frfdd.structures import z24
 from frfdd.structures.z24_states import BridgeSetup, BridgeState, bridge_state
 from frfdd.io.tables import write_table
 from frfdd.studies.z24_paper import PaperUpdate, run_paper_update
+from frfdd.studies.z24_refinement import CoarseToFine, run_coarse_to_fine
 from frfdd.studies.z24_settings import Z24StudySettings
 from frfdd.studies.z24_stages import (
     FIELD_GRID,
     PROPERTIES,
     VERTICAL_MODES,
-    CoarseToFine,
     StageResult,
     damage_peaks,
-    run_coarse_to_fine,
     run_stage,
     simulated_modes,
     joint_uncertainty,

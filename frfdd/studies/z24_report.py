@@ -261,7 +261,7 @@ def refinement_lines(study: SimulatedStudy, settings) -> list[str]:
                           f" → new nodes {row['added']} m, kept {row.get('kept', 'all')})" for row in rows)
         lines.append(f"- coarse-to-fine, step {level + 1} (a loss above {settings.refine_sigma:g} posterior std calls "
                      f"for halving the damage elements next to it): {where}.")
-    from frfdd.studies.z24_stages import refinement_support
+    from frfdd.studies.z24_refinement import refinement_support
 
     coarse, posterior = c2f.coarse[0], c2f.posteriors[0]
     fine_fit = study.sequential[1] if study.sequential is not None else study.stage2  # the stages apart, as coarse

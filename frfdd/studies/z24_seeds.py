@@ -67,7 +67,7 @@ class SeedRun:
     converged, max_frequency_error, min_mac
         Both stages converged; the largest absolute frequency error and the smallest MAC after updating.
     refinement
-        :func:`~frfdd.studies.z24_stages.refinement_support` of the coarse-to-fine step (None
+        :func:`~frfdd.studies.z24_refinement.refinement_support` of the coarse-to-fine step (None
         without one), and ``added_nodes``: per property the nodes it added and kept (m).
     """
 
@@ -115,7 +115,7 @@ def run_summary(study, seed: int, nodes: np.ndarray | None = None,
     rows = study.stage1.comparison + stage.comparison
     refinement = None
     if study.refinement is not None and study.refinement.coarse:
-        from frfdd.studies.z24_stages import refinement_support
+        from frfdd.studies.z24_refinement import refinement_support
 
         fine = study.sequential[1] if study.sequential is not None else stage
         refinement = {**refinement_support(study.refinement.coarse[0], fine, settings or Z24StudySettings()),
