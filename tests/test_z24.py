@@ -65,7 +65,7 @@ def test_soil_groups_and_corrections_equal_rebuilding_the_model(bridge):
 
 
 def test_measurement_grid_has_148_quantities_with_sidelines_on_rigid_arms(bridge):
-    C, labels = bridge.C, bridge.labels
+    C, labels = bridge.observation, bridge.labels
     assert C.shape == (148, bridge.system.n_dof) and len(labels) == 148
     assert sum(label.startswith("centre uz") for label in labels) == 39
     assert sum(label.startswith("centre uy") for label in labels) == 31
@@ -84,8 +84,8 @@ def test_full_residual_jacobian_matches_finite_differences(bridge):
     assert len(names) == 16
     truth = linear({name: 0.08 for name in names})
     true_modes = fd.modes(truth, n=5)
-    measured = [MeasuredMode(true_modes.freqs[k], bridge.C @ true_modes.shapes[:, k]) for k in range(5)]
-    problem = ModalFitProblem(linear, names, bridge.C, measured)
+    measured = [MeasuredMode(true_modes.freqs[k], bridge.observation @ true_modes.shapes[:, k]) for k in range(5)]
+    problem = ModalFitProblem(linear, names, bridge.observation, measured)
     p = np.random.default_rng(11).uniform(0.0, 0.1, len(names))
     r, J = problem(p)
     assert r.shape == (5 * 148,) and J.shape == (5 * 148, 16)

@@ -274,7 +274,7 @@ def soil_stiffness(model: Model, system: System, tag: str) -> sp.csr_matrix:
 
 
 def measurement_grid(system: System) -> tuple[sp.csr_matrix, list[str]]:
-    """Observation matrix ``C`` (measured quantities ``= C u``) and labels of the 148 quantities.
+    """Observation matrix (measured quantities ``= observation @ u``) and labels of the 148 quantities.
 
     Vertical displacement at 39 girder stations on the centreline and on both sidelines
     (``u_z ± b r_x`` through a rigid arm of ``b = 4.3`` m across the deck), transverse

@@ -54,8 +54,9 @@ class BridgeSetup:
         ``"E"`` / ``"G"`` → per girder element, the stiffness part proportional to that modulus.
     soil
         ``"K_vp"`` / ``"K_ha"`` → stiffness of the spring group the soil parameter scales.
-    C, labels
-        The measurement grid's observation matrix and labels (148 quantities).
+    observation, labels
+        The measurement grid's observation matrix (148 × n_dof, sparse) and its labels (148
+        quantities); ``C`` is the same matrix under its former name.
     centres
         Girder element centres, m.
     """
@@ -66,8 +67,13 @@ class BridgeSetup:
         self.system = self.model.assemble()
         self.parts = z24.girder_stiffness_parts(self.params)
         self.soil = {name: z24.soil_stiffness(self.model, self.system, tag) for name, tag in z24.SOIL_PARAMETERS.items()}
-        self.C, self.labels = z24.measurement_grid(self.system)
+        self.observation, self.labels = z24.measurement_grid(self.system)
         self.centres = z24.girder_element_centres()
+
+    @property
+    def C(self):
+        """The observation matrix under its former name (``C`` is the damping matrix elsewhere)."""
+        return self.observation
 
     @property
     def initial_soil(self) -> dict[str, float]:

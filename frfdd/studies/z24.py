@@ -166,8 +166,8 @@ def run_simulated_study(settings: Z24StudySettings | None = None, *, bridge: Bri
     damaged = bridge.state(1 - (1 - a_E) * (1 - d_E), 1 - (1 - a_G) * (1 - d_G), reference.soil, name="damaged truth")
     initial = bridge.initial_state()
     noise = dict(freq_noise=s.freq_noise, shape_noise=s.shape_noise)
-    measured_reference = simulated_modes(reference.system, bridge.C, 5, rng=np.random.default_rng(s.seed), **noise)
-    measured_damaged = simulated_modes(damaged.system, bridge.C, VERTICAL_MODES, rng=np.random.default_rng(s.seed + 1),
+    measured_reference = simulated_modes(reference.system, bridge.observation, 5, rng=np.random.default_rng(s.seed), **noise)
+    measured_damaged = simulated_modes(damaged.system, bridge.observation, VERTICAL_MODES, rng=np.random.default_rng(s.seed + 1),
                                        **noise)
     if progress:
         progress("bridge, simulated stage 1: 5 modes, up to 16 unknowns (7 E + 7 G functions, K_vp, K_ha)")

@@ -26,12 +26,12 @@ from frfdd.updating import DamageFunctions, MeasuredMode, UniformFunction
 __all__ = ["PaperUpdate", "run_paper_update"]
 
 
-def _paired_shapes(system: System, C, tracked: Sequence[np.ndarray], freqs: Sequence[float],
+def _paired_shapes(system: System, observation, tracked: Sequence[np.ndarray], freqs: Sequence[float],
                    labels: Sequence[str]) -> list[MeasuredMode]:
     """Measured frequencies carrying ``system``'s shapes (on the grid) of the modes that best match
     (MAC) the ``tracked`` shapes: for pairing only, as no shapes were measured."""
     model_modes = normal_modes(system, n=len(tracked) + 6)
-    observed = C @ model_modes.shapes
+    observed = observation @ model_modes.shapes
     macs = mac(np.column_stack(tracked), observed)
     partner = dict(best_assignment(macs))
     return [MeasuredMode(float(f), np.asarray(observed[:, partner[k]]).ravel(), label=label)
@@ -79,7 +79,7 @@ def run_paper_update(settings: Z24StudySettings | None = None, *, bridge: Bridge
     n = bridge.centres.size
     initial = bridge.initial_state()
     initial_modes = normal_modes(initial.system, n=5)
-    initial_shapes = [np.asarray(bridge.C @ initial_modes.shapes[:, k]).ravel() for k in range(5)]
+    initial_shapes = [np.asarray(bridge.observation @ initial_modes.shapes[:, k]).ravel() for k in range(5)]
     labels = [f"mode {k + 1}" for k in range(5)]
     undamaged = [MeasuredMode(float(f), shape, label=label)
                  for f, shape, label in zip(z24.PAPER_MEASURED_HZ["undamaged"], initial_shapes, labels)]
@@ -88,7 +88,7 @@ def run_paper_update(settings: Z24StudySettings | None = None, *, bridge: Bridge
                  f"zero prior of weight {s.paper_tikhonov}")
     reference = run_stage(bridge, initial, undamaged, update_soil=True, settings=s, name="paper P1", shapes=False,
                           tikhonov=s.paper_tikhonov, functions=UniformFunction(n), progress=progress)
-    damaged_modes = _paired_shapes(reference.state.system, bridge.C, [initial_shapes[k] for k in VERTICAL_MODES],
+    damaged_modes = _paired_shapes(reference.state.system, bridge.observation, [initial_shapes[k] for k in VERTICAL_MODES],
                                    [z24.PAPER_MEASURED_HZ["damaged"][k] for k in VERTICAL_MODES],
                                    [labels[k] for k in VERTICAL_MODES])
     if progress:

@@ -60,9 +60,9 @@ PROPERTIES = ("E", "G")
 BOUND_TOLERANCE = 1e-9  # a multiplier this close to a bound is held there (set by the bound)
 
 
-def simulated_modes(system: System, C, count_or_index, *, freq_noise: float, shape_noise: float,
+def simulated_modes(system: System, observation, count_or_index, *, freq_noise: float, shape_noise: float,
                     rng: np.random.Generator) -> list[MeasuredMode]:
-    """Noisy "measured" modes of ``system`` on the grid ``C``: modes by index (or the first n).
+    """Noisy "measured" modes of ``system`` on the grid ``observation``: modes by index (or the first n).
 
     Frequencies carry relative Gaussian noise ``freq_noise``; every shape component carries
     ``shape_noise`` times the shape's largest component.
@@ -71,7 +71,7 @@ def simulated_modes(system: System, C, count_or_index, *, freq_noise: float, sha
     true = normal_modes(system, n=max(index) + 1)
     measured = []
     for k in index:
-        shape = np.asarray(C @ true.shapes[:, k]).ravel()
+        shape = np.asarray(observation @ true.shapes[:, k]).ravel()
         noisy = shape + shape_noise * np.abs(shape).max() * rng.standard_normal(shape.size)
         measured.append(MeasuredMode(float(true.freqs[k] * (1.0 + freq_noise * rng.standard_normal())), noisy,
                                      label=f"mode {k + 1}"))
@@ -158,7 +158,7 @@ def _setup(bridge: BridgeSetup, start: BridgeState, measured, fields, *, update_
     extra = {key: bridge.soil[key] * (start.soil[key] / getattr(bridge.params, key)) for key in bridge.soil} \
         if update_soil else {}
     linear, names = correction_model(start.system, parts, fields, extra)
-    problem = ModalFitProblem(linear, names, bridge.C, measured, shapes=shapes,
+    problem = ModalFitProblem(linear, names, bridge.observation, measured, shapes=shapes,
                               shape_weight=settings.shape_weight_value, references=reference_points(measured),
                               shape_transforms=shape_transforms(measured, settings) if shapes else None)
     return problem, names, extra
@@ -312,7 +312,7 @@ def upstream_jacobian(bridge: BridgeSetup, earlier: StageResult, stage: StageRes
     soil_names = earlier.names[n_damage:]
     extra = {key: bridge.soil[key] * (before.soil[key] / getattr(bridge.params, key)) for key in soil_names}
     linear, names = correction_model(stage.state.system, parts, earlier.fields, extra)
-    problem = ModalFitProblem(linear, names, bridge.C, stage.problem.measured, shapes=stage.problem.shapes,
+    problem = ModalFitProblem(linear, names, bridge.observation, stage.problem.measured, shapes=stage.problem.shapes,
                               shape_weight=stage.problem.w_s, references=stage.problem.references,
                               shape_transforms=stage.problem.shape_transforms)
     _, J = problem(np.zeros(len(names)))
@@ -392,7 +392,7 @@ def run_joint(bridge: BridgeSetup, stage1: StageResult, stage2: StageResult, set
     if sorted(names) != sorted(model.names):
         raise UpdateError(f"run_joint: the stages' parameters {names} differ from the model's {model.names}")
     problem1 = stage1.problem
-    problem2 = ModalFitProblem(model, names, bridge.C, stage2.problem.measured, shapes=stage2.problem.shapes,
+    problem2 = ModalFitProblem(model, names, bridge.observation, stage2.problem.measured, shapes=stage2.problem.shapes,
                                shape_weight=stage2.problem.w_s, references=stage2.problem.references,
                                shape_transforms=stage2.problem.shape_transforms)
 
