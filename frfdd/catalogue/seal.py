@@ -270,10 +270,10 @@ def check_seal(f: h5py.File, path: str | Path) -> tuple[str | None, dict[str, di
     try:
         stored_seal = str(group.attrs["sha256"])
         stored = json.loads(group.attrs["manifest"])
-        if not isinstance(stored, dict):
-            raise ValueError("manifest is not a mapping")
-    except (ValueError, TypeError) as error:
+    except (ValueError, TypeError) as error:  # json's own errors
         return None, {}, [f"its seal is unreadable ({error})"]
+    if not isinstance(stored, dict):
+        return None, {}, ["its seal is unreadable (manifest is not a mapping)"]
     if int(group.attrs.get("format", -1)) != _SEAL_FORMAT:
         return None, {}, [f"its seal has format {group.attrs.get('format')}; this frfdd reads format {_SEAL_FORMAT}"]
     found = seal_manifest(f, path)
