@@ -180,8 +180,22 @@ def _build_parser() -> argparse.ArgumentParser:
     for action in ("info", "verify"):
         sub = catalogue_commands.add_parser(action, help=f"{action} a catalogue file")
         sub.add_argument("file")
-    detect = commands.add_parser("detect", help="match measured FRFs (UFF 58 files) against a catalogue")
-    detect.add_argument("--catalogue", required=True, help="catalogue file (HDF5) from frfdd catalogue build")
+    train = catalogue_commands.add_parser("train-detector", help="train a healthy-first detector on variants of a "
+                                                                 "catalogue's FRFs and save it (.npz, no pickles)")
+    train.add_argument("file", help="catalogue file (HDF5)")
+    train.add_argument("--output", "-o", required=True, help="detector file to write (.npz)")
+    train.add_argument("--frfs", default="all", help="'all' (every output × input, default), 'driving', or "
+                                                      "'OUT/IN,OUT/IN'")
+    train.add_argument("--per-case", type=_POSITIVE_INT, default=30, help="training variants per case (default 30)")
+    train.add_argument("--noise", type=float, default=0.01, help="the test's noise ratio (default 0.01)")
+    train.add_argument("--false-alarm", type=float, default=0.01, help="α of the healthy and novelty tests (default 0.01)")
+    train.add_argument("--seed", type=_SEED, default=0, help="seed of the variants (default 0)")
+    detect = commands.add_parser("detect", help="match measured FRFs (UFF 58 files) against a catalogue, or apply "
+                                                "a trained detector")
+    target = detect.add_mutually_exclusive_group(required=True)
+    target.add_argument("--catalogue", help="catalogue file (HDF5) from frfdd catalogue build: rank its cases")
+    target.add_argument("--detector", help="detector file (.npz) from frfdd catalogue train-detector: class "
+                                           "probabilities and the healthy / damaged / not-in-catalogue verdict")
     source = detect.add_mutually_exclusive_group(required=True)
     source.add_argument("--measured", nargs="+", help="UFF files or folders holding one measured set of FRFs")
     source.add_argument("--measured-time", nargs="+", metavar="PATH",
@@ -303,6 +317,8 @@ def _detect(args: argparse.Namespace) -> int:
 
     if args.measured_time is None and args.nperseg is not None:
         raise UsageExit("--nperseg is for --measured-time (time histories); --measured files hold FRFs already")
+    if args.detector is not None:
+        return _apply_detector(args)
     try:
         catalogue = Catalogue.open(args.catalogue)
         if args.measured_time is not None:
@@ -326,6 +342,54 @@ def _detect(args: argparse.Namespace) -> int:
             writer = csv.writer(handle)
             writer.writerow(["rank", "case", "category", "cost"])
             writer.writerows([r["rank"], r["case"], r["category"], repr(r["cost"])] for r in ranking.rows())
+    return 0
+
+
+def _apply_detector(args: argparse.Namespace) -> int:
+    """``frfdd detect --detector FILE``: the verdict and class probabilities of one measured set."""
+    from frfdd.detect import TrainedDetector
+
+    try:
+        detector = TrainedDetector.load(args.detector)
+        if args.measured_time is not None:
+            measured, note = _h1_from_time_files(args, detector)
+        else:
+            from frfdd.io import read_uff
+
+            measured, note = read_uff(args.measured).frf, ""
+        verdict = detector.verdicts(detector.measured_data(measured, resample_lines=args.resample), top=args.top)[0]
+    except FrfddError as error:
+        print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
+        return 2
+    if note:
+        print(note)
+    print(f"{len(detector.pairs)} FRFs × {detector.freqs.size} lines, {len(detector.classes)} classes of {args.detector}")
+    print(f"verdict: {verdict.state}" + ("" if verdict.state == "healthy" else f" — {verdict.label}"))
+    print(f"{'class':<16} {'category':<10} {'probability':>11}")
+    for label, probability in verdict.probabilities:
+        print(f"{label:<16} {detector.categories.get(label, ''):<10} {probability:11.4f}")
+    return 0
+
+
+def _train_detector(args: argparse.Namespace) -> int:
+    from frfdd.catalogue import Catalogue
+    from frfdd.detect import train_detector
+
+    frfs = args.frfs
+    if frfs not in ("all", "driving"):
+        frfs = [tuple(part.strip().split("/")) for part in frfs.split(",") if part.strip()]
+        if any(len(p) != 2 for p in frfs):
+            raise UsageExit(f"--frfs {args.frfs!r}: 'all', 'driving' or 'OUT/IN,OUT/IN'")
+    if not 0.0 < args.false_alarm < 1.0:
+        raise UsageExit(f"--false-alarm must lie in (0, 1), got {args.false_alarm:g}")
+    if not args.noise >= 0.0:
+        raise UsageExit(f"--noise must be >= 0, got {args.noise:g}")
+    catalogue = Catalogue.open(args.file)
+    detector = train_detector(catalogue, frfs=frfs, n_per_case=args.per_case, noise=args.noise,
+                              false_alarm=args.false_alarm, seed=args.seed)
+    path = detector.save(args.output)
+    print(f"detector of {len(detector.classes)} classes on {len(detector.pairs)} FRFs × {detector.freqs.size} lines "
+          f"written to {path}")
     return 0
 
 
@@ -361,6 +425,8 @@ def _catalogue(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     from frfdd.catalogue import Catalogue, CatalogueError, build_catalogue, load_spec
 
     try:
+        if args.catalogue_command == "train-detector":
+            return _train_detector(args)
         if args.catalogue_command == "build":
             spec, output, options = load_spec(args.spec)
             if args.method:
@@ -445,6 +511,8 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         print("  frfdd catalogue build SPEC.toml [--n-jobs N] [--backend loky|dask] [--scheduler ADDR]")
         print("  frfdd catalogue info FILE | frfdd catalogue verify FILE")
         print("  frfdd detect --catalogue FILE --measured DIR [--frfs common|driving|OUT/IN,...] [--top N]")
+        print("  frfdd catalogue train-detector FILE -o DETECTOR.npz [--frfs all|driving|OUT/IN,...] [--per-case N]")
+        print("  frfdd detect --detector DETECTOR.npz --measured DIR   class probabilities and the verdict")
         return 0
     if args.command == "catalogue":
         return _catalogue(args, parser)

@@ -29,6 +29,7 @@ __all__ = [
     "UFFError",
     "TimeDataError",
     "ExcitationError",
+    "DetectorFileError",
 ]
 
 
@@ -106,6 +107,10 @@ class UFFError(FrfddError, ValueError):
 
 class TimeDataError(FrfddError, ValueError):
     """Time histories or Welch settings that cannot give an H1 estimate (shapes, lengths, rates, segments, NaN)."""
+
+
+class DetectorFileError(FrfddError, ValueError):
+    """A file that is not a detector written by :meth:`frfdd.detect.TrainedDetector.save` (format, version, entries)."""
 
 
 class ExcitationError(TimeDataError):

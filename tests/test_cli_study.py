@@ -182,3 +182,18 @@ def test_sets_and_realisations_options_reach_the_study(monkeypatch, tmp_path):
     assert seen["s"].detection.realisations == 3 and seen["s"].detection.sets_per_configuration == 7
     assert main(["study", "fte", "--quick", "--realisations", "4", "-o", str(tmp_path / "out")]) == 0
     assert seen["s"].detection.realisations == 4 and seen["s"].detection.sets_per_configuration == 3
+
+
+def test_study_keeps_its_physics_trained_detectors_for_frfdd_detect(fte_study):
+    """The study's healthy-first classifiers are saved (.npz, no pickles) and give the study's labels back."""
+    import numpy as np
+
+    from frfdd.detect import TrainedDetector
+    from frfdd.structures.fte_rig import RigSettings, VirtualRig
+
+    for name, n_pairs in (("detector_2dp.npz", 2), ("detector_16frfs.npz", 16)):
+        detector = TrainedDetector.load(fte_study / name)
+        assert len(detector.pairs) == n_pairs and len(detector.classes) == 113 and detector.novelty_threshold > 0
+    sets = VirtualRig(RigSettings()).measure(next(s for s in fte.damage_states() if s.label == "D7F0+D7F2"), 2, seed=4)
+    verdicts = detector.verdicts(np.stack([s.frf.data for s in sets]))
+    assert [v.label for v in verdicts] == ["D7F0+D7F2"] * 2 and all(v.state != "healthy" for v in verdicts)

@@ -9,6 +9,7 @@ from frfdd.detect.curve_fit import CurveFitMatcher, Match
 from frfdd.detect.evaluation import Evaluation, evaluate
 from frfdd.detect.features import log_magnitude_features, pair_indices
 from frfdd.detect.healthy_first import HealthyFirstClassifier, NearestOnly
+from frfdd.detect.trained import TrainedDetector, Verdict, train_detector
 
 __all__ = [
     "CurveFitMatcher",
@@ -21,4 +22,7 @@ __all__ = [
     "evaluate",
     "log_magnitude_features",
     "pair_indices",
+    "TrainedDetector",
+    "Verdict",
+    "train_detector",
 ]

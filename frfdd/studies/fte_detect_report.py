@@ -34,6 +34,9 @@ from frfdd.io.tables import markdown_table, write_table
 if TYPE_CHECKING:
     from frfdd.studies.fte_detect import DetectionStudyResult
 
+#: The files of the kept detectors (``frfdd detect --detector FILE``), by sensor set.
+DETECTOR_FILES = {"2 driving points": "detector_2dp.npz", "16 FRFs": "detector_16frfs.npz"}
+
 __all__ = ["write_detection_report", "detection_study_summary", "write_catalogue"]
 
 
@@ -114,6 +117,8 @@ def write_detection_report(out_dir: str | Path, result: DetectionStudyResult) ->
     paths += write_table(confusion_rows(evaluations[0]), out / "confusions_default_draw",
                          "Most frequent mistakes per detector, default draw (top 10)")
     paths += _plots(out, result)
+    for sensors, kept in result.trained.kept.items():  # the physics-trained healthy-first classifiers, for frfdd detect
+        paths.append(kept.save(out / DETECTOR_FILES.get(sensors, f"detector_{sensors.replace(' ', '_')}.npz")))
 
     summary = detection_study_summary(result, paths[0])
     summary_path = out / "detection_summary.json"

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +47,7 @@ from frfdd.detect import (
 )
 from frfdd.detect.baseline import BaselineChangeTest, BaselineCheckedClassifier
 from frfdd.detect.evaluation import Evaluation
+from frfdd.detect.trained import TrainedDetector, novelty_threshold
 from frfdd.dynamics import ModalDamping
 from frfdd.errors import OptionError
 from frfdd.measure import MeasuredFRF
@@ -127,6 +128,9 @@ class TrainedDetectors:
         Spectral lines of the catalogues and of the test sets, Hz.
     catalogue_s, training_s
         Wall times of the catalogue, and of the training (with the calibration catalogue), s.
+    kept
+        Sensor set → the healthy-first classifier as a :class:`~frfdd.detect.TrainedDetector` a user
+        keeps (``save``/``load``, ``frfdd detect --detector``), with its novelty threshold.
     """
 
     detectors: dict[str, Detector]
@@ -135,6 +139,7 @@ class TrainedDetectors:
     lines: np.ndarray
     catalogue_s: float
     training_s: float
+    kept: dict = field(default_factory=dict)
 
     @property
     def labels(self) -> list[str]:
@@ -242,15 +247,23 @@ def train_detectors(settings: DetectionSettings, rig_settings: RigSettings, para
     cat_features = sensor_features(data)
     training, y = _training_data(settings, rig_settings, params, damping, lines, data, labels)
     differences = _baseline_differences(settings, rig_settings, params, damping, lines)
-    detectors = {}
+    detectors, kept = {}, {}
     for sensors in SENSOR_SETS:
         feats = cat_features[sensors]
         detectors[f"curve-fit, {sensors}"] = Detector("direct", sensors, CurveFitMatcher(feats, labels))
         detectors[f"shift, {sensors}"] = Detector("shift", sensors,
                                                   CurveFitMatcher(feats, labels, reference=feats[undamaged]))
         with one_blas_thread():  # the same fit whatever the threads
+            rows = training.pop(sensors)
             classifier = HealthyFirstClassifier(n_components=settings.n_components, healthy_class="undamaged",
-                                                false_alarm=settings.false_alarm).fit(training.pop(sensors), y)
+                                                false_alarm=settings.false_alarm).fit(rows, y)
+            novelty = novelty_threshold(classifier, rows, y, settings.false_alarm)
+            del rows
+        pairs = pair_indices(fte.OUTPUTS, fte.INPUTS, SENSOR_SETS[sensors])
+        kept[sensors] = TrainedDetector(classifier, lines, tuple(fte.OUTPUTS), tuple(fte.INPUTS),
+                                        tuple((fte.OUTPUTS[o], fte.INPUTS[i]) for o, i in pairs), "accelerance",
+                                        dict(catalogue.categories), novelty, {"training": settings.training,
+                                                                              "seed": settings.training_seed})
         detectors[f"classifier, {sensors}"] = Detector("direct", sensors, NearestOnly(classifier))
         detectors[f"healthy-first classifier, {sensors}"] = Detector("direct", sensors, classifier)
         change = BaselineChangeTest(false_alarm=settings.false_alarm).fit(differences[sensors])
@@ -266,7 +279,7 @@ def train_detectors(settings: DetectionSettings, rig_settings: RigSettings, para
         detectors["curve-fit, 2 driving points, calibration catalogue"] = Detector(
             "direct", "2 driving points", CurveFitMatcher(calibration_features, labels))
     t_training = time.perf_counter() - started - t_catalogue
-    return TrainedDetectors(detectors, catalogue, calibration, lines, t_catalogue, t_training)
+    return TrainedDetectors(detectors, catalogue, calibration, lines, t_catalogue, t_training, kept)
 
 
 @dataclass(frozen=True, eq=False)
