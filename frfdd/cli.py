@@ -7,7 +7,7 @@ import math
 import sys
 from collections.abc import Callable, Sequence
 
-from frfdd.errors import FrfddError
+from frfdd.errors import FrfddError, OptionError
 
 __all__ = ["main", "DEFAULT_THREADS", "UsageExit"]
 
@@ -231,7 +231,7 @@ def _coerce(text: str, current):
             return True
         if text.lower() in ("0", "false", "no"):
             return False
-        raise ValueError(f"{text!r} is not a boolean")
+        raise OptionError(f"{text!r} is not a boolean (true/false, yes/no, 1/0)")
     if isinstance(current, int):
         return int(text)
     if isinstance(current, float):
