@@ -21,7 +21,7 @@ from frfdd.dynamics.damping import (
 )
 from frfdd.dynamics.mac import ModePairing, mac, pair_modes
 from frfdd.dynamics.modes import Modes, normal_modes
-from frfdd.dynamics.response import FRF, QUANTITIES
+from frfdd.dynamics.response import FRF, QUANTITIES, modal_inverse, modal_inverse_parts
 from frfdd.dynamics.synthesis import direct_frf, frf, modal_frf, residual_flexibility
 from frfdd.system import System
 
@@ -33,6 +33,8 @@ __all__ = [
     "Modes",
     "modes",
     "normal_modes",
+    "modal_inverse",
+    "modal_inverse_parts",
     "mac",
     "pair_modes",
     "ModePairing",

@@ -99,19 +99,32 @@ def scenario_cases(targets=(), pairs=(), stiffness=(0.0,), mass=None, undamaged:
     return cases
 
 
-def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
-    """The model, sensors and lines of a ``structure = "matrices"`` specification."""
+def check_required(values: Mapping[str, Mapping[str, object]], structure: str, model_hint: str) -> None:
+    """The keys a model-with-scenarios specification must give (``structure = "matrices"`` or ``"python"``).
+
+    Raises
+    ------
+    SpecError
+        Naming the missing key: ``[catalogue] model`` (with ``model_hint``), ``inputs``,
+        ``outputs``, ``[lines] fmin``/``fmax``, or ``[scenarios] targets``/``pairs``.
+    """
     head, lines, scenarios = values["catalogue"], values["lines"], values["scenarios"]
     if head["model"] is None:
-        raise SpecError("[catalogue] model is missing: structure = 'matrices' needs a matrix file with element "
-                        "contributions (.npz or .mat, e.g. written by frfdd.io.save_matrices)")
+        raise SpecError(f"[catalogue] model is missing: structure = {structure!r} needs {model_hint}")
     for key in ("inputs", "outputs"):
         if head[key] is None:
             raise SpecError(f"[catalogue] {key} is missing: give the DOF labels, e.g. {key} = [\"8:uy\"]")
     if lines["fmin"] is None or lines["fmax"] is None:  # (their order is a rule of the spec itself)
-        raise SpecError("[lines] fmin and fmax are needed for structure = 'matrices' (Hz, above 0)")
+        raise SpecError(f"[lines] fmin and fmax are needed for structure = {structure!r} (Hz, above 0)")
     if scenarios["targets"] is None and scenarios["pairs"] is None:
         raise SpecError("[scenarios] needs targets or pairs (element names or tags of the model)")
+
+
+def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
+    """The model, sensors and lines of a ``structure = "matrices"`` specification."""
+    head, lines, scenarios = values["catalogue"], values["lines"], values["scenarios"]
+    check_required(values, "matrices", "a matrix file with element contributions (.npz or .mat, e.g. written by "
+                                       "frfdd.io.save_matrices)")
     model_path = Path(head["model"])
     if not model_path.is_absolute():
         model_path = path.parent / model_path

@@ -53,7 +53,7 @@ from frfdd.catalogue.scenarios import TaggedModelCatalogue
 from frfdd.catalogue.spec_fields import Field, SpecValueError, toml_text, type_name
 from frfdd.errors import CatalogueError, FrfddError, SpecError
 from frfdd.io.matrix_catalogue import SPEC_SECTIONS as _MATRIX_SECTIONS
-from frfdd.io.matrix_catalogue import scenario_cases
+from frfdd.io.matrix_catalogue import check_required, scenario_cases
 from frfdd.system import System
 
 __all__ = ["SPEC_SECTIONS", "from_spec", "load_model"]
@@ -253,16 +253,8 @@ def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
         are neither element names nor tags.
     """
     head, lines, scenarios = values["catalogue"], values["lines"], values["scenarios"]
-    if head["model"] is None:
-        raise SpecError("[catalogue] model is missing: structure = 'python' needs the function that builds the "
-                        "structure, \"file.py:function\" (relative to the specification) or \"module:function\"")
-    for key in ("inputs", "outputs"):
-        if head[key] is None:
-            raise SpecError(f"[catalogue] {key} is missing: give the DOF labels, e.g. {key} = [\"8:uy\"]")
-    if lines["fmin"] is None or lines["fmax"] is None:
-        raise SpecError("[lines] fmin and fmax are needed for structure = 'python' (Hz, above 0)")
-    if scenarios["targets"] is None and scenarios["pairs"] is None:
-        raise SpecError("[scenarios] needs targets or pairs (element names or tags of the model)")
+    check_required(values, "python", "the function that builds the structure, \"file.py:function\" (relative to "
+                                     "the specification) or \"module:function\"")
     cases = scenario_cases(scenarios["targets"] or (), scenarios["pairs"] or (), scenarios["stiffness"],
                            scenarios["mass"], scenarios["undamaged"])
     model, system = load_model(head["model"], path.parent, values["python"]["arguments"])

@@ -37,12 +37,11 @@ deformations), from one Cholesky factor and one small eigenproblem.  Every varia
 the small eigenproblem ``Ψᵀ K Ψ = Λ + Σ_g ((1 + t) f_g − 1) Ψᵀ K_g Ψ + (s − s₀) Ψᵀ K_s Ψ``;
 modes up to twice the top line are summed with damping, the rest enter by static and first
 dynamic residual terms (as ``VirtualRig._reduced``): median log10|H| error 4e-4 against the
-directly built model (``tests/test_training.py``).  Variants run in blocks of 16 (FRFs, H1 in
-closed form, features: every temporary within the cache): ≈ 1 ms each on one core (a quarter
-of the truss's dense eigh), 40 % of it the batched eigenproblems (``scripts/bench_detect.py``).
+directly built model (``tests/test_training.py``).  Variants run in blocks of 16 (temporaries
+within the cache): ≈ 1 ms each on one core, 40 % of it eigenproblems (``scripts/bench_detect.py``).
 
-Seeds: configuration ``label`` draws from ``SeedSequence([seed, crc32(label)], spawn_key=(7,))``,
-a stream no test set uses (test sets draw from ``default_rng([seed, crc32(label), set])``).
+Seeds: configuration ``label`` draws from ``SeedSequence([seed, crc32(label)], spawn_key=(7,))``
+(test sets draw from ``default_rng([seed, crc32(label), set])``).
 """
 
 from __future__ import annotations
@@ -55,8 +54,7 @@ import numpy as np
 import scipy.linalg
 
 from frfdd.detect.features import log_magnitude_features, scratch_array
-from frfdd.dynamics import ModalDamping
-from frfdd.dynamics.response import modal_inverse
+from frfdd.dynamics import ModalDamping, modal_inverse
 from frfdd.errors import ModelError
 from frfdd.fe.elements import Spring
 from frfdd.measure.estimation import noise_levels
@@ -247,6 +245,8 @@ class TrainingGenerator:
         member changes: without them, with 40 modes, a median log10|H| error of 5e-3 at 12 %
         scatter; with them 4e-4).  One Cholesky factor and one small eigenproblem per configuration.
         """
+        if damage.area_loss:  # variants are of the catalogue's configurations (removed, half-area) only
+            raise ModelError(f"damage {damage.label!r}: no training variants of area losses")
         if damage.label in self._basis:
             return self._basis[damage.label]
         parts = self._parts()
