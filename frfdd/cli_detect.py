@@ -25,12 +25,7 @@ def detect_command(args: argparse.Namespace) -> int:
         return _apply_detector(args)
     try:
         catalogue = Catalogue.open(args.catalogue)
-        if args.measured_time is not None:
-            measured, note = _h1_from_time_files(args, catalogue)
-        else:
-            from frfdd.io import read_uff
-
-            measured, note = read_uff(args.measured).frf, ""
+        measured, note = _measured_set(args, catalogue)
         ranking = rank_catalogue(catalogue, measured, frfs=args.frfs, resample_lines=args.resample)
     except FrfddError as error:
         print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
@@ -55,12 +50,7 @@ def _apply_detector(args: argparse.Namespace) -> int:
 
     try:
         detector = TrainedDetector.load(args.detector)
-        if args.measured_time is not None:
-            measured, note = _h1_from_time_files(args, detector)
-        else:
-            from frfdd.io import read_uff
-
-            measured, note = read_uff(args.measured).frf, ""
+        measured, note = _measured_set(args, detector)
         verdict = detector.verdicts(detector.measured_data(measured, resample_lines=args.resample), top=args.top)[0]
     except FrfddError as error:
         print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
@@ -96,6 +86,15 @@ def train_detector_command(args: argparse.Namespace) -> int:
     print(f"detector of {len(detector.classes)} classes on {len(detector.pairs)} FRFs × {detector.freqs.size} lines "
           f"written to {path}")
     return 0
+
+
+def _measured_set(args: argparse.Namespace, grid) -> tuple:
+    """The measured FRFs of ``--measured`` (UFF FRFs) or ``--measured-time`` (H1 on ``grid.freqs``), and a note."""
+    if args.measured_time is not None:
+        return _h1_from_time_files(args, grid)
+    from frfdd.io import read_uff
+
+    return read_uff(args.measured).frf, ""
 
 
 def _h1_from_time_files(args: argparse.Namespace, catalogue) -> tuple:

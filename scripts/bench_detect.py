@@ -45,6 +45,7 @@ from frfdd.detect import (
 from frfdd.dynamics import ModalDamping
 from frfdd.errors import MatrixError
 from frfdd.structures import fte
+from frfdd.structures.fte_rig import AS_BUILT_DAMPING
 from frfdd.structures.fte_training import (
     TrainingGenerator,
     _CaseBasis,
@@ -53,18 +54,11 @@ from frfdd.structures.fte_training import (
 )
 from frfdd.ties import first_minimum
 
-DAMPING = ModalDamping((0.012, 0.010, 0.008, 0.009, 0.011, 0.007, 0.010, 0.008, 0.012, 0.009, 0.010), default=0.01)
+from bench import median_time  # scripts/bench.py: the same timing rule (run from scripts/ or as a path)
+
+DAMPING = ModalDamping(AS_BUILT_DAMPING, default=0.01)
 SETS = {"2 driving points": list(fte.DRIVING_POINTS), "16 FRFs": None}
 N_CONFIGURATIONS = 113
-
-
-def median_time(function, repeats: int = 5) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
 
 
 def paired_times(before, after, repeats: int) -> dict:

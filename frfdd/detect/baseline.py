@@ -31,6 +31,7 @@ from sklearn.base import BaseEstimator
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from frfdd.errors import OptionError
+from frfdd.ties import first_minimum
 
 __all__ = ["BaselineChangeTest", "BaselineCheckedClassifier"]
 
@@ -154,8 +155,6 @@ class BaselineCheckedClassifier:
 
     def predict(self, X, baseline) -> np.ndarray:
         """The healthy label for unchanged sets, else the nearest damaged class (ties: the first)."""
-        from frfdd.ties import first_minimum
-
         X = np.atleast_2d(np.asarray(X, dtype=float))
         changed = self.changed(X, baseline)
         out = np.full(X.shape[0], self.healthy_class, dtype=object)

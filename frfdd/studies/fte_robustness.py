@@ -53,7 +53,7 @@ _SEVERITY_DETECTOR = "healthy-first classifier, 16 FRFs"
 _BASELINE_DETECTOR = "baseline-checked classifier, 16 FRFs"
 
 
-def _positive_numbers(v) -> bool:
+def _non_negative_numbers(v) -> bool:
     return is_sequence(v) and len(v) > 0 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
                                                   and x >= 0 for x in v)
 
@@ -70,11 +70,11 @@ def _losses(v) -> bool:
 
 _CHECKS: dict[str, SettingCheck] = {
     "sets_per_configuration": integer_at_least(1),
-    "noise": SettingCheck("a non-empty sequence of noise ratios >= 0", _positive_numbers, tuple),
-    "reassembly_std": SettingCheck("a non-empty sequence of relative stds >= 0", _positive_numbers, tuple),
+    "noise": SettingCheck("a non-empty sequence of noise ratios >= 0", _non_negative_numbers, tuple),
+    "reassembly_std": SettingCheck("a non-empty sequence of relative stds >= 0", _non_negative_numbers, tuple),
     "base_translational": SettingCheck("a non-empty sequence of spring stiffnesses > 0 N/m or None (clamped)",
                                        _bases, tuple),
-    "temperature_std": SettingCheck("a non-empty sequence of relative stds >= 0", _positive_numbers, tuple),
+    "temperature_std": SettingCheck("a non-empty sequence of relative stds >= 0", _non_negative_numbers, tuple),
     "severities": SettingCheck("a non-empty sequence of area-loss fractions in (0, 1)", _losses, tuple),
     "severity_sets": integer_at_least(1),
     "seed": integer_at_least(0),
