@@ -60,3 +60,23 @@ def test_severity_ladder_reads_positions_between_classes_exactly():
         SeverityInterpolator(clf, {"A": [(0.0, "ok"), (0.0, "A")]})
     with pytest.raises(FrfddError, match="not a class"):
         SeverityInterpolator(clf, {"A": [(0.0, "ok"), (0.5, "C")]})
+
+
+def test_known_factor_bound_matches_closed_forms_and_refuses_bad_input():
+    """One member and one factor: located always, and P(|(1 − s) σ z| ≤ tol) = 2Φ(tol / ((1 − s) σ)) − 1."""
+    from scipy.stats import norm
+
+    from frfdd.detect.severity import known_factor_bound
+    from frfdd.errors import OptionError
+
+    one = known_factor_bound(0.4, (0.1,), 1, n_draws=200_000, seed=1)
+    expected = 2 * norm.cdf(0.1 / (0.6 * 0.1)) - 1
+    assert one.located == 1.0 and abs(one.within - expected) < 3 * np.sqrt(expected * (1 - expected) / 200_000)
+    exact = known_factor_bound(0.25, (0.0,), 32, n_draws=1000)  # no scatter: the damaged member is the softest
+    assert exact.located == 1.0 and exact.within == 1.0
+    mild, strong = (known_factor_bound(s, (0.03, 0.10), 32, n_draws=20_000) for s in (0.25, 0.65))
+    assert mild.located < 0.75 < 0.99 < strong.located  # a 25 % loss hides in the re-assembly scatter
+    for bad in [dict(loss=1.0), dict(loss=0.3, factor_stds=()), dict(loss=0.3, factor_stds=(-0.1,)),
+                dict(loss=0.3, n_members=0)]:
+        with pytest.raises(OptionError):
+            known_factor_bound(**{"factor_stds": (0.1,), "n_members": 4, **bad})

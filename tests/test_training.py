@@ -60,6 +60,27 @@ def test_reduced_variants_match_the_directly_built_model(generator, label):
     assert np.median(error) < 2e-3 and np.percentile(error, 95) < 2e-2
 
 
+def test_area_loss_variants_match_the_built_model_and_a_half_loss_is_the_half_area_case(generator):
+    """Severities between the catalogue's: the thinner tube in the Ritz basis against the direct build; a loss of
+    0.5 under the half-area label gives the half-area configuration's variants bit for bit."""
+    rng = np.random.default_rng(5)
+    factors = np.r_[1 + 0.12 * rng.standard_normal(32), 1 + 0.03 * rng.standard_normal(16)]
+    draws = {"factors": factors[None], "modulus": np.array([0.997]), "base": np.array([2e8]),
+             "damping": np.ones((1, 200))}
+    damage = fte.Damage(area_loss=(("D4F1", 0.3),), label="D4F1-30")
+    with threadpool_limits(1):
+        fast = generator.exact_frf(damage, draws)[0]
+        exact = _exact(generator, damage, factors, 0.997, 2e8)
+        intact = _exact(generator, fte.UNDAMAGED, factors, 0.997, 2e8)
+        half = generator.variants(fte.Damage(half_area=("D4F1",), label="D4F1-50"), 3, seed=9)
+        loss = generator.variants(fte.Damage(area_loss=(("D4F1", 0.5),), label="D4F1-50"), 3, seed=9)
+    error = np.abs(np.log10(np.abs(fast)) - np.log10(np.abs(exact)))
+    change = np.abs(np.log10(np.abs(exact)) - np.log10(np.abs(intact)))
+    assert np.median(error) < 2e-3 and np.percentile(error, 95) < 2e-2
+    assert np.median(change) > 5 * np.median(error)  # the loss is seen, far above the basis's error
+    assert np.array_equal(half, loss)
+
+
 def test_nominal_variant_is_the_exact_model_and_the_base_range_matters(generator):
     nominal = generator.nominal_frf(fte.UNDAMAGED)
     exact = _exact(generator, fte.UNDAMAGED, np.ones(48), 1.0, generator.base_nominal)

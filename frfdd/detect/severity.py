@@ -32,8 +32,9 @@ import numpy as np
 
 from frfdd.detect.classifier import NearestRegionClassifier
 from frfdd.errors import OptionError
+from frfdd.ties import first_minimum
 
-__all__ = ["SeverityEstimate", "SeverityInterpolator"]
+__all__ = ["SeverityEstimate", "SeverityInterpolator", "SeverityBound", "known_factor_bound"]
 
 
 @dataclass(frozen=True)
@@ -208,3 +209,76 @@ class SeverityInterpolator:
         low = np.where([m is None for m in members], 0.0, np.clip(severity - half, 0.0, top))
         high = np.where([m is None for m in members], 0.0, np.clip(severity + half, 0.0, top))
         return SeverityEstimate(members, severity, low, high)
+
+
+@dataclass(frozen=True)
+class SeverityBound:
+    """The best any detector can do when it knows every member's stiffness exactly (see :func:`known_factor_bound`).
+
+    Attributes
+    ----------
+    loss
+        The damaged member's loss of stiffness (fraction).
+    located
+        Share of structures in which the damaged member is the most likely one.
+    within
+        Share of structures in which ``1 − f`` of the damaged member lies within ``tolerance`` of ``loss``.
+    tolerance
+        The severity tolerance (fraction).
+    """
+
+    loss: float
+    located: float
+    within: float
+    tolerance: float
+
+
+def known_factor_bound(loss: float, factor_stds: Sequence[float], n_members: int, *, tolerance: float = 0.1,
+                       n_draws: int = 100_000, seed: int = 0) -> SeverityBound:
+    """Upper bounds of "member located" and "severity within ± tolerance" for one damaged member among scattered ones.
+
+    Each of ``n_members`` members has the stiffness factor ``f_j = Π_k (1 + σ_k z_jk)`` (``z``
+    standard normal, ``σ_k`` = ``factor_stds``: e.g. a fixed member scatter and a re-assembly
+    scatter); the damaged one's is further × ``(1 − loss)``.  A detector that read every
+    ``f_j`` exactly (no noise, no other nuisance) and knew ``loss`` would call the member with
+    the largest likelihood ratio ``N(f; 1 − loss, (1 − loss) σ) / N(f; 1, σ)``,
+    ``σ² = Σ σ_k²`` (ties: the lower index), and read the severity as ``1 − f``.  No detector
+    of FRF data does better, so rates above these cannot be asked of one.
+
+    Parameters
+    ----------
+    loss
+        Stiffness loss of the damaged member, in (0, 1).
+    factor_stds
+        Relative stds of the independent factors of each member's stiffness (each >= 0).
+    n_members
+        Members that could be damaged (>= 1).
+    tolerance, n_draws, seed
+        Severity tolerance (fraction), Monte Carlo draws and their seed.
+
+    Examples
+    --------
+    >>> b = known_factor_bound(0.25, (0.03, 0.10), 32)
+    >>> round(b.located, 2), round(b.within, 2)
+    (0.66, 0.8)
+    >>> round(known_factor_bound(0.65, (0.03, 0.10), 32).located, 3)
+    1.0
+    """
+    stds = np.asarray(factor_stds, dtype=float)
+    if not 0.0 < float(loss) < 1.0:
+        raise OptionError(f"loss must lie in (0, 1), got {loss!r}")
+    if stds.ndim != 1 or stds.size == 0 or np.any(~np.isfinite(stds)) or np.any(stds < 0):
+        raise OptionError(f"factor_stds: give one or more finite relative stds >= 0, got {factor_stds!r}")
+    if int(n_members) < 1 or int(n_draws) < 1:
+        raise OptionError(f"n_members and n_draws must be >= 1, got {n_members!r} and {n_draws!r}")
+    rng = np.random.default_rng(seed)
+    keep, sigma = 1.0 - float(loss), max(float(np.sqrt(np.sum(stds**2))), 1e-12)
+    located = within = 0
+    for start in range(0, int(n_draws), 10_000):  # blocks: bounded memory
+        n = min(10_000, int(n_draws) - start)
+        f = np.prod(1.0 + stds[:, None, None] * rng.standard_normal((stds.size, n, int(n_members))), axis=0)
+        f[:, 0] *= keep
+        ratio = (-0.5 * ((f - keep) / (keep * sigma)) ** 2 - np.log(keep)) + 0.5 * ((f - 1.0) / sigma) ** 2
+        located += int(np.count_nonzero(np.asarray(first_minimum(-ratio, axis=1)) == 0))
+        within += int(np.count_nonzero(np.abs(1.0 - f[:, 0] - float(loss)) <= tolerance))
+    return SeverityBound(float(loss), located / int(n_draws), within / int(n_draws), float(tolerance))

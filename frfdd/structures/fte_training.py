@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg
@@ -58,7 +58,7 @@ from frfdd.dynamics import ModalDamping, modal_inverse
 from frfdd.errors import ModelError
 from frfdd.fe.elements import Spring
 from frfdd.measure.estimation import noise_levels
-from frfdd.parallel import map_tasks
+from frfdd.parallel import map_tasks, single_blas_thread
 from frfdd.structures import fte
 
 __all__ = ["PhysicsVariability", "TrainingGenerator"]
@@ -108,8 +108,7 @@ class PhysicsVariability:
             value = getattr(self, name)
             if not (np.isfinite(value) and 0.0 <= value < 1.0):
                 raise ModelError(f"PhysicsVariability.{name} = {value!r}: must be a finite number in [0, 1)")
-        low, high = self.base_stiffness
-        if not (0.0 < low <= high < np.inf):
+        if not (0.0 < self.base_stiffness[0] <= self.base_stiffness[1] < np.inf):
             raise ModelError(f"PhysicsVariability.base_stiffness = {self.base_stiffness!r}: "
                              "must be (low, high) N/m with 0 < low <= high")
         if not self.n_avg >= len(fte.INPUTS):
@@ -204,22 +203,16 @@ class TrainingGenerator:
         system = model.assemble(stiffness_factors=stiffness)
         return system.K.toarray(), system.M.toarray(), system.dofs
 
+    @single_blas_thread  # cached for every later call: the same bits whatever the caller's threads
     def _parts(self) -> dict:
         """The undamaged model's matrices and the element parts every configuration is made of (built once)."""
         if getattr(self, "_model_parts", None) is None:
-            from dataclasses import replace
-
             model = fte.build(self.params, base=self._base(self.base_nominal))
             names, members, springs = _groups(model)
             system = model.assemble()
-            half = fte.diagonal_section(half_area=True)
             groups = {name: [model.element_matrices(eid) for eid in members[name]] for name in names}
-            halves, masses = {}, {}
-            for name in fte.diagonal_names():
-                eid = members[name][0]
-                thinner = replace(model.elements[eid], section=half)
-                halves[name] = model.element_part(eid, *thinner.matrices(model.coordinates))
-                masses[name] = [model.element_matrices(eid) for eid in model.group(name) if eid != members[name][0]]
+            masses = {name: [model.element_matrices(eid) for eid in model.group(name) if eid != members[name][0]]
+                      for name in fte.diagonal_names()}
             base_dofs = np.unique(np.concatenate([np.asarray(model.element_matrices(e).dofs) for e in springs]))
             K, M = system.K.toarray(), system.M.toarray()
             shapes = scipy.linalg.eigh(K, M, driver="gvx", check_finite=False,
@@ -228,16 +221,26 @@ class TrainingGenerator:
             base_loads[base_dofs, np.arange(base_dofs.size)] = 1.0
             self._model_parts = {"K": K, "M": M, "dofs": system.dofs, "shapes": shapes, "base_loads": base_loads,
                                  "groups": groups, "springs": [model.element_matrices(e) for e in springs],
-                                 "halves": halves, "masses": masses,
-                                 "axial": {(d, half): np.linalg.eigh((halves[d] if half else groups[d][0]).K)[1][:, ::-1][:, :6]
-                                           for half in (False, True) for d in fte.diagonal_names()}}  # stiffest first
+                                 "masses": masses, "model": model, "tube": {d: members[d][0] for d in masses},
+                                 "thinned": {}}
         return self._model_parts
 
+    def _tube(self, name: str, keep: float):
+        """Diagonal ``name``'s tube keeping the area fraction ``keep`` and its six stiffest deformations (formed once)."""
+        parts, model = self._parts(), self._parts()["model"]
+        if (name, keep) not in parts["thinned"]:
+            eid, section = parts["tube"][name], fte.diagonal_section(half_area=True, fraction=None if keep == 0.5 else keep)
+            part = parts["groups"][name][0] if keep == 1.0 else model.element_part(
+                eid, *replace(model.elements[eid], section=section).matrices(model.coordinates))
+            parts["thinned"][(name, keep)] = (part, np.linalg.eigh(part.K)[1][:, ::-1][:, :6])
+        return parts["thinned"][(name, keep)]
+
+    @single_blas_thread
     def _case(self, damage: fte.Damage) -> _CaseBasis:
         """The configuration's Ritz basis: the undamaged model's lowest modes and static shapes.
 
         The damaged matrices are the undamaged ones with the configuration's low-rank change
-        (a diagonal and its end masses out, or its half-area tube in).  Ritz vectors: the
+        (a diagonal and its end masses out, or a thinner tube in).  Ritz vectors: the
         undamaged truss's ``n_basis`` lowest modes, the configuration's static shapes
         ``K⁻¹ e_j`` of unit loads at the 24 base DOFs (the base stiffness varies over a decade and
         more, which fixed-base modes cannot follow: measured, 5 % frequency error at the soft end
@@ -245,31 +248,28 @@ class TrainingGenerator:
         member changes: without them, with 40 modes, a median log10|H| error of 5e-3 at 12 %
         scatter; with them 4e-4).  One Cholesky factor and one small eigenproblem per configuration.
         """
-        if damage.area_loss:  # variants are of the catalogue's configurations (removed, half-area) only
-            raise ModelError(f"damage {damage.label!r}: no training variants of area losses")
         if damage.label in self._basis:
             return self._basis[damage.label]
         parts = self._parts()
-        K, M = parts["K"].copy(), parts["M"].copy()
-        groups = dict(parts["groups"])
+        K, M, groups = parts["K"].copy(), parts["M"].copy(), dict(parts["groups"])
         for name in damage.removed:
             for part in [*groups[name], *parts["masses"][name]]:
                 K[np.ix_(part.dofs, part.dofs)] -= part.K
                 M[np.ix_(part.dofs, part.dofs)] -= part.M
             groups[name] = []
-        for name in damage.half_area:
-            old, new = groups[name][0], parts["halves"][name]
-            K[np.ix_(old.dofs, old.dofs)] += new.K - old.K
-            M[np.ix_(old.dofs, old.dofs)] += new.M - old.M
-            groups[name] = [new]
-        K, M = 0.5 * (K + K.T), 0.5 * (M + M.T)
-        n = K.shape[0]
+        for name in damage.members:
+            if name not in damage.removed:  # a thinner tube (half area or any area loss)
+                old, new = groups[name][0], self._tube(name, damage.area_fraction(name))[0]
+                K[np.ix_(old.dofs, old.dofs)] += new.K - old.K
+                M[np.ix_(old.dofs, old.dofs)] += new.M - old.M
+                groups[name] = [new]
+        K, M, n = 0.5 * (K + K.T), 0.5 * (M + M.T), K.shape[0]
         factor = scipy.linalg.cho_factor(K, check_finite=False)
         # loads: unit loads at the base DOFs, each present diagonal's stiffest (axial) deformation, and the
         # damaged members' every deformation (rank 6 of 12), each at its member's DOFs
-        deforming = [(p, parts["axial"][(d, d in damage.half_area)][:, :self.n_member_shapes])
+        deforming = [(p, self._tube(d, damage.area_fraction(d))[1][:, :self.n_member_shapes])
                      for d in fte.diagonal_names() for p in groups[d]]
-        deforming += [(parts["groups"][d][0], parts["axial"][(d, False)]) for d in damage.members]
+        deforming += [(parts["groups"][d][0], self._tube(d, 1.0)[1]) for d in damage.members]
         loads = [parts["base_loads"]]
         for part, deformations in deforming:
             loads.append(np.zeros((n, deformations.shape[1])))

@@ -122,11 +122,13 @@ def write_robustness_report(output_dir: str | Path, result: RobustnessResult) ->
         "## Severities the catalogue does not hold",
         "",
         f"Each of the 32 diagonals at each area loss, {s.severity_sets} set(s) on every realisation; the member "
-        "and the severity from the 16-FRF classifier's ladder of classes (intact, the model at 10 … 90 % loss, "
-        f"half area, removed); interval ± 2σ with σ = {100 * result.severity.sigma:.1f} points calibrated on held-out "
+        "and the severity from the 16-FRF classifier's ladder of classes (intact, the mean of physics variants at "
+        f"10 … 90 % loss, half area, removed); interval ± 2σ with σ = {100 * result.severity.sigma:.1f} points calibrated on held-out "
         "physics variants of the catalogue's 50 % and removed classes. Rule `classifier`: the member is the nearest "
         "damaged class unless the healthy class is nearer; `baseline-checked`: a set that changed since its "
-        "structure's measured baseline always gets a member.",
+        "structure's measured baseline always gets a member. The `best possible` columns are what a detector "
+        "that knew every diagonal's stiffness exactly could reach (`frfdd.detect.severity.known_factor_bound`, the "
+        "rig's member and re-assembly scatter): below ~40 % loss the damaged member is often not the softest one.",
         "",
         markdown_table(result.severity.rows, digits=1),
         "![accuracy against nuisances](robustness.png)",
