@@ -157,9 +157,12 @@ def test_realisations_are_different_as_built_structures_and_each_is_reproducible
 
 @pytest.mark.parametrize("base", [fte.FlexibleBase(), None], ids=["flexible base", "clamped"])
 def test_the_rigs_shared_build_equals_the_direct_build(base):
-    """One build per configuration serves every draw: K_E(1) + Σ (f_d − 1) K_d against ``fte.build`` with f_d."""
+    """One intact build serves every configuration and draw: the damaged diagonals' element changes on the intact
+    matrices, and K_E(1) + Σ (f_d − 1) K_d, against ``fte.build`` of the configuration with f_d."""
     rig = VirtualRig(RigSettings(base=base, n_lines=50, reassembly_seed=11))
-    for damage in [s for s in fte.damage_states() if s.label in ("undamaged", "D2F3-50", "D4F1", "D6F2+D6F3")]:
+    chosen = ("undamaged", "D2F3-50", "D4F1", "D1F0", "D6F2+D6F3", "D8F2+D8F3", "D1F0+D1F1")
+    for damage in [s for s in fte.damage_states() if s.label in chosen] + [
+            fte.Damage(area_loss=(("D5F2", 0.3),), label="D5F2-30", category="unseen")]:
         system = rig.true_system(damage, modulus_factor=1.003)
         factors = {n: rig.scatter[n] * rig.reassembly_factors(damage)[n] for n in rig.scatter}
         model = fte.build(rig.settings.as_built, damage, base=base, diagonal_modulus_factors=factors)

@@ -205,12 +205,16 @@ class _Template:
 #: Templates of the configurations last used (any rig of the same as-built values and base).
 _TEMPLATES: dict[tuple[str, str, str], _Template] = {}
 _TEMPLATES_KEPT = 16
+#: The intact truss of recent as-built values and bases (damaged templates derive from it).
+_INTACT: dict[tuple[str, str], tuple[_Template, object, dict]] = {}
+_INTACT_KEPT = 8
 
 
-def _template(as_built: fte.Parameters, base: fte.FlexibleBase | None, damage: fte.Damage) -> _Template:
-    key = (repr(as_built), repr(base), repr(damage))
-    if key not in _TEMPLATES:
-        model = fte.build(as_built, damage, base=base)
+def _intact(as_built: fte.Parameters, base: fte.FlexibleBase | None) -> tuple[_Template, object, dict]:
+    """The intact truss's template (no diagonal parts), its model, and each diagonal's tube matrices."""
+    key = (repr(as_built), repr(base))
+    if key not in _INTACT:
+        model = fte.build(as_built, fte.UNDAMAGED, base=base)
         springs = [eid for eid, el in model.elements.items() if isinstance(el, Spring)]
         elastic = model.assemble(stiffness_factors={eid: 0.0 for eid in springs})
         n = elastic.n_dof
@@ -218,21 +222,59 @@ def _template(as_built: fte.Parameters, base: fte.FlexibleBase | None, damage: f
         for eid in springs:
             part = model.element_matrices(eid)
             spring_k[np.ix_(part.dofs, part.dofs)] += part.K
-        diagonal_names = set(fte.diagonal_names())
-        names, positions, values, bounds = [], [], [], [0]
+        diagonals = {element.name: model.element_matrices(eid) for eid, element in model.elements.items()
+                     if getattr(element, "name", None) in set(fte.diagonal_names())}
+        while len(_INTACT) >= _INTACT_KEPT:
+            _INTACT.pop(next(iter(_INTACT)))
+        _INTACT[key] = (_Template(elastic.K.toarray(), spring_k, elastic.M.toarray(), elastic.dofs, (), np.zeros(1, int),
+                                  np.zeros(0, int), np.zeros(0)), model, diagonals)
+    return _INTACT[key]
+
+
+def _template(as_built: fte.Parameters, base: fte.FlexibleBase | None, damage: fte.Damage) -> _Template:
+    """The configuration's template, from the intact truss's matrices with the damaged diagonals' element changes.
+
+    A removed diagonal takes its tube and its two end masses out; a thinner one (half area, any
+    area loss) swaps its tube's matrices for those of the thinner section.  Equal to the
+    configuration built and assembled directly up to the order of the sums (``tests/test_realisations.py``).
+    """
+    key = (repr(as_built), repr(base), repr(damage))
+    if key not in _TEMPLATES:
+        intact, model, parts = _intact(as_built, base)
+        elastic, mass = intact.elastic.copy(), intact.mass.copy()
+        n = elastic.shape[0]
+        ids = {element.name: eid for eid, element in model.elements.items() if getattr(element, "name", None) in parts}
+        ends: dict[str, list[int]] = {}  # each diagonal's end masses (tagged with its name)
         for eid, element in model.elements.items():
-            if getattr(element, "name", None) in diagonal_names:
-                part = model.element_matrices(eid)
-                dofs = np.asarray(part.dofs)
-                names.append(element.name)
-                positions.append((dofs[:, None] * n + dofs[None, :]).ravel())
-                values.append(np.asarray(part.K).ravel())
-                bounds.append(bounds[-1] + dofs.size**2)
+            for tag in set(element.tags) & set(parts):
+                ends.setdefault(tag, []).append(eid)
+        tubes = {}
+        for name in damage.members:
+            if name in damage.removed:
+                for part in [parts[name], *(model.element_matrices(eid) for eid in ends.get(name, ()))]:  # tube, end masses
+                    elastic[np.ix_(part.dofs, part.dofs)] -= part.K
+                    mass[np.ix_(part.dofs, part.dofs)] -= part.M
+                continue
+            keep, old = damage.area_fraction(name), parts[name]
+            section = fte.diagonal_section(half_area=True, fraction=None if keep == 0.5 else keep)
+            tubes[name] = new = model.element_part(
+                ids[name], *replace(model.elements[ids[name]], section=section).matrices(model.coordinates))
+            elastic[np.ix_(old.dofs, old.dofs)] += new.K - old.K
+            mass[np.ix_(old.dofs, old.dofs)] += new.M - old.M
+        names, positions, values, bounds = [], [], [], [0]
+        for name in fte.diagonal_names():
+            if name in damage.removed:
+                continue
+            part = tubes.get(name, parts[name])
+            dofs = np.asarray(part.dofs)
+            names.append(name)
+            positions.append((dofs[:, None] * n + dofs[None, :]).ravel())
+            values.append(np.asarray(part.K).ravel())
+            bounds.append(bounds[-1] + dofs.size**2)
         while len(_TEMPLATES) >= _TEMPLATES_KEPT:
             _TEMPLATES.pop(next(iter(_TEMPLATES)))
-        _TEMPLATES[key] = _Template(elastic.K.toarray(), spring_k, elastic.M.toarray(), elastic.dofs, tuple(names),
-                                    np.array(bounds), np.concatenate(positions) if positions else np.zeros(0, int),
-                                    np.concatenate(values) if values else np.zeros(0))
+        _TEMPLATES[key] = _Template(0.5 * (elastic + elastic.T), intact.springs, 0.5 * (mass + mass.T), intact.dofs,
+                                    tuple(names), np.array(bounds), np.concatenate(positions), np.concatenate(values))
     else:
         _TEMPLATES[key] = _TEMPLATES.pop(key)  # most recently used last
     return _TEMPLATES[key]
