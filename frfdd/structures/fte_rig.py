@@ -21,6 +21,7 @@ import numpy as np
 import scipy.linalg
 from scipy import sparse
 
+from frfdd.dofs import DofIndex
 from frfdd.dynamics import FRF, ModalDamping, frf, modes
 from frfdd.dynamics.response import TWO_PI, modal_inverse_parts
 from frfdd.fe.elements import Spring
@@ -280,6 +281,12 @@ def _template(as_built: fte.Parameters, base: fte.FlexibleBase | None, damage: f
     return _TEMPLATES[key]
 
 
+@lru_cache(maxsize=1)
+def _sensor_labels() -> tuple[DofIndex, DofIndex]:
+    """The truss's output and input DOF labels, parsed once."""
+    return DofIndex(fte.OUTPUTS), DofIndex(fte.INPUTS)
+
+
 def _label_key(label: str) -> int:
     return zlib.crc32(label.encode())
 
@@ -427,13 +434,15 @@ class VirtualRig:
         full = self.damping_model(np.ones(n_basis)).ratios(n_basis)
         zeta = full[None, :] * damping_factors
         wr = np.sqrt(np.maximum(omega2, 0.0))
-        inverse = modal_inverse_parts(omega, omega2, 2.0 * zeta * wr)  # (n_sets, 2, n_freq, n_basis)
+        damping = 2.0 * zeta * wr
+        labels = _sensor_labels()
         out = []
         for index in range(n_sets):
             delta = deltas[index]
             phi_out, phi_in = reduced["phi_out"] @ rotation[index], reduced["phi_in"] @ rotation[index]
             pairs = (phi_out[:, None, :] * phi_in[None, :, :]).reshape(-1, n_basis)  # φ_o φ_i per mode
-            parts = inverse[index].reshape(2 * n_freq, n_basis) @ pairs.T
+            # one set at a time: its (2, n_freq, n_basis) parts stay in the cache (elementwise: the same bits)
+            parts = modal_inverse_parts(omega, omega2[index], damping[index]).reshape(2 * n_freq, n_basis) @ pairs.T
             receptance = (parts[:n_freq] + 1j * parts[n_freq:]).reshape(n_freq, n_out, n_in)
             # the higher modes: 1/(ω_t² − ω²) ≈ 1/ω_t² + ω²/ω_t⁴, their stiffness scaled by 1 + δ
             receptance += (reduced["residual"][None] / (1.0 + delta)
@@ -449,6 +458,6 @@ class VirtualRig:
                 damping = self.damping_model(damping_factors[index])
                 meta.update(system=system, modes=set_modes, damping=damping,
                             truth=self._frf(system, set_modes, damping), fast_truth=accelerance)
-            out.append(MeasuredFRF(FRF(self.lines, H1, fte.OUTPUTS, fte.INPUTS, "accelerance"), coherence,
+            out.append(MeasuredFRF(FRF(self.lines, H1, *labels, "accelerance"), coherence,
                                    s.n_avg, meta))
         return out
