@@ -207,3 +207,23 @@ def test_matcher_costs_are_the_direct_misfits_and_ties_go_to_the_first_case():
     direct = np.array([[log_magnitude_misfit(t, f) for f in catalogue] for t in tests])
     np.testing.assert_allclose(costs, direct, rtol=1e-9, atol=1e-9 * direct.max())
     assert list(matcher.predict(tests)) == ["case4", "case2", "case7"]
+
+
+def test_reused_distances_give_the_same_bits_once_per_array_and_only_inside_the_block():
+    from frfdd.detect import HealthyFirstClassifier, NearestOnly
+
+    rng = np.random.default_rng(4)
+    X = np.vstack([rng.normal(0, 1, (40, 30)), rng.normal(0.8, 1, (40, 30)), rng.normal(-0.8, 1, (40, 30))])
+    y = np.repeat(["ok", "a", "b"], 40)
+    model = HealthyFirstClassifier(n_components=5, healthy_class="ok", false_alarm=0.05).fit(X, y)
+    T = rng.normal(0.3, 1, (25, 30))
+    plain = (model._distances(T), model.predict(T), NearestOnly(model).predict(T))
+    calls = []
+    computed = model._computed_distances
+    model._computed_distances = lambda A: calls.append(1) or computed(A)
+    with model.reused_distances():
+        shared = (model._distances(T), model.predict(T), NearestOnly(model).predict(T))
+        model._distances(T.copy())  # another array: computed again
+    assert len(calls) == 2 and not hasattr(model, "_distance_memo")
+    np.testing.assert_array_equal(plain[0], shared[0])
+    assert plain[1].tolist() == shared[1].tolist() and plain[2].tolist() == shared[2].tolist()

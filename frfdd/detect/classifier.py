@@ -15,6 +15,9 @@ the fit's healthy threshold uses.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.extmath import randomized_svd
@@ -96,8 +99,35 @@ class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
         self.centroid_norms_ = np.einsum("ck,ck->c", self.whitened_centroids_, self.whitened_centroids_)
         return self
 
+    @contextmanager
+    def reused_distances(self) -> Iterator["NearestRegionClassifier"]:
+        """A block in which the distances of one array object are computed once.
+
+        For several rules on the same features (a study's detectors sharing this classifier: the
+        nearest class, the healthy-first rule): the second asks for the first's numbers, the
+        same bits.  The array must not be changed inside the block.
+        """
+        previous = self.__dict__.get("_distance_memo")
+        self._distance_memo: dict[int, tuple[object, np.ndarray]] = {}
+        try:
+            yield self
+        finally:
+            if previous is None:
+                del self._distance_memo
+            else:
+                self._distance_memo = previous
+
     def _distances(self, X) -> np.ndarray:
         """Squared Mahalanobis distances ``(n_samples, n_classes)`` of the rows of ``X`` to the class centroids."""
+        memo = self.__dict__.get("_distance_memo")
+        if memo is not None and id(X) in memo and memo[id(X)][0] is X:
+            return memo[id(X)][1].copy()
+        d = self._computed_distances(X)
+        if memo is not None:
+            memo[id(X)] = (X, d.copy())  # the array held: its id is not reused meanwhile
+        return d
+
+    def _computed_distances(self, X) -> np.ndarray:
         check_is_fitted(self, "centroids_")
         X = validate_data(self, X, reset=False)
         if X.dtype != np.float64 or not hasattr(self, "projection_"):

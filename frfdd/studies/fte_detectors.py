@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,6 +47,7 @@ from frfdd.detect import (
     pair_indices,
 )
 from frfdd.detect.baseline import BaselineChangeTest, BaselineCheckedClassifier
+from frfdd.detect.classifier import NearestRegionClassifier
 from frfdd.detect.evaluation import Evaluation
 from frfdd.detect.trained import TrainedDetector, novelty_threshold
 from frfdd.dynamics import ModalDamping
@@ -338,7 +340,13 @@ def _predict(detectors: Mapping[str, Detector], baseline: dict[str, np.ndarray],
     (or one row for all).
     """
     features = sensor_features(data)
-    return {name: detector.predict(features, baseline) for name, detector in detectors.items()}
+    shared = {id(m): m for d in detectors.values() for m in (d.model, getattr(d.model, "fitted", None),
+                                                              getattr(d.model, "classifier", None))
+              if isinstance(m, NearestRegionClassifier)}
+    with ExitStack() as stack:  # detectors sharing a classifier share its distances of the same features
+        for classifier in shared.values():
+            stack.enter_context(classifier.reused_distances())
+        return {name: detector.predict(features, baseline) for name, detector in detectors.items()}
 
 
 def _test_task(rigs: list[RigSettings], seeds: list[int], baselines: list[dict[str, np.ndarray]],
