@@ -3,6 +3,7 @@ result's report is what the ``run_*_study`` wrapper writes, and the detection pi
 (``train_detectors``, ``run_test_sets``) can be called on their own."""
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -97,6 +98,35 @@ def test_the_test_sets_of_a_draw_do_not_depend_on_the_other_draws(detection):
         run_test_sets(trained, [draws[0]], 1)
     with pytest.raises(OptionError, match="n_sets"):
         run_test_sets(trained, draws, 0)
+
+
+def test_sets_measured_in_the_background_give_the_same_results_and_are_checked(detection):
+    """A background worker measures configurations ahead (here within a budget of 5 of them); the rest are measured
+    by the call; every label is the same as without it."""
+    from frfdd.studies.fte_test_sets import BackgroundSets, measured_features
+
+    result, _, _, _ = detection
+    trained, draws = result.trained, result.tests.draws[1:]
+    per_configuration = sum(measured_features([d.rig for d in draws], [d.test_seed for d in draws], 0, 1)[k].nbytes
+                            for k in ("2 driving points", "16 FRFs"))
+    background = BackgroundSets(draws, 1, budget_mb=5.5 * per_configuration / 2**20)
+    assert background.limit == 5
+    deadline = time.monotonic() + 120
+    while background.measured < 5 and time.monotonic() < deadline:  # the worker reaches its budget, then stops
+        time.sleep(0.05)
+    time.sleep(0.3)
+    assert background.measured == 5
+    lines = []
+    ahead = run_test_sets(trained, draws, 1, n_jobs=2, background=background, progress=lines.append)
+    assert ahead.predicted[0] == result.tests.predicted[1]
+    assert "  5/113 configurations measured in the background meanwhile" in lines
+    with BackgroundSets(draws, 1, enabled=False) as idle:
+        assert idle.limit == 0 and idle.stop() == {}
+    with pytest.raises(OptionError, match="background"):
+        run_test_sets(trained, draws, 1, background=BackgroundSets(draws, 2, enabled=False))
+    for bad in [dict(draws=[]), dict(n_sets=0), dict(budget_mb=0.0), dict(budget_mb=float("nan"))]:
+        with pytest.raises(OptionError):
+            BackgroundSets(**{"draws": draws, "n_sets": 1, "enabled": False, **bad})
 
 
 def test_compute_update_writes_nothing_and_its_report_is_the_wrappers(tmp_path, monkeypatch):

@@ -37,6 +37,7 @@ __all__ = [
     "members",
     "node_id",
     "diagonal_names",
+    "thinner_tube_part",
     "diagonal_ends",
     "diagonal_section",
     "arm_parameters",
@@ -257,6 +258,14 @@ def diagonal_section(half_area: bool = False, fraction: float | None = None) -> 
     if half_area:
         return Section.round_tube(DIAGONAL_OD, half_area_diameter(), name="diagonal 50%")
     return Section.round_tube(DIAGONAL_OD, DIAGONAL_ID, name="diagonal")
+
+
+def thinner_tube_part(model: Model, element_id: int, area_fraction: float):
+    """The assembled part of diagonal ``element_id`` of a built truss as a tube keeping ``area_fraction`` of its
+    area (same outer diameter; 0.5 is the half-area tube exactly): a damaged variant without a rebuild."""
+    section = diagonal_section(half_area=True, fraction=None if area_fraction == 0.5 else area_fraction)
+    element = replace(model.elements[element_id], section=section)
+    return model.element_part(element_id, *element.matrices(model.coordinates))
 
 
 @dataclass(frozen=True)

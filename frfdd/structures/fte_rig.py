@@ -256,10 +256,8 @@ def _template(as_built: fte.Parameters, base: fte.FlexibleBase | None, damage: f
                     elastic[np.ix_(part.dofs, part.dofs)] -= part.K
                     mass[np.ix_(part.dofs, part.dofs)] -= part.M
                 continue
-            keep, old = damage.area_fraction(name), parts[name]
-            section = fte.diagonal_section(half_area=True, fraction=None if keep == 0.5 else keep)
-            tubes[name] = new = model.element_part(
-                ids[name], *replace(model.elements[ids[name]], section=section).matrices(model.coordinates))
+            old = parts[name]
+            tubes[name] = new = fte.thinner_tube_part(model, ids[name], damage.area_fraction(name))
             elastic[np.ix_(old.dofs, old.dofs)] += new.K - old.K
             mass[np.ix_(old.dofs, old.dofs)] += new.M - old.M
         names, positions, values, bounds = [], [], [], [0]
@@ -434,7 +432,7 @@ class VirtualRig:
         full = self.damping_model(np.ones(n_basis)).ratios(n_basis)
         zeta = full[None, :] * damping_factors
         wr = np.sqrt(np.maximum(omega2, 0.0))
-        damping = 2.0 * zeta * wr
+        viscous = 2.0 * zeta * wr  # c_r = 2 ζ_r ω_r per set and mode
         labels = _sensor_labels()
         out = []
         for index in range(n_sets):
@@ -442,7 +440,7 @@ class VirtualRig:
             phi_out, phi_in = reduced["phi_out"] @ rotation[index], reduced["phi_in"] @ rotation[index]
             pairs = (phi_out[:, None, :] * phi_in[None, :, :]).reshape(-1, n_basis)  # φ_o φ_i per mode
             # one set at a time: its (2, n_freq, n_basis) parts stay in the cache (elementwise: the same bits)
-            parts = modal_inverse_parts(omega, omega2[index], damping[index]).reshape(2 * n_freq, n_basis) @ pairs.T
+            parts = modal_inverse_parts(omega, omega2[index], viscous[index]).reshape(2 * n_freq, n_basis) @ pairs.T
             receptance = (parts[:n_freq] + 1j * parts[n_freq:]).reshape(n_freq, n_out, n_in)
             # the higher modes: 1/(ω_t² − ω²) ≈ 1/ω_t² + ω²/ω_t⁴, their stiffness scaled by 1 + δ
             receptance += (reduced["residual"][None] / (1.0 + delta)

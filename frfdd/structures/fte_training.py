@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -227,11 +227,10 @@ class TrainingGenerator:
 
     def _tube(self, name: str, keep: float):
         """Diagonal ``name``'s tube keeping the area fraction ``keep`` and its six stiffest deformations (formed once)."""
-        parts, model = self._parts(), self._parts()["model"]
+        parts = self._parts()
         if (name, keep) not in parts["thinned"]:
-            eid, section = parts["tube"][name], fte.diagonal_section(half_area=True, fraction=None if keep == 0.5 else keep)
-            part = parts["groups"][name][0] if keep == 1.0 else model.element_part(
-                eid, *replace(model.elements[eid], section=section).matrices(model.coordinates))
+            part = parts["groups"][name][0] if keep == 1.0 else fte.thinner_tube_part(parts["model"], parts["tube"][name],
+                                                                                      keep)
             parts["thinned"][(name, keep)] = (part, np.linalg.eigh(part.K)[1][:, ::-1][:, :6])
         return parts["thinned"][(name, keep)]
 

@@ -22,8 +22,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from frfdd.dynamics import FRF, Antiresonances, ModalDamping, ModePairing, Modes, antiresonances, frf, modes, pair_modes
-from frfdd.studies.fte_detect import DetectionSettings, DetectionStudyResult, compute_detection, fit_longeron_modulus
+from frfdd.studies.fte_detect import (
+    DetectionSettings,
+    DetectionStudyResult,
+    compute_detection,
+    fit_longeron_modulus,
+    study_draws,
+)
 from frfdd.studies.fte_report import SPEC_FREQUENCIES_HZ, fte_summary, write_fte_report
+from frfdd.studies.fte_test_sets import BackgroundSets
 from frfdd.studies.fte_update import UpdateStudyResult, UpdateStudySettings, compute_update, frf_cost
 from frfdd.studies.study_report import StudyReport
 from frfdd.structures import fte
@@ -156,42 +163,46 @@ def compute_fte(settings: FteStudySettings | None = None, progress: Callable[[st
     say = progress or (lambda message: None)
     started = time.perf_counter()
     rig = settings.rig
-    lines = fte.frequency_lines(rig.n_lines, rig.fmin, rig.fmax)
+    # the test sets do not depend on the model: one worker measures them while the model is updated and trained
+    parallel = settings.detection.n_jobs > 1
+    with BackgroundSets(study_draws(rig, settings.detection), settings.detection.sets_per_configuration,
+                        enabled=parallel) as background:
+        lines = fte.frequency_lines(rig.n_lines, rig.fmin, rig.fmax)
 
-    say("[1/6] analyst's model: spec check")
-    initial = fte.build(fte.INITIAL).assemble()
-    initial_modes = modes(initial)
+        say("[1/6] analyst's model: spec check")
+        initial = fte.build(fte.INITIAL).assemble()
+        initial_modes = modes(initial)
 
-    say("[2/6] as-built structure (flexible base, diagonal scatter): modes paired by MAC")
-    scatter = member_scatter(rig.scatter_seed, rig.scatter_std)
-    as_built = fte.build(rig.as_built, base=rig.base, diagonal_modulus_factors=scatter).assemble()
-    built_modes = modes(as_built)
-    common = [d for d in initial.dofs if d in as_built.dofs]
-    a, b = (m.select((m.freqs >= rig.fmin) & (m.freqs <= rig.fmax)) for m in (initial_modes, built_modes))
-    pairing = pair_modes(a.at(common), b.at(common), threshold=0.7)
+        say("[2/6] as-built structure (flexible base, diagonal scatter): modes paired by MAC")
+        scatter = member_scatter(rig.scatter_seed, rig.scatter_std)
+        as_built = fte.build(rig.as_built, base=rig.base, diagonal_modulus_factors=scatter).assemble()
+        built_modes = modes(as_built)
+        common = [d for d in initial.dofs if d in as_built.dofs]
+        a, b = (m.select((m.freqs >= rig.fmin) & (m.freqs <= rig.fmax)) for m in (initial_modes, built_modes))
+        pairing = pair_modes(a.at(common), b.at(common), threshold=0.7)
 
-    say("[3/6] accelerances on the test lines and antiresonances of the input-1 column")
-    damping_initial = ModalDamping(AS_BUILT_DAMPING, default=rig.damping_beyond)
-    H_initial = frf(initial, lines, fte.INPUTS, fte.OUTPUTS, damping=damping_initial, quantity="accelerance",
-                    modes=initial_modes)
-    H_built = frf(as_built, lines, fte.INPUTS, fte.OUTPUTS, damping=damping_initial, quantity="accelerance",
-                  modes=built_modes)
-    zeros = {output: (antiresonances(initial, output, fte.INPUTS[0], rig.fmin, rig.fmax),
-                      antiresonances(as_built, output, fte.INPUTS[0], rig.fmin, rig.fmax))
-             for output in fte.OUTPUTS}
+        say("[3/6] accelerances on the test lines and antiresonances of the input-1 column")
+        damping_initial = ModalDamping(AS_BUILT_DAMPING, default=rig.damping_beyond)
+        H_initial = frf(initial, lines, fte.INPUTS, fte.OUTPUTS, damping=damping_initial, quantity="accelerance",
+                        modes=initial_modes)
+        H_built = frf(as_built, lines, fte.INPUTS, fte.OUTPUTS, damping=damping_initial, quantity="accelerance",
+                      modes=built_modes)
+        zeros = {output: (antiresonances(initial, output, fte.INPUTS[0], rig.fmin, rig.fmax),
+                          antiresonances(as_built, output, fte.INPUTS[0], rig.fmin, rig.fmax))
+                 for output in fte.OUTPUTS}
 
-    say("[4/6] FRF cost (eq 10) and plots")
-    column1, column2 = [fte.INPUTS[0]], [fte.INPUTS[1]]
-    cost_input1 = frf_cost(H_built.select(inputs=column1), H_initial.select(inputs=column1))
-    cost_input2 = frf_cost(H_built.select(inputs=column2), H_initial.select(inputs=column2))
+        say("[4/6] FRF cost (eq 10) and plots")
+        column1, column2 = [fte.INPUTS[0]], [fte.INPUTS[1]]
+        cost_input1 = frf_cost(H_built.select(inputs=column1), H_initial.select(inputs=column1))
+        cost_input2 = frf_cost(H_built.select(inputs=column2), H_initial.select(inputs=column2))
 
-    say("[5/6] virtual test, identification, antiresonant and frequency-only updates")
-    update = compute_update(settings.update, progress=lambda message: say("  " + message))
-    say("[6/6] damage detection: catalogue of the AR model, test sets, detectors, Table 3")
-    calibration = fit_longeron_modulus(update.first_identified_hz)
-    detection = compute_detection(rig, update.ar_params, update.ar_damping, update.measured, settings.detection,
-                                  progress=lambda message: say("  " + message), calibration_params=calibration,
-                                  catalogue_dir=catalogue_dir)
+        say("[5/6] virtual test, identification, antiresonant and frequency-only updates")
+        update = compute_update(settings.update, progress=lambda message: say("  " + message))
+        say("[6/6] damage detection: catalogue of the AR model, test sets, detectors, Table 3")
+        calibration = fit_longeron_modulus(update.first_identified_hz)
+        detection = compute_detection(rig, update.ar_params, update.ar_damping, update.measured, settings.detection,
+                                      progress=lambda message: say("  " + message), calibration_params=calibration,
+                                      catalogue_dir=catalogue_dir, background=background)
     return FteStudyResult(settings, initial_modes, a, b, pairing, zeros, H_initial, H_built, cost_input1, cost_input2,
                           update, calibration, detection, time.perf_counter() - started)
 

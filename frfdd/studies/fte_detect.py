@@ -37,16 +37,15 @@ from frfdd.studies.fte_detect_settings import (  # noqa: F401  (_DETECTION_CHECK
 from frfdd.studies.fte_detectors import (
     BuiltCatalogue,
     Detector,
-    EvaluatedDraws,
     TrainedDetectors,
     build_detection_catalogue,
-    run_test_sets,
     sensor_features,
     train_detectors,
 )
+from frfdd.studies.fte_test_sets import BackgroundSets, EvaluatedDraws, run_test_sets
 from frfdd.studies.fte_realisations import Outcome, default_draw, realisation_draws, summarise
 
-__all__ = ["DetectionSettings", "DetectionStudyResult", "compute_detection", "write_detection_report",
+__all__ = ["DetectionSettings", "DetectionStudyResult", "study_draws", "compute_detection", "write_detection_report",
            "detection_study_summary", "run_detection_study", "train_detectors", "run_test_sets", "TrainedDetectors",
            "EvaluatedDraws", "Detector", "BuiltCatalogue", "build_detection_catalogue", "sensor_features",
            "fit_longeron_modulus", "CATEGORIES", "PAPER_TABLE3", "SENSOR_SETS"]
@@ -103,11 +102,18 @@ class DetectionStudyResult:
     times_s: dict[str, float]
 
 
+def study_draws(rig_settings: RigSettings, settings: DetectionSettings) -> list:
+    """The study's draws of the as-built structure: the default draw, then ``settings.realisations`` realisations."""
+    return [default_draw(rig_settings, settings.test_seed),
+            *realisation_draws(rig_settings, settings.test_seed, settings.realisations)]
+
+
 def compute_detection(rig_settings: RigSettings, params: fte.Parameters, damping: ModalDamping,
                       baseline_set: MeasuredFRF, settings: DetectionSettings | None = None,
                       progress: Callable[[str], None] | None = None,
                       calibration_params: fte.Parameters | None = None, *,
-                      catalogue_dir: str | Path | None = None) -> DetectionStudyResult:
+                      catalogue_dir: str | Path | None = None,
+                      background: BackgroundSets | None = None) -> DetectionStudyResult:
     """Train every detector on the catalogue of ``params`` and test them on the default draw and K realisations.
 
     Nothing is written (unless ``catalogue_dir`` is given) and nothing is plotted; the numbers
@@ -133,6 +139,10 @@ def compute_detection(rig_settings: RigSettings, params: fte.Parameters, damping
     catalogue_dir
         Folder to build the catalogues in as HDF5 files (see :func:`train_detectors`); ``None``:
         in memory.
+    background
+        Test sets of :func:`study_draws` being measured ahead
+        (:class:`~frfdd.studies.fte_test_sets.BackgroundSets`, started by the caller); the
+        numbers are the same with or without.
 
     Returns
     -------
@@ -144,12 +154,12 @@ def compute_detection(rig_settings: RigSettings, params: fte.Parameters, damping
     trained = train_detectors(settings, rig_settings, params, damping, calibration_params=calibration_params,
                               catalogue_dir=catalogue_dir, progress=say)
     n_sets = settings.sets_per_configuration
-    draws = [default_draw(rig_settings, settings.test_seed),
-             *realisation_draws(rig_settings, settings.test_seed, settings.realisations)]
+    draws = study_draws(rig_settings, settings)
     say(f"[detect 3/4] {n_sets} test sets × {len(trained.labels)} configurations × {len(draws)} draws of the as-built "
         f"structure (the default draw and {settings.realisations} realisations) on {settings.n_jobs} worker(s)")
     tests = run_test_sets(trained, draws, n_sets, baseline_set=baseline_set, n_jobs=settings.n_jobs,
-                          configurations_per_task=settings.configurations_per_task, progress=say)
+                          configurations_per_task=settings.configurations_per_task, progress=say,
+                          background=background)
     say("[detect 4/4] Table 3 over the realisations, the default draw, confusions, plots")
     outcome = Outcome(draws, tests.evaluations, summarise(tests.evaluations[1:]))
     times = {"catalogue": trained.catalogue_s, "training": trained.training_s, "tests": tests.elapsed_s,

@@ -8,10 +8,10 @@ together and adds the tables), and other studies can make their own from them:
   healthy-first classifier on each sensor set of
   ``SENSOR_SETS`` (``frfdd.studies.fte_detect_settings``), and optionally the curve-fit
   matcher on a calibration catalogue → :class:`TrainedDetectors`;
-* :func:`run_test_sets`: test sets of the given draws of the as-built structure
-  (:class:`~frfdd.studies.fte_realisations.Draw`, from the virtual rig) through trained
-  detectors → :class:`EvaluatedDraws` (every detector's label for every set and its
-  :class:`~frfdd.detect.evaluation.Evaluation` on each draw).
+* :func:`~frfdd.studies.fte_test_sets.run_test_sets` (:mod:`frfdd.studies.fte_test_sets`): test
+  sets of the given draws of the as-built structure (:class:`~frfdd.studies.fte_realisations.Draw`,
+  from the virtual rig) through trained detectors →
+  :class:`~frfdd.studies.fte_test_sets.EvaluatedDraws`.
 
 Neither writes a file unless asked to (``catalogue_dir``).  Every set's seed depends on the draw,
 the configuration and the set only, so results do not depend on ``n_jobs``, the chunking, or on
@@ -29,8 +29,7 @@ A second test of the study's detectors on realisations 6 and 7 of the structure:
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping, Sequence
-from contextlib import ExitStack
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,22 +41,18 @@ from frfdd.detect import (
     HealthyFirstClassifier,
     NearestOnly,
     augment_log_magnitudes,
-    evaluate,
     log_magnitude_features,
     pair_indices,
 )
 from frfdd.detect.baseline import BaselineChangeTest, BaselineCheckedClassifier
-from frfdd.detect.classifier import NearestRegionClassifier
-from frfdd.detect.evaluation import Evaluation
 from frfdd.detect.trained import TrainedDetector, novelty_threshold
 from frfdd.dynamics import ModalDamping
 from frfdd.errors import OptionError
-from frfdd.measure import MeasuredFRF
-from frfdd.parallel import map_tasks, one_blas_thread
+from frfdd.parallel import one_blas_thread
 from frfdd.structures import fte
 from frfdd.structures.fte_baseline import remeasured_differences
 from frfdd.structures.fte_catalogue import FteCatalogue
-from frfdd.structures.fte_rig import RigSettings, VirtualRig
+from frfdd.structures.fte_rig import RigSettings
 from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
 from frfdd.studies.fte_detect_catalogue import (
     CALIBRATION_FILE,
@@ -65,11 +60,10 @@ from frfdd.studies.fte_detect_catalogue import (
     BuiltCatalogue,
     build_detection_catalogue,
 )
-from frfdd.studies.fte_detect_settings import CATEGORIES, SENSOR_SETS, DetectionSettings
-from frfdd.studies.fte_realisations import Draw
+from frfdd.studies.fte_detect_settings import SENSOR_SETS, DetectionSettings
 
-__all__ = ["BuiltCatalogue", "Detector", "TrainedDetectors", "EvaluatedDraws", "CATALOGUE_FILE", "CALIBRATION_FILE",
-           "build_detection_catalogue", "sensor_features", "train_detectors", "run_test_sets", "baseline_features"]
+__all__ = ["BuiltCatalogue", "Detector", "TrainedDetectors", "CATALOGUE_FILE", "CALIBRATION_FILE",
+           "build_detection_catalogue", "sensor_features", "train_detectors"]
 
 @dataclass(frozen=True, eq=False)
 class Detector:
@@ -282,186 +276,3 @@ def train_detectors(settings: DetectionSettings, rig_settings: RigSettings, para
             "direct", "2 driving points", CurveFitMatcher(calibration_features, labels))
     t_training = time.perf_counter() - started - t_catalogue
     return TrainedDetectors(detectors, catalogue, calibration, lines, t_catalogue, t_training, kept)
-
-
-@dataclass(frozen=True, eq=False)
-class EvaluatedDraws:
-    """What :func:`run_test_sets` makes: every detector's labels and scores on each draw.
-
-    Attributes
-    ----------
-    draws
-        The draws, in the order given.
-    n_sets
-        Test sets per configuration in each draw.
-    true
-        The true label of each test set of one draw (configuration-major: ``n_sets`` sets of
-        each configuration of :func:`frfdd.structures.fte.damage_states`, in its order).
-    predicted
-        Per draw: detector name → the label it gave each set (in the order of ``true``).
-    evaluations
-        Per draw: detector name → :class:`~frfdd.detect.evaluation.Evaluation`.
-    elapsed_s
-        Wall time of the test sets, s.
-    """
-
-    draws: list[Draw]
-    n_sets: int
-    true: list[str]
-    predicted: list[dict[str, list[str]]]
-    evaluations: list[dict[str, Evaluation]]
-    elapsed_s: float
-
-    def identified(self, draw: int, configuration: int, detector: str) -> list[str]:
-        """The labels ``detector`` gave the sets of configuration number ``configuration`` in draw number ``draw``."""
-        start = configuration * self.n_sets
-        return self.predicted[draw][detector][start:start + self.n_sets]
-
-
-#: Rigs of the draws a worker measures on (one per draw; dropped all at once past the limit).
-_RIGS: dict[str, VirtualRig] = {}
-_RIGS_KEPT = 64
-
-
-def _rig(settings: RigSettings) -> VirtualRig:
-    key = repr(settings)
-    if key not in _RIGS:
-        if len(_RIGS) >= _RIGS_KEPT:
-            _RIGS.clear()
-        _RIGS[key] = VirtualRig(settings)
-    return _RIGS[key]
-
-
-def _predict(detectors: Mapping[str, Detector], baseline: dict[str, np.ndarray], data: np.ndarray
-             ) -> dict[str, list[str]]:
-    """Every detector's label for each set of ``data`` ``(n_sets, n_freq, n_out, n_in)``.
-
-    ``baseline``: sensor set → the shift method's measured baseline features, one row per set
-    (or one row for all).
-    """
-    features = sensor_features(data)
-    shared = {id(m): m for d in detectors.values() for m in (d.model, getattr(d.model, "fitted", None),
-                                                              getattr(d.model, "classifier", None))
-              if isinstance(m, NearestRegionClassifier)}
-    with ExitStack() as stack:  # detectors sharing a classifier share its distances of the same features
-        for classifier in shared.values():
-            stack.enter_context(classifier.reused_distances())
-        return {name: detector.predict(features, baseline) for name, detector in detectors.items()}
-
-
-def _test_task(rigs: list[RigSettings], seeds: list[int], baselines: list[dict[str, np.ndarray]],
-               state_indices: list[int], n_sets: int, detectors: Mapping[str, Detector]
-               ) -> list[tuple[int, int, dict[str, list[str]]]]:
-    """Test sets of some configurations on every draw: ``(draw, configuration, predictions)``.
-
-    Configuration by configuration, so that its model is built once for all draws
-    (:class:`~frfdd.structures.fte_rig.VirtualRig` shares it); every set's seed depends on the
-    draw, the configuration and the set only, never on the chunking or the worker.
-    """
-    states = fte.damage_states()
-    results = []
-    for index in state_indices:
-        data, rows = [], []
-        for rig_settings, seed, baseline in zip(rigs, seeds, baselines):
-            rig = _rig(rig_settings)
-            data += [s.frf.data for s in rig.measure(states[index], n_sets, seed=seed)]
-            rig.forget(states[index])  # each (draw, configuration) is visited once
-            rows.append(baseline)
-        # one prediction per detector for the sets of all draws (each set against its draw's baseline)
-        per_set = {k: np.repeat(np.stack([np.asarray(b[k]) for b in rows]), n_sets, axis=0) for k in rows[0]}
-        predicted = _predict(detectors, per_set, np.stack(data))
-        for d in range(len(rigs)):
-            results.append((d, index, {name: p[d * n_sets:(d + 1) * n_sets] for name, p in predicted.items()}))
-    return results
-
-
-def baseline_features(draws: Sequence[Draw], baseline_set: MeasuredFRF | None = None
-                      ) -> list[dict[str, np.ndarray]]:
-    """The measured baseline's features of each draw (sensor set → row): ``baseline_set`` for a draw
-    without a baseline seed, else a measured undamaged set of that structure (seed ``baseline_seed``)."""
-    baselines = []
-    for draw in draws:
-        if draw.baseline_seed is None:
-            if baseline_set is None:
-                raise OptionError(f"draw {draw.name!r} has no baseline seed: give its measured undamaged set "
-                                  "as baseline_set")
-            baselines.append({k: v[0] for k, v in sensor_features(baseline_set.frf.data).items()})
-            continue
-        with one_blas_thread():  # as in the workers: the same numbers whatever the threads
-            measured = VirtualRig(draw.rig).measure(fte.UNDAMAGED, 1, seed=draw.baseline_seed)[0]
-            baselines.append({k: v[0] for k, v in sensor_features(measured.frf.data).items()})
-    return baselines
-
-
-def run_test_sets(trained: TrainedDetectors, draws: Sequence[Draw], n_sets: int, *,
-                  baseline_set: MeasuredFRF | None = None, n_jobs: int = 1, configurations_per_task: int = 8,
-                  progress: Callable[[str], None] | None = None) -> EvaluatedDraws:
-    """Test sets of every configuration on each draw, through every trained detector, scored.
-
-    Parameters
-    ----------
-    trained
-        The detectors (:func:`train_detectors`).
-    draws
-        The as-built structures to measure on (:class:`~frfdd.studies.fte_realisations.Draw`:
-        :func:`~frfdd.studies.fte_realisations.default_draw`,
-        :func:`~frfdd.studies.fte_realisations.realisation_draws`, or your own); each draw's
-        sets come from its rig and ``test_seed``, its shift baseline from ``baseline_seed``.
-    n_sets
-        Test sets per configuration in each draw, ≥ 1.
-    baseline_set
-        The measured undamaged set (:class:`~frfdd.measure.MeasuredFRF`) that is the shift
-        method's baseline on draws whose ``baseline_seed`` is ``None`` (the default draw).
-    n_jobs
-        Worker processes (1: in this process).
-    configurations_per_task
-        Configurations per parallel task.
-    progress
-        Called with ``"  configurations i/113 (r test sets/s)"`` after each task.
-
-    Returns
-    -------
-    EvaluatedDraws
-        The same for the same draws whatever ``n_jobs`` and ``configurations_per_task``, and a
-        draw's results do not depend on the other draws of the call.
-
-    Raises
-    ------
-    OptionError
-        For no draws, ``n_sets`` < 1, or a draw without a baseline seed and no ``baseline_set``
-        (before any test set is measured).
-    """
-    say = progress or (lambda message: None)
-    draws = list(draws)
-    if not draws:
-        raise OptionError("draws: give at least one draw of the as-built structure")
-    if isinstance(n_sets, bool) or not isinstance(n_sets, (int, np.integer)) or n_sets < 1:
-        raise OptionError(f"n_sets = {n_sets!r}: must be an integer >= 1")
-    if isinstance(configurations_per_task, bool) or not isinstance(configurations_per_task, (int, np.integer)) \
-            or configurations_per_task < 1:
-        raise OptionError(f"configurations_per_task = {configurations_per_task!r}: must be an integer >= 1")
-    n_sets = int(n_sets)
-    states = fte.damage_states()
-    baselines = baseline_features(draws, baseline_set)
-    chunks = [list(range(k, min(k + configurations_per_task, len(states))))
-              for k in range(0, len(states), configurations_per_task)]
-    args = ([d.rig for d in draws], [d.test_seed for d in draws], baselines)
-    results = map_tasks(_test_task, [(*args, chunk, n_sets, trained.detectors) for chunk in chunks], n_jobs,
-                        unordered=True)
-    predictions: dict[tuple[int, int], dict[str, list[str]]] = {}
-    t0 = time.perf_counter()
-    for batch in results:
-        for d, index, per_detector in batch:
-            predictions[(d, index)] = per_detector
-        done = len(predictions) // len(draws)
-        rate = len(predictions) * n_sets / (time.perf_counter() - t0)
-        say(f"  configurations {done}/{len(states)} ({rate:.0f} test sets/s)")
-    elapsed = time.perf_counter() - t0
-    names = list(trained.detectors)
-    true = [states[i].label for i in range(len(states)) for _ in range(n_sets)]
-    predicted = [{name: [p for i in range(len(states)) for p in predictions[(d, i)][name]] for name in names}
-                 for d in range(len(draws))]
-    categories = trained.catalogue.categories
-    evaluations = [{name: evaluate(true, by_detector[name], categories, CATEGORIES) for name in names}
-                   for by_detector in predicted]
-    return EvaluatedDraws(draws, n_sets, true, predicted, evaluations, elapsed)

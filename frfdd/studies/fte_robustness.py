@@ -43,8 +43,9 @@ from frfdd.structures import fte
 from frfdd.structures.fte_rig import RigSettings, VirtualRig
 from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
 from frfdd.studies.fte_detect_settings import DetectionSettings
-from frfdd.studies.fte_detectors import TrainedDetectors, baseline_features, run_test_sets
+from frfdd.studies.fte_detectors import TrainedDetectors
 from frfdd.studies.fte_realisations import Draw, realisation_draws
+from frfdd.studies.fte_test_sets import baseline_features, run_test_sets
 
 __all__ = ["RobustnessSettings", "NuisanceLevel", "SeverityResult", "RobustnessResult", "nuisance_levels",
            "test_nuisances", "severity_ladders", "test_unseen_severities", "compute_robustness", "LADDER_GRID"]
