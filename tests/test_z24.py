@@ -107,8 +107,9 @@ def simulated():
 def test_simulated_crack_zone_is_identified(simulated):
     """Done-when of the bridge issue, on seed 1 (0.7 % frequency, 2 % shape noise), default
     (maximum-likelihood weights, whitened shape ratios, coarse-to-fine damage functions, joint
-    refinement): bending 38.3 %, torsion 27.6 %, both at 43.5 m (coarse mesh only: 38.4 % and
-    18.1 %; with w_s = 0.1, no whitening and the coarse mesh: 37.9 % and 23.0 %)."""
+    refinement; the shape weight from the misfit's variance components, 0.715): bending 38.4 %,
+    torsion 25.7 %, both at 43.5 m (coarse mesh only: 38.4 % and 18.0 %; with w_s = 0.1 fixed, no
+    whitening and the coarse mesh: 37.9 % and 23.0 %)."""
     peaks = simulated.peaks
     assert abs(peaks["bending_peak_x"] - 44.0) <= ELEMENT
     assert peaks["bending_peak"] == pytest.approx(0.35, abs=0.10)
@@ -119,8 +120,8 @@ def test_simulated_crack_zone_is_identified(simulated):
         # within about 2σ_f: with the data's own weights the shapes pull as hard as the frequencies
         assert all(abs(row["after_error"]) < 0.015 for row in stage.comparison), stage.comparison
         assert min(row["mac_after"] for row in stage.comparison) >= 0.95
-    # the identified fields follow the true ones, not only their peaks (seed 1: correlation 0.97
-    # and 0.82; mean loss 0.17 and 0.12 within 44 m ± 6 m, 0.00 elsewhere; coarse mesh only:
+    # the identified fields follow the true ones, not only their peaks (seed 1: correlation 0.96
+    # and 0.87; mean loss 0.17 and 0.12 within 44 m ± 6 m, 0.00 elsewhere; coarse mesh only:
     # 0.94 and 0.91; with w_s = 0.1, no whitening and the coarse mesh 0.84 and 0.59)
     grid = np.linspace(0.0, 58.0, 581)
     stage = simulated.stage2
@@ -134,14 +135,17 @@ def test_simulated_crack_zone_is_identified(simulated):
 def test_noise_weighted_misfit_meets_the_discrepancy_level(simulated):
     """With the data's own weights every residual has noise 2σ_f, so the final cost should be
     ½ m (2σ_f)² within its chance spread √(2/m) (seed 1: ratios 0.96 and 0.98); the shape
-    weight is 2σ_f/σ_s = 0.7."""
+    weight starts at 2σ_f/σ_s = 0.7 and the variance components of the misfit (weight_rule
+    "discrepancy") move it to 0.715 (seed 1, refined mesh; the misfit's own accuracies
+    0.72 % and 1.99 %)."""
     s = study.Z24StudySettings()
     assert s.shape_weight == "noise" and s.shape_weight_value == pytest.approx(0.7)
     for stage in (simulated.stage1, simulated.stage2):
         m = stage.result.residual.size
         ratio = stage.result.cost / (0.5 * m * (2 * s.data_freq_std) ** 2)
         assert abs(ratio - 1.0) < 3 * np.sqrt(2.0 / m), (stage.name, ratio)
-        assert stage.problem.w_s == pytest.approx(0.7)
+        assert stage.problem.w_s == stage.weights.shape_weight == pytest.approx(0.715, abs=0.01)
+    assert simulated.sequential[0].weights.rounds[0] == pytest.approx(0.7)  # the estimate's start
 
 
 def test_shape_weight_setting_takes_noise_or_a_number():
@@ -171,8 +175,9 @@ def test_trust_region_history_on_the_bridge(simulated):
         assert all(b <= a for a, b in zip(costs, costs[1:]))  # never increases
         if stage is simulated.sequential[1]:  # the refined fit starts at the coarse one's field
             assert costs[-1] <= coarse.result.cost
-        else:
-            assert costs[-1] < 0.5 * costs[0]
+        else:  # the last refit of the weight estimate starts at the previous fit: compare with the start model
+            assert max(abs(row["after_error"]) for row in stage.comparison) < \
+                0.5 * max(abs(row["before_error"]) for row in stage.comparison)
         n_damage = len(stage.columns("E")) + len(stage.columns("G"))
         assert np.all(result.p[:n_damage] >= -0.5) and np.all(result.p[:n_damage] <= 0.9)
         assert all({"radius", "rho", "accepted"} <= set(h) for h in result.history)
@@ -288,11 +293,11 @@ def test_bad_bridge_states_are_named(bridge):
 @pytest.mark.slow
 def test_simulated_study_over_eight_seeds():
     """The noise-level spread (about 50 s) with the default pipeline (coarse-to-fine damage
-    functions), seeds 1–8: bending peak at 43.5 m (seed 3: 47.1 m, within one damage element)
-    with 27.5–38.3 % in 8 of 8, torsion at 39.9–43.5 m with 15.9–27.6 % in 8 of 8 (coarse mesh
-    only: 28.1–38.4 % and 16.5–24.1 %; w_s = 0.1, stages apart: 6 and 3 of 8).  Frequencies after
-    updating miss by up to ~2.5 σ_f (seeds 7, 8: 1.72 %, 1.53 %), so 6 of 8 are complete under
-    the 1.5 % criterion (measured)."""
+    functions, shape weight from the data), seeds 1–8: bending peak at 43.5 m with 29.0–38.9 % in
+    8 of 8, torsion at 43.5 m with 15.4–23.6 % in 8 of 8 (the coarse fit stands in all 8; before
+    the weight rule and the model-shape whitening: bending 27.5–38.3 %, torsion 15.9–27.6 %;
+    w_s = 0.1, stages apart: 6 and 3 of 8).  Frequencies after updating miss by up to ~2.5 σ_f
+    (seed 7: 1.76 %), so 7 of 8 are complete under the 1.5 % criterion (measured)."""
     located = complete = 0
     for seed in range(1, 9):
         result = study.run_simulated_study(study.Z24StudySettings(seed=seed))

@@ -73,7 +73,8 @@ def test_significant_losses_are_refined_and_unresolved_refinements_taken_out():
 def test_coarse_to_fine_removes_the_torsion_mesh_bias_on_noise_free_data():
     """Noise-free data: the coarse mesh's 7.25-m hats give the 6-m taper's torsion peak as
     20.9 % (truth 24 %; 22.0 % is the best the coarse mesh can represent), the refined mesh
-    23.0 % (measured); bending 35.0 % and 34.4 %."""
+    23.1 % (measured); bending 35.9 % and 35.0 % (without noise the variance components weigh
+    the model error alone, w_s = 16.8; with w_s fixed at 0.7: 35.0 % and 34.4 %)."""
     clean = z24_runs.simulated(1, freq_noise=0.0, shape_noise=0.0)
     before = damage_peaks(clean.refinement.coarse[0])
     after = clean.peaks
@@ -86,8 +87,8 @@ def test_coarse_to_fine_removes_the_torsion_mesh_bias_on_noise_free_data():
 
 
 def test_the_data_do_not_demand_the_refinement_at_the_stated_accuracy():
-    """Δχ² of the refinement in units of the stated accuracy: seed 1, 6.6 for 5 more functions
-    (p = 0.25); noise-free, 1.1 for 3 (p = 0.78).  The coarse mesh's bias at the peak (3 points
+    """Δχ² of the refinement in units of the stated accuracy: seed 1, 5.4 for 5 more functions
+    (p = 0.36); noise-free, 0.7 for 3 (p = 0.88).  The coarse mesh's bias at the peak (3 points
     of torsion) moves the misfit far less than the data's noise: the refinement shows what the
     coarse mesh cannot represent, not what these data require (``refine_test`` would keep the
     coarse fit; measured over seeds 1, 3, …, 19: kept once, seed 15, p = 0.03)."""

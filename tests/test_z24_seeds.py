@@ -110,15 +110,15 @@ def test_side_span_torsion_is_not_determined_and_is_reported(single):
     u = single.uncertainty2
     # what is left the data determine at the start, but, once the reference's error is included
     # (joint posterior, seed 1), not the torsion at 29 m (0.12) nor the refined bending function
-    # at 18.125 m (0.15; 0.03–0.09 elsewhere): they are reported as such
+    # at 18.125 m (0.14; 0.03–0.09 elsewhere): they are reported as such
     names = single.stage2.names
     undetermined = [name for name, ok in zip(names, u.determined) if not ok]
     assert undetermined == ["E3", "G3"]
     assert single.stage2.fields["E"].nodes[single.stage2.fields["E"].free_nodes[2]] == 18.125
     assert 0.1 < u.gauss_markov_std[names.index("G3")] < 0.15 and 0.1 < u.gauss_markov_std[names.index("E3")] < 0.2
     assert np.nanmax(np.delete(u.gauss_markov_std, [names.index("E3"), names.index("G3")])) < 0.1
-    # the posterior band at the crack: the loss exceeds it (seed 1, refined mesh: 38.3 % ± 3.4 %,
-    # 27.6 % ± 5.5 %; on the coarse mesh 38.4 % ± 2.8 %, 18.1 % ± 3.3 %)
+    # the posterior band at the crack: the loss exceeds it (seed 1, refined mesh: 38.4 % ± 3.4 %,
+    # 25.7 % ± 5.6 %; on the coarse mesh 38.4 % ± 2.8 %, 18.0 % ± 3.3 %)
     for prop, top in (("E", 0.045), ("G", 0.07)):
         loss, band = single.stage2.field(prop, study.FIELD_GRID), single.band[prop]
         k = int(np.argmax(loss))
@@ -129,9 +129,12 @@ def test_side_span_torsion_is_not_determined_and_is_reported(single):
 def test_posterior_std_agrees_with_the_spread_over_ten_seeds():
     """Issue 20: the single-run posterior std (joint fit: the reference's error included) against
     the empirical std over 10 seeds, within a factor of 2 at the crack node and for every node the
-    data determine (posterior std ≤ 0.1).  Measured (seeds 1, 3, …, 19, default pipeline with the
-    coarse-to-fine damage functions): bending 0.030 vs 0.034, torsion 0.065 vs 0.060 at 43.5 m
-    (coarse mesh only: 0.034 vs 0.029 and 0.041 vs 0.033).  About 60 s."""
+    data determine (posterior std ≤ 0.1).  Measured (seeds 1, 3, …, 19, default pipeline: the
+    coarse-to-fine test keeps the coarse fit in 9 of 10, the shape weight from the data):
+    bending 0.031 vs 0.027, torsion 0.033 vs 0.054 at 43.5 m (posterior vs spread; with a 10-seed
+    spread's own uncertainty of ±24 %; measured over 150 draws of the fit linearised at the
+    noise-free estimate, coarse mesh, shape noise only: posterior 0.031 against spread 0.033 at
+    43.5 m, 0.066 against 0.066 at 21.75 m).  About 80 s."""
     seeds = run_seeds_study(study.Z24StudySettings(seed=1), 10)
     rows = seeds.node_rows()
     crack = [r for r in rows if r["x_m"] == 43.5]
@@ -139,7 +142,9 @@ def test_posterior_std_agrees_with_the_spread_over_ten_seeds():
     determined = [r for r in rows if r["posterior_std"] <= 0.1]
     assert len(determined) >= 4 and all(0.5 <= r["std_ratio"] <= 2.0 for r in determined), determined
     counts = seeds.counts()
-    # measured: bending 8, torsion 6 (value alone 8) of 10 (coarse mesh: 9, 7 and 7; w_s = 0.1,
-    # stages apart: 6 and 5; before issue 20: 4 and 0 on seeds 1-10).  The refined torsion
-    # function's noise (std 0.065 at the crack) is what keeps torsion below 9 of 10
+    # measured: bending 10, torsion 7 (value alone 9, of which seed 13 by a secondary peak; at the
+    # crack 7) of 10 (fixed w_s = 0.7 with the measured-shape whitening, before: 9, 7 and 8;
+    # w_s = 0.1, stages apart: 6 and 5; before issue 20: 4 and 0 on seeds 1-10).  The torsion
+    # target is out of the data's reach: even at the Cramér–Rao std (3.3 points on the coarse
+    # mesh, whose noise-free torsion peak is 20.9 %) a ±6-point window holds 81 % of the runs
     assert counts["bending_ok"] >= 8 and counts["torsion_ok"] >= 6 and counts["converged"] == 10

@@ -48,6 +48,7 @@ from frfdd.io.tables import write_table
 from frfdd.studies.z24_paper import PaperUpdate, run_paper_update
 from frfdd.studies.z24_refinement import CoarseToFine, run_coarse_to_fine
 from frfdd.studies.z24_settings import Z24StudySettings
+from frfdd.studies.z24_weights import DISCREPANCY, FIXED, settle_sequential_weight
 from frfdd.studies.z24_stages import (
     FIELD_GRID,
     PROPERTIES,
@@ -57,6 +58,7 @@ from frfdd.studies.z24_stages import (
     run_stage,
     simulated_modes,
     joint_uncertainty,
+    posterior_accuracy,
     run_joint,
     stage_uncertainty,
     upstream_jacobian,
@@ -172,11 +174,16 @@ def run_simulated_study(settings: Z24StudySettings | None = None, *, bridge: Bri
     if progress:
         progress("bridge, simulated stage 1: 5 modes, up to 16 unknowns (7 E + 7 G functions, K_vp, K_ha)")
     stage1 = run_stage(bridge, initial, measured_reference, update_soil=True, settings=s, name="stage 1",
-                       progress=progress)
+                       weight_rule=FIXED, progress=progress)
     if progress:
         progress("bridge, simulated stage 2: 4 vertical modes, up to 14 unknowns")
     stage2 = run_stage(bridge, stage1.state, measured_damaged, update_soil=False, settings=s, name="stage 2",
-                       progress=progress)
+                       weight_rule=FIXED, progress=progress)
+    if s.weight_rule == DISCREPANCY:
+        if progress:
+            progress("bridge, simulated stages 1 + 2: the shape weight from the data (variance components)")
+        stage1, stage2 = settle_sequential_weight(bridge, stage1, stage2, measured_reference, measured_damaged, s,
+                                                  progress=progress)
     refinement = None
     if s.refine_levels:
         if progress:
@@ -298,7 +305,9 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
                       "coarse_peaks": (damage_peaks(simulated.refinement.coarse[0])
                                        if simulated.refinement is not None and simulated.refinement.coarse else None),
                       "refined_nodes": simulated.refinement.refined if simulated.refinement is not None else None,
-                      "bending_peak_std": _band_at(simulated, "E"), "torsion_peak_std": _band_at(simulated, "G")},
+                      "bending_peak_std": _band_at(simulated, "E"), "torsion_peak_std": _band_at(simulated, "G"),
+                      "shape_weight": float(simulated.stage2.problem.w_s),
+                      "posterior_accuracy": posterior_accuracy(simulated.stage2, s)},
         "seeds": seeds_counts,
         "paper": {"P1_max_frequency_error": max(abs(r["after_error"]) for r in paper.reference.comparison),
                   "P2_max_frequency_error": max(abs(r["after_error"]) for r in paper.damaged.comparison),

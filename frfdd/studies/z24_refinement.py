@@ -16,6 +16,7 @@ import numpy as np
 
 from frfdd.structures.z24_states import BridgeSetup
 from frfdd.studies.z24_settings import Z24StudySettings
+from frfdd.studies.z24_weights import FIXED
 from frfdd.studies.z24_stages import (
     PROPERTIES,
     StageResult,
@@ -142,8 +143,9 @@ def run_coarse_to_fine(bridge: BridgeSetup, stage1: StageResult, stage2: StageRe
                      + ", ".join(f"{r['property']} {r['x_m']:g} m" for r in rows))
         initial = {prop: (lambda x, st=current, prop=prop: st.field(prop, x)) for prop in PROPERTIES}
         fine = run_stage(bridge, stage1.state, measured, update_soil=False, settings=settings, name=current.name,
-                         functions=fields, initial=initial, refined=candidate,
-                         progress=progress)
+                         functions=fields, initial=initial, refined=candidate, shape_weight=current.problem.w_s,
+                         weight_rule=FIXED, progress=progress)
+        fine = replace(fine, weights=current.weights)
         comparison = [{**row, **{key: first[key] for key in ("before_hz", "before_error", "mac_before")}}
                       for row, first in zip(fine.comparison, stage2.comparison)]
         fine = replace(fine, comparison=comparison)

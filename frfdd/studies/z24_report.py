@@ -124,9 +124,10 @@ def write_report(out: Path, summary: dict, check, modal_rows, peaks, paper_rows,
         "",
         "### What the data resolve, and what the run finds",
         "",
-        "Posterior std of each multiplier from the final Jacobian and the data's stated accuracy "
-        f"({100 * summary['settings']['data_freq_std']:g} % frequencies, {100 * summary['settings']['data_shape_std']:g} % "
-        "shapes), the Gauss–Newton sandwich for the weights used; stage 2 includes stage 1's error "
+        "Posterior std of each multiplier from the final Jacobian and the data's accuracy "
+        f"({100 * sim['posterior_accuracy'][0]:.3g} % frequencies, {100 * sim['posterior_accuracy'][1]:.3g} % shapes: "
+        f"posterior_noise {summary['settings']['posterior_noise']!r} of the stated and the misfit's own accuracy), "
+        "the Gauss–Newton sandwich for the weights used; stage 2 includes stage 1's error "
         "(from the joint fit's Jacobian, or propagated to first order when the stages are fitted apart). "
         f"A function whose Gauss–Markov std exceeds {summary['settings']['resolution']:g} is held and reported as "
         "not determined.",
@@ -306,7 +307,17 @@ def weighting_lines(study: SimulatedStudy, settings) -> list[str]:
     how = (f"the maximum-likelihood weight w_s = 2σ_f/σ_s = {w:.3g} of the stated accuracy"
            if settings.shape_weight == NOISE_WEIGHT else f"w_s = {w:g} as set (the data's own weight is "
            f"{2 * settings.data_freq_std / settings.data_shape_std:.3g})")
+    estimate = study.stage2.weights
+    if estimate is not None and estimate.rule == "discrepancy" and estimate.components is not None:
+        dof = estimate.components.redundancy
+        how = (f"w_s = {estimate.shape_weight:.3g} chosen from the data (weight_rule \"discrepancy\": variance "
+               f"components — refitted until the frequencies and the shape ratios each have a weighted sum of "
+               f"squares equal to their share of the redundancy, {dof[0]:.1f} and {dof[1]:.0f} degrees of freedom; "
+               f"started from {how}); the misfit's own accuracy: frequencies {100 * estimate.freq_std:.2f} %, "
+               f"shapes {100 * estimate.shape_std:.2f} % (stated {100 * settings.data_freq_std:g} % and "
+               f"{100 * settings.data_shape_std:g} %)")
     lines = [f"- weighting: {how}; shape ratios {'whitened for their common reference noise' if settings.whiten_shapes else 'weighted one by one (eq 21)'}"
+             f"{(' at the ' + ('model' if settings.whiten_from == 'model' else 'measured') + ' shapes') if settings.whiten_shapes else ''}"
              f"; {'both stages refined jointly (the damaged data inform the reference)' if settings.joint else 'stages fitted one after the other'}."]
     if study.uncertainty2 is not None and study.uncertainty2.gauss_markov_covariance is not None:
         parts = []
@@ -319,8 +330,8 @@ def weighting_lines(study: SimulatedStudy, settings) -> list[str]:
         lines.append("  - posterior std of the loss at its peak with these weights against the least the data allow "
                      "(Gauss–Markov, the data's own weights): " + "; ".join(parts)
                      + (". Weights other than the data's own give a noisier estimate by these factors."
-                        if settings.shape_weight != NOISE_WEIGHT else "."))
-    if settings.shape_weight == NOISE_WEIGHT and settings.whiten_shapes:
+                        if settings.shape_weight != NOISE_WEIGHT and settings.weight_rule == "fixed" else "."))
+    if (settings.shape_weight == NOISE_WEIGHT or settings.weight_rule != "fixed") and settings.whiten_shapes:
         for stage in (study.stage1, study.stage2):
             m = stage.result.residual.size
             expected = 0.5 * m * (2.0 * settings.data_freq_std) ** 2
@@ -384,8 +395,9 @@ def seeds_section(seeds) -> list[str]:
         "",
         f"Bending peak within ±5 points of {100 * seeds.settings.bending_loss:.0f} % and ±3 m of "
         f"{seeds.settings.crack_centre:g} m in {counts['bending_ok']} of {n}; torsion peak within ±6 points of "
-        f"{100 * seeds.settings.torsion_loss:.0f} % and ±3 m in {counts['torsion_ok']} of {n} (value alone: "
-        f"{counts['torsion_value_ok']} of {n}); no significant secondary loss above 10 % in "
+        f"{100 * seeds.settings.torsion_loss:.0f} % and ±3 m in {counts['torsion_ok']} of {n} (value alone, "
+        f"wherever the peak lies: {counts['torsion_value_ok']} of {n}; the largest torsion loss within ±3 m of the "
+        f"crack: {counts['torsion_at_crack_ok']} of {n}); no significant secondary loss above 10 % in "
         f"{counts['no_uncovered_secondary']} of {n}; both stages converged in {counts['converged']} of {n}.",
         "",
         "At the node nearest the crack the spread over the seeds against the median single-run posterior std: "

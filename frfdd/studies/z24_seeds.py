@@ -69,6 +69,9 @@ class SeedRun:
     refinement
         :func:`~frfdd.studies.z24_refinement.refinement_support` of the coarse-to-fine step (None
         without one), and ``added_nodes``: per property the nodes it added and kept (m).
+    weights
+        The final fit's shape weight and, for ``weight_rule = "discrepancy"``, the data's accuracy
+        the misfit estimates: ``shape_weight``, ``freq_std``, ``shape_std`` (NaN for a fixed weight).
     """
 
     seed: int
@@ -82,6 +85,7 @@ class SeedRun:
     max_frequency_error: float
     min_mac: float
     refinement: dict | None = None
+    weights: dict | None = None
 
 
 def run_summary(study, seed: int, nodes: np.ndarray | None = None,
@@ -127,7 +131,16 @@ def run_summary(study, seed: int, nodes: np.ndarray | None = None,
     return SeedRun(seed, dict(study.peaks), {prop: stage.field(prop, FIELD_GRID) for prop in PROPERTIES},
                    dict(study.band), node_values, node_std, held,
                    bool(study.stage1.result.converged and stage.result.converged),
-                   max(abs(r["after_error"]) for r in rows), min(r["mac_after"] for r in rows), refinement)
+                   max(abs(r["after_error"]) for r in rows), min(r["mac_after"] for r in rows), refinement,
+                   _weights(stage))
+
+
+def _weights(stage) -> dict:
+    estimate = stage.weights
+    if estimate is None:
+        return {"shape_weight": float(stage.problem.w_s), "freq_std": float("nan"), "shape_std": float("nan")}
+    return {"shape_weight": float(estimate.shape_weight), "freq_std": float(estimate.freq_std),
+            "shape_std": float(estimate.shape_std)}
 
 
 def secondary_losses(x: np.ndarray, loss: np.ndarray, std: np.ndarray, settings: Z24StudySettings) -> list[dict]:
@@ -213,6 +226,8 @@ class SeedsStudy:
                 row[f"{label}_peak"] = value
                 row[f"{label}_x_m"] = x
                 row[f"{label}_ok"] = bool(abs(value - true_peak[prop]) <= loss_tol and abs(x - s.crack_centre) <= x_tol)
+                near = np.abs(FIELD_GRID - s.crack_centre) <= x_tol
+                row[f"{label}_at_crack"] = float(run.fields[prop][near].max())  # the largest loss within ±x_tol
                 secondary = secondary_losses(FIELD_GRID, run.fields[prop], run.band[prop], s)
                 row[f"{label}_secondary"] = "; ".join(
                     f"{100 * r['loss']:.0f} % at {r['peak_x_m']:.1f} m ({'significant' if r['significant'] else 'within 2σ'})"
@@ -223,6 +238,8 @@ class SeedsStudy:
                                                  for prop, nodes in run.refinement["added_nodes"].items() if nodes) \
                     or "none"
                 row["refinement_p"] = run.refinement["p_value"]
+            if run.weights is not None:
+                row["shape_weight"] = run.weights["shape_weight"]
             row["converged"] = run.converged
             row["max_frequency_error"] = run.max_frequency_error
             row["min_mac"] = run.min_mac
@@ -230,12 +247,18 @@ class SeedsStudy:
         return rows
 
     def counts(self) -> dict:
-        """How many realisations meet each target (and the number of realisations)."""
+        """How many realisations meet each target (and the number of realisations).
+
+        ``torsion_value_ok`` scores the torsion peak wherever it lies (a secondary peak of the
+        right size counts); ``torsion_at_crack_ok`` the largest torsion loss within ±3 m of the
+        crack centre; ``torsion_ok`` the peak's value and place."""
         rows = self.peak_rows()
         return {"runs": len(rows), "bending_ok": sum(r["bending_ok"] for r in rows),
                 "torsion_ok": sum(r["torsion_ok"] for r in rows),
                 "torsion_value_ok": sum(abs(r["torsion_peak"] - self.settings.torsion_loss) <= TARGETS["G"][0]
                                         for r in rows),
+                "torsion_at_crack_ok": sum(abs(r["torsion_at_crack"] - self.settings.torsion_loss) <= TARGETS["G"][0]
+                                           for r in rows),
                 "no_uncovered_secondary": sum(r["bending_secondary_uncovered"] + r["torsion_secondary_uncovered"] == 0
                                               for r in rows),
                 "refinement_supported": sum(run.refinement is not None and run.refinement["p_value"] < 0.05

@@ -17,6 +17,7 @@ from frfdd.settings_checks import (
     number_in,
 )
 from frfdd.structures import z24
+from frfdd.studies.z24_weights import DISCREPANCY, WEIGHT_RULES
 from frfdd.updating.uncertainty import maximum_likelihood_shape_weight
 
 __all__ = ["NOISE_WEIGHT", "Z24StudySettings"]
@@ -47,7 +48,10 @@ _Z24_CHECKS: dict[str, SettingCheck] = {
     "freq_noise": number_in(0.0),
     "shape_noise": number_in(0.0),
     "shape_weight": _SHAPE_WEIGHT,
+    "weight_rule": SettingCheck(" or ".join(repr(rule) for rule in WEIGHT_RULES), lambda v: v in WEIGHT_RULES),
     "whiten_shapes": instance_of(bool),
+    "whiten_from": SettingCheck("'model' or 'data'", lambda v: v in ("model", "data")),
+    "posterior_noise": SettingCheck("'larger', 'misfit' or 'stated'", lambda v: v in ("larger", "misfit", "stated")),
     "joint": instance_of(bool),
     "n_damage_elements": integer_at_least(2),  # the outer nodes are held: two elements leave one free
     "crack_centre": number_in(0.0, sum(z24.SPANS)),
@@ -91,12 +95,39 @@ class Z24StudySettings:
         with ``whiten_shapes`` every residual then carries independent noise of one standard
         deviation, the least-squares estimate is the maximum-likelihood (Gauss–Markov) one and
         the expected final cost is the discrepancy level ``½ m (2 σ_f)²``.  A number (e.g. the
-        paper's 0.1) overrides it.
+        paper's 0.1) overrides it.  With ``weight_rule = "discrepancy"`` (the default) it is
+        only the start of the estimate from the data.
+    weight_rule
+        How the shape weight of every fit with shapes is chosen (``frfdd.studies.z24_weights``).
+        ``"discrepancy"`` (default): variance-component estimation from the fit's own misfit —
+        refit until the frequencies and the shape ratios each have a weighted sum of squares
+        equal to their share of the redundancy (``w_s = σ̂_f/σ̂_s``), starting from
+        ``shape_weight``; the result does not depend on the start (measured over
+        ``shape_weight`` 0.05–0.7) and the misfit estimates the data's accuracy.
+        ``"fixed"``: ``shape_weight`` as given.
     whiten_shapes
         Weight each mode's shape ratios by ``T = L⁻¹``, ``L Lᵀ = ρ² (I + q qᵀ)`` (the ratios'
         noise covariance, :func:`frfdd.updating.uncertainty.shape_whitening`): the noise of the
         reference component, common to all of a mode's ratios, is taken out.  False: each ratio
         weighted alone, as the paper's eq 21.
+    whiten_from
+        The shapes ``q``, ``ρ`` (and the posterior's noise covariance) are evaluated at.
+        ``"model"`` (default): the model's shapes — at the fit's start, then at each refit's
+        previous estimate (iteratively reweighted) — noise-free, so the weights do not depend
+        on the noise they weight.  ``"data"``: the measured shapes; the weights then correlate
+        with the noise and bias the torsion field (measured over 150 draws on the coarse mesh:
+        +0.03 at 36.25 m, −0.02 at 21.75 m, against none from the model's shapes) and widen its
+        spread beyond the posterior (10–20 %).
+    posterior_noise
+        The noise the posterior covariance assumes, with ``weight_rule = "discrepancy"`` (a fixed
+        weight: the stated accuracy).  ``"larger"`` (default): per group the larger of the stated
+        accuracy and the misfit's own (its variance components), so a band is never narrower
+        than the stated accuracy gives and widens when the data are noisier than stated (4 %
+        shape noise stated as 2 %: the misfit reads 3.8 %, and over seeds 1, 3, …, 19 the
+        torsion spread at the crack is 0.12 against a posterior 0.11, instead of 0.06).
+        ``"misfit"``: the misfit's own (its frequency accuracy has ~6 degrees of freedom: seeds
+        1, 3, …, 19 give 0.20–1.05 % for a true 0.7 %, so a band can come out too narrow).
+        ``"stated"``: ``data_freq_std``, ``data_shape_std``.
     joint
         After the two stages, refine both together (``run_joint`` in :mod:`frfdd.studies.z24_stages`): one
         least-squares fit of the reference data by the reference model and of the damaged data
@@ -143,7 +174,8 @@ class Z24StudySettings:
         noise-free bias, 20.9 → 23.0 % torsion, but at 3.6 m the data leave ~6 points of noise on
         the torsion peak, and the data rarely tell the refined fields from the coarse ones).
     data_freq_std, data_shape_std
-        The data's stated accuracy, used for the posterior covariance and the selection:
+        The data's stated accuracy, used for the selection, the refinement's test and (see
+        ``posterior_noise``) the posterior covariance:
         relative frequency std and shape std (of the largest component).  The simulated data's
         noise is ``freq_noise``/``shape_noise``; these are what an analyst would state.
 
@@ -158,7 +190,10 @@ class Z24StudySettings:
     freq_noise: float = 0.007
     shape_noise: float = 0.02
     shape_weight: float | str = NOISE_WEIGHT
+    weight_rule: str = DISCREPANCY
     whiten_shapes: bool = True
+    whiten_from: str = "model"
+    posterior_noise: str = "larger"
     joint: bool = True
     n_damage_elements: int = 8
     crack_centre: float = 44.0

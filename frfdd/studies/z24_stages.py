@@ -11,6 +11,7 @@ The coarse-to-fine refinement is :mod:`frfdd.studies.z24_refinement`.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -21,6 +22,7 @@ from frfdd.errors import UpdateError
 from frfdd.fe.model import ElementMatrices
 from frfdd.structures.z24_states import BridgeSetup, BridgeState
 from frfdd.studies.z24_settings import Z24StudySettings
+from frfdd.studies.z24_weights import FIXED, fit_with_weight_rule, whiten_at
 from frfdd.system import System
 from frfdd.ties import peak_index
 from frfdd.updating import (
@@ -45,6 +47,7 @@ __all__ = [
     "VERTICAL_MODES",
     "StageResult",
     "damage_peaks",
+    "posterior_accuracy",
     "run_joint",
     "run_stage",
     "select_functions",
@@ -99,6 +102,8 @@ class StageResult:
     dropped
         The functions held at zero because the data cannot determine them: rows ``parameter,
         x_m, gauss_markov_std``.
+    weights
+        How the shape weight of the final fit was chosen (``frfdd.studies.z24_weights.WeightEstimate``).
     """
 
     name: str
@@ -112,6 +117,7 @@ class StageResult:
     start: BridgeState | None = None
     n_prior: int = 0
     dropped: list = field(default_factory=list)
+    weights: object = None  # a z24_weights.WeightEstimate (not in the API pages)
 
     @property
     def functions(self) -> DamageFunctions:
@@ -139,8 +145,10 @@ def _as_fields(functions) -> dict:
 
 
 def shape_transforms(measured: Sequence[MeasuredMode], settings: Z24StudySettings) -> list[np.ndarray] | None:
-    """The whitening of each mode's shape ratios (``settings.whiten_shapes``), references at the
-    largest measured component (the first of equal ones, ``numpy.argmax``), else None."""
+    """The whitening of each mode's shape ratios (``settings.whiten_shapes``) at the measured
+    shapes, references at the largest measured component (the first of equal ones,
+    ``numpy.argmax``), else None.  With ``whiten_from = "model"`` :func:`_setup` replaces it by
+    the model's (``frfdd.studies.z24_weights.whiten_at``)."""
     if not settings.whiten_shapes:
         return None
     return shape_whitening([m.shape for m in measured], reference_points(measured))
@@ -152,15 +160,18 @@ def reference_points(measured: Sequence[MeasuredMode]) -> list[int]:
 
 
 def _setup(bridge: BridgeSetup, start: BridgeState, measured, fields, *, update_soil: bool, shapes: bool,
-           settings: Z24StudySettings):
+           settings: Z24StudySettings, shape_weight: float | None = None):
     parts = {prop: [ElementMatrices(em.dofs, (1.0 - a) * em.K, em.M) for em, a in zip(bridge.parts[prop], alpha)]
              for prop, alpha in (("E", start.a_E), ("G", start.a_G))}
     extra = {key: bridge.soil[key] * (start.soil[key] / getattr(bridge.params, key)) for key in bridge.soil} \
         if update_soil else {}
     linear, names = correction_model(start.system, parts, fields, extra)
     problem = ModalFitProblem(linear, names, bridge.observation, measured, shapes=shapes,
-                              shape_weight=settings.shape_weight_value, references=reference_points(measured),
+                              shape_weight=settings.shape_weight_value if shape_weight is None else shape_weight,
+                              references=reference_points(measured),
                               shape_transforms=shape_transforms(measured, settings) if shapes else None)
+    if shapes and settings.whiten_shapes and settings.whiten_from == "model":
+        whiten_at(problem, np.zeros(len(names)))
     return problem, names, extra
 
 
@@ -214,7 +225,8 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
               settings: Z24StudySettings, name: str, shapes: bool = True, tikhonov: float = 0.0,
               functions: DamageFunctions | Mapping[str, DamageFunctions] | None = None, select: bool | None = None,
               initial: Mapping[str, Callable[[np.ndarray], np.ndarray]] | None = None,
-              refined: Mapping[str, Sequence[float]] | None = None,
+              refined: Mapping[str, Sequence[float]] | None = None, shape_weight: float | None = None,
+              weight_rule: str | None = None, p_start: np.ndarray | None = None,
               progress: Callable[[str], None] | None = None) -> StageResult:
     """Update the girder (and optionally the soil) from ``start`` to the measured modes.
 
@@ -228,6 +240,11 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
     fit's, :meth:`StageResult.field`) whose values at the free mesh nodes start the fit (within
     the bounds), else it starts at ``p = 0``; the comparison's "before" is then at that start.
     ``refined``: per property the nodes (m) a refinement added (see :func:`select_functions`).
+    The shape weight follows ``weight_rule`` (default ``settings.weight_rule``;
+    ``frfdd.studies.z24_weights.fit_with_weight_rule``; a fit without shapes is fixed),
+    starting at ``shape_weight`` (default ``settings.shape_weight_value``).  ``p_start``: the
+    full start vector (multipliers and soil factors, in this stage's order), instead of
+    ``initial``.
     """
     fields = _as_fields(functions or bridge.functions(settings.n_damage_elements))
     if select is None:
@@ -237,7 +254,7 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
         fields, dropped = select_functions(bridge, start, measured, fields, update_soil=update_soil, settings=settings,
                                            refined=refined)
     problem, names, extra = _setup(bridge, start, measured, fields, update_soil=update_soil, shapes=shapes,
-                                   settings=settings)
+                                   settings=settings, shape_weight=shape_weight)
     n_damage = sum(fields[prop].n_functions for prop in PROPERTIES)
     lower = np.r_[np.full(n_damage, settings.lower), np.full(len(extra), settings.soil_bounds[0] - 1.0)]
     upper = np.r_[np.full(n_damage, settings.upper), np.full(len(extra), settings.soil_bounds[1] - 1.0)]
@@ -259,9 +276,16 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
                 nodes = fields[prop].nodes[fields[prop].free_nodes]
                 p0[start_of:start_of + nodes.size] = np.asarray(initial[prop](nodes), dtype=float)
         p0 = np.clip(p0, lower, upper)
-    result = trust_region_gauss_newton(fun, p0, lower=lower, upper=upper, radius=0.2, max_iter=settings.max_iter,
-                                       ftol=1e-10,
-                                       progress=(lambda line: progress(f"  {name}: {line}")) if progress else None)
+    if p_start is not None:
+        p0 = np.clip(np.asarray(p_start, dtype=float), lower, upper)
+    if shapes and settings.whiten_shapes and settings.whiten_from == "model" and np.any(p0 != 0.0):
+        whiten_at(problem, p0)
+    say = (lambda line: progress(f"  {name}: {line}")) if progress else None
+    result, weights = fit_with_weight_rule(
+        [problem], lambda p: trust_region_gauss_newton(fun, p, lower=lower, upper=upper, radius=0.2, ftol=1e-10,
+                                                       max_iter=settings.max_iter, progress=say),
+        p0, rule=(weight_rule or settings.weight_rule) if shapes else FIXED, start=problem.w_s,
+        free=lambda p: (p > lower + BOUND_TOLERANCE) & (p < upper - BOUND_TOLERANCE), progress=say)
     before, after = pairs_at[p0.tobytes()], pairs_at[result.p.tobytes()]
     n_E = fields["E"].n_functions
     d_E = fields["E"].corrections(result.p[:n_E])
@@ -283,7 +307,7 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
         return 0.5 * float(r @ r)
 
     return StageResult(name, result, names, state, comparison, fields, cost_function, problem, start,
-                       len(names) if tikhonov > 0.0 else 0, dropped)
+                       len(names) if tikhonov > 0.0 else 0, dropped, weights)
 
 
 def _free(stage: StageResult, settings: Z24StudySettings) -> np.ndarray:
@@ -319,15 +343,33 @@ def upstream_jacobian(bridge: BridgeSetup, earlier: StageResult, stage: StageRes
     return np.vstack([J, np.zeros((stage.n_prior, J.shape[1]))])
 
 
+def posterior_accuracy(stage: StageResult, settings: Z24StudySettings) -> tuple[float, float]:
+    """``(σ_f, σ_s)`` the posterior of ``stage`` is computed with.
+
+    With a weight estimated from the data (``stage.weights`` has variance components):
+    ``posterior_noise = "larger"`` takes per group the larger of the stated accuracy and the
+    misfit's own (the band never narrower than the stated accuracy gives, wider where the
+    misfit shows noisier data: the scale-factor convention ``max(1, σ̂/σ)``); ``"misfit"`` the
+    misfit's own.  Otherwise, and for ``"stated"``, the stated ``data_freq_std``, ``data_shape_std``.
+    """
+    estimate = stage.weights
+    stated = (settings.data_freq_std, settings.data_shape_std)
+    if settings.posterior_noise == "stated" or getattr(estimate, "components", None) is None:
+        return stated
+    misfit = (float(estimate.freq_std), float(estimate.shape_std))
+    return misfit if settings.posterior_noise == "misfit" else (max(stated[0], misfit[0]), max(stated[1], misfit[1]))
+
+
 def stage_uncertainty(stage: StageResult, settings: Z24StudySettings, *,
                       upstream: tuple[np.ndarray, ParameterUncertainty] | None = None) -> ParameterUncertainty:
-    """Posterior covariance of ``stage``'s parameters from its final Jacobian and the data's stated accuracy.
+    """Posterior covariance of ``stage``'s parameters from its final Jacobian and the data's accuracy
+    (:func:`posterior_accuracy`).
 
     ``upstream``: ``(∂r/∂p_earlier, the earlier stage's uncertainty)`` to add the earlier
     stage's error (:func:`upstream_jacobian`).
     """
-    sigma = residual_noise_covariance(stage.problem, freq_std=settings.data_freq_std,
-                                      shape_std=settings.data_shape_std, n_prior=stage.n_prior)
+    freq_std, shape_std = posterior_accuracy(stage, settings)
+    sigma = residual_noise_covariance(stage.problem, freq_std=freq_std, shape_std=shape_std, n_prior=stage.n_prior)
     extra = None if upstream is None else (upstream[0], upstream[1].covariance)
     return gauss_newton_covariance(stage.result.jacobian, sigma, stage.names, free=_free(stage, settings),
                                    resolution=settings.resolution, upstream=extra)
@@ -340,7 +382,8 @@ def _bounds(fields: dict, n_soil: int, settings: Z24StudySettings) -> tuple[np.n
 
 
 def _joint_stage(bridge: BridgeSetup, stage: StageResult, p: np.ndarray, r: np.ndarray, J: np.ndarray,
-                 joint: TrustRegionResult, start: BridgeState, problem: ModalFitProblem) -> StageResult:
+                 joint: TrustRegionResult, start: BridgeState, problem: ModalFitProblem,
+                 weights=None) -> StageResult:
     """``stage`` with the jointly refined multipliers ``p`` (residuals ``r``, Jacobian ``J``)."""
     n_E = stage.fields["E"].n_functions
     n_damage = n_E + stage.fields["G"].n_functions
@@ -355,7 +398,7 @@ def _joint_stage(bridge: BridgeSetup, stage: StageResult, p: np.ndarray, r: np.n
     result = TrustRegionResult(p, 0.5 * float(r @ r), joint.converged, joint.iterations, joint.history, r, J,
                                joint.wall_time, f"joint refinement: {joint.message}")
     return StageResult(stage.name, result, list(stage.names), state, comparison, stage.fields, None, problem, start,
-                       0, stage.dropped)
+                       0, stage.dropped, weights)
 
 
 def run_joint(bridge: BridgeSetup, stage1: StageResult, stage2: StageResult, settings: Z24StudySettings, *,
@@ -391,10 +434,11 @@ def run_joint(bridge: BridgeSetup, stage1: StageResult, stage2: StageResult, set
     names = list(stage1.names) + [f"d{name}" for name in stage2.names]
     if sorted(names) != sorted(model.names):
         raise UpdateError(f"run_joint: the stages' parameters {names} differ from the model's {model.names}")
-    problem1 = stage1.problem
+    problem1 = copy.copy(stage1.problem)  # its weight is set here: the sequential stage 1 keeps its own
     problem2 = ModalFitProblem(model, names, bridge.observation, stage2.problem.measured, shapes=stage2.problem.shapes,
                                shape_weight=stage2.problem.w_s, references=stage2.problem.references,
                                shape_transforms=stage2.problem.shape_transforms)
+    problem2.noise_shapes = stage2.problem.noise_shapes
 
     def fun(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         r1, J1 = problem1(p[:n1])
@@ -403,22 +447,29 @@ def run_joint(bridge: BridgeSetup, stage1: StageResult, stage2: StageResult, set
 
     lower1, upper1 = _bounds(stage1.fields, len(soil_names), settings)
     lower2, upper2 = _bounds(stage2.fields, 0, settings)
-    joint = trust_region_gauss_newton(fun, np.r_[p1, p2], lower=np.r_[lower1, lower2], upper=np.r_[upper1, upper2],
-                                      radius=0.05, max_iter=settings.max_iter, ftol=1e-10,
-                                      progress=(lambda line: progress(f"  joint: {line}")) if progress else None)
+    lower, upper = np.r_[lower1, lower2], np.r_[upper1, upper2]
+    say = (lambda line: progress(f"  joint: {line}")) if progress else None
+    joint, weights = fit_with_weight_rule(
+        [problem1, problem2], lambda p: trust_region_gauss_newton(fun, p, lower=lower, upper=upper, radius=0.05,
+                                                                  max_iter=settings.max_iter, ftol=1e-10, progress=say),
+        np.r_[p1, p2], rule=settings.weight_rule, start=problem2.w_s,
+        free=lambda p: (p > lower + BOUND_TOLERANCE) & (p < upper - BOUND_TOLERANCE), progress=say,
+        reweight=(lambda p: (whiten_at(problem1, p[:n1]), whiten_at(problem2, p)))
+        if settings.whiten_shapes and settings.whiten_from == "model" else None)
     p = joint.p
     r1, J1 = problem1(p[:n1])  # both evaluated at the result: their pairings for the comparison
     r2, J2 = problem2(p)
-    one = _joint_stage(bridge, stage1, p[:n1], r1, J1, joint, start, problem1)
-    two = _joint_stage(bridge, stage2, p[n1:], r2, J2[:, n1:], joint, one.state, problem2)
+    one = _joint_stage(bridge, stage1, p[:n1], r1, J1, joint, start, problem1, weights)
+    two = _joint_stage(bridge, stage2, p[n1:], r2, J2[:, n1:], joint, one.state, problem2, weights)
     return one, two, joint
 
 
 def joint_uncertainty(stage1: StageResult, stage2: StageResult, joint: TrustRegionResult,
                       settings: Z24StudySettings) -> tuple[ParameterUncertainty, ParameterUncertainty]:
     """Posterior of the joint estimate (:func:`run_joint`), split into its two stages' parameters."""
-    sigma = [residual_noise_covariance(stage.problem, freq_std=settings.data_freq_std,
-                                       shape_std=settings.data_shape_std) for stage in (stage1, stage2)]
+    sigma = [residual_noise_covariance(stage.problem, **dict(zip(("freq_std", "shape_std"),
+                                                                 posterior_accuracy(stage, settings))))
+             for stage in (stage1, stage2)]
     m1 = sigma[0].shape[0]
     total = np.zeros((m1 + sigma[1].shape[0],) * 2)
     total[:m1, :m1], total[m1:, m1:] = sigma

@@ -212,6 +212,14 @@ class ModalFitProblem:
         With ``T`` from :func:`frfdd.updating.uncertainty.shape_whitening` the ratios' noise,
         correlated through the common reference component, becomes independent and of equal
         variance (the maximum-likelihood weighting).  Default: none (eq 21 as in the paper).
+
+    Attributes
+    ----------
+    noise_shapes
+        Per measured mode, the shape at which the noise covariance of its ratios is evaluated
+        (:func:`frfdd.updating.uncertainty.residual_noise_covariance`); None: the measured shapes.
+        Set it with the ``shape_transforms`` when these come from other shapes (e.g. the
+        model's, :meth:`model_shapes`).
     """
 
     def __init__(self, model: LinearMatrixModel, names: Sequence[str], observation, measured: Sequence[MeasuredMode], *,
@@ -240,7 +248,34 @@ class ModalFitProblem:
                     any(T.shape != (size, size) for T in self.shape_transforms):
                 raise UpdateError(f"shape_transforms: need one ({size}, {size}) matrix per measured mode "
                                   f"({len(self.measured)}), got shapes {[T.shape for T in self.shape_transforms]}")
+        self.noise_shapes: list[np.ndarray] | None = None
         self.last: dict = {}
+
+    def model_shapes(self, p: Sequence[float]) -> list[np.ndarray]:
+        """Per measured mode, its MAC partner's shape in the model at ``p``, seen at the measured
+        points (``C φ``, mass-normalised scale): a noise-free stand-in for the measured shape,
+        e.g. to evaluate the shape-ratio noise covariance at (set ``noise_shapes`` and the
+        ``shape_transforms`` from it)."""
+        system = self.model(self.values(p))
+        modes = normal_modes(system, n=min(self.n_model_modes, system.n_dof))
+        observed = self.observation @ modes.shapes
+        partner = dict(best_assignment(mac(np.column_stack([m.shape for m in self.measured]), observed)))
+        return [np.asarray(observed[:, partner[k]]).ravel() for k in range(len(self.measured))]
+
+    @property
+    def n_residuals(self) -> int:
+        """Rows of the residual vector: per measured mode one frequency and, with shapes, one
+        per measured point but the reference."""
+        return len(self.measured) * (1 + (self.observation.shape[0] - 1 if self.shapes else 0))
+
+    def residual_groups(self, offset: int = 0) -> dict[str, tuple[np.ndarray, float]]:
+        """The residual rows by kind: ``{"frequencies": (rows, w_f), "shapes": (rows, w_s)}``
+        (row indices, shifted by ``offset`` for a problem stacked below others), as
+        :func:`frfdd.updating.uncertainty.variance_components` takes them."""
+        per = self.n_residuals // max(len(self.measured), 1)
+        rows = offset + np.arange(self.n_residuals)
+        is_freq = (rows - offset) % per == 0
+        return {"frequencies": (rows[is_freq], self.w_f), "shapes": (rows[~is_freq], self.w_s)}
 
     def values(self, p: Sequence[float]) -> dict[str, float]:
         """The model's input mapping for the parameter vector ``p`` (fixed inputs included)."""

@@ -24,6 +24,10 @@ What the data can resolve: the singular values ``s_i`` of the *whitened* Jacobia
 estimate along the right singular vector ``v_i``, in the parameters' own units.  A direction
 with ``1/s_i`` above ``resolution`` is one the data cannot determine; a parameter whose own
 posterior standard deviation is above ``resolution`` is reported as not determined.
+
+How much each group of residuals (frequencies, shapes) is to be trusted can also be estimated
+from the fit itself (:func:`variance_components`, Helmert/Förstner variance-component
+estimation): the group's sum of squares over its share of the redundancy.
 """
 
 from __future__ import annotations
@@ -38,11 +42,13 @@ from frfdd.errors import UpdateError
 __all__ = [
     "DEFAULT_RESOLUTION",
     "ParameterUncertainty",
+    "VarianceComponents",
     "gauss_newton_covariance",
     "maximum_likelihood_shape_weight",
     "residual_noise_covariance",
     "shape_ratio_covariance",
     "shape_whitening",
+    "variance_components",
     "whitened_chi_square",
 ]
 
@@ -233,15 +239,17 @@ def residual_noise_covariance(problem, *, freq_std: float, shape_std: float, n_p
     -------
     numpy.ndarray
         ``(m, m)``, block-diagonal: per mode its frequency, then its shape ratios (through the
-        problem's ``shape_transforms`` ``T``, if any: ``w_s² σ_s² T ρ²(I + q qᵀ) Tᵀ``).
+        problem's ``shape_transforms`` ``T``, if any: ``w_s² σ_s² T ρ²(I + q qᵀ) Tᵀ``; ``q``,
+        ``ρ`` of the problem's ``noise_shapes`` if set, else of the measured shapes).
     """
     if freq_std < 0 or shape_std < 0:
         raise UpdateError(f"noise standard deviations must be ≥ 0, got freq_std={freq_std}, shape_std={shape_std}")
     blocks = []
+    at = getattr(problem, "noise_shapes", None)
     for k, measured in enumerate(problem.measured):
         blocks.append(np.array([[(problem.w_f * 2.0 * freq_std) ** 2]]))
         if problem.shapes:
-            block = shape_ratio_covariance(measured.shape, problem.references[k])
+            block = shape_ratio_covariance(measured.shape if at is None else at[k], problem.references[k])
             transforms = getattr(problem, "shape_transforms", None)
             if transforms is not None:
                 block = transforms[k] @ block @ transforms[k].T
@@ -347,3 +355,111 @@ def whitened_chi_square(residual: np.ndarray, noise_covariance: np.ndarray) -> f
     L = np.linalg.cholesky(sigma[np.ix_(data, data)])
     z = np.linalg.solve(L, r[data])
     return float(z @ z)
+
+
+@dataclass(frozen=True)
+class VarianceComponents:
+    """Variance components of groups of residuals (:func:`variance_components`).
+
+    Two sets of the same groups (e.g. two stages measured alike) pool by ``+``.
+
+    Attributes
+    ----------
+    groups
+        Group names.
+    sum_squares
+        Per group, ``Σ e²`` of its *unweighted* residuals ``e = r / w_g`` (residual units²).
+    redundancy
+        Per group, its share of the redundancy ``m_g − tr H_gg`` (dimensionless).
+    rows
+        Per group, its number of residuals ``m_g``.
+    """
+
+    groups: tuple[str, ...]
+    sum_squares: np.ndarray
+    redundancy: np.ndarray
+    rows: np.ndarray
+
+    @property
+    def variances(self) -> np.ndarray:
+        """``σ̂_g² = Σ e² / r_g``: the estimated noise variance of one unweighted residual of group ``g``."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self.sum_squares / self.redundancy
+
+    def std(self, group: str) -> float:
+        """``σ̂_g`` of one group (residual units)."""
+        return float(np.sqrt(self.variances[self.groups.index(group)]))
+
+    def weight(self, group: str, reference: str, reference_weight: float = 1.0) -> float:
+        """The weight of ``group`` that gives its residuals the noise of ``reference``'s (weighted by
+        ``reference_weight``): ``w_g = w_ref σ̂_ref / σ̂_g``, the maximum-likelihood ratio."""
+        return float(reference_weight * self.std(reference) / self.std(group))
+
+    def __add__(self, other: VarianceComponents) -> VarianceComponents:
+        if other.groups != self.groups:
+            raise UpdateError(f"cannot pool variance components of groups {self.groups} and {other.groups}")
+        return VarianceComponents(self.groups, self.sum_squares + other.sum_squares,
+                                  self.redundancy + other.redundancy, self.rows + other.rows)
+
+
+def variance_components(residual: np.ndarray, jacobian: np.ndarray, groups, *,
+                        free: Sequence[bool] | None = None) -> VarianceComponents:
+    """Helmert/Förstner variance components of a least-squares fit, one per group of residuals.
+
+    For weighted residuals ``r = w_g e`` (group ``g`` of ``m_g`` rows, unweighted residuals
+    ``e`` of noise variance ``σ_g²``, independent) at the estimate, with hat matrix
+    ``H = J (JᵀJ)⁻¹ Jᵀ`` (free parameters only), ``E[‖r_g‖²] ≈ w_g² σ_g² (m_g − tr H_gg)``: the
+    estimate ``σ̂_g² = ‖e_g‖² / (m_g − tr H_gg)`` is unbiased to first order when the weights
+    are right.  Iterating the fit with ``w_g ∝ 1/σ̂_g`` until the weights no longer change (every
+    group's weighted sum of squares equal to its redundancy, in units of one common variance)
+    is variance-component estimation; its fixed point does not depend on the start.
+
+    Parameters
+    ----------
+    residual, jacobian
+        ``r`` (m,) and ``J`` (m × n) of the weighted residuals at the estimate (rows in no group,
+        e.g. a prior, take part in ``H`` only).
+    groups
+        Group name → ``(rows, weight)``: a boolean mask (m,) or row indices, and the weight
+        ``w_g`` of the group's rows (scalar or per row).
+    free
+        Per parameter, whether it is free (default all); parameters held at a bound use no
+        redundancy.
+
+    Returns
+    -------
+    VarianceComponents
+
+    Raises
+    ------
+    UpdateError
+        For mismatched shapes or a weight ≤ 0.
+
+    Examples
+    --------
+    >>> J = np.array([[1.0], [1.0], [1.0], [1.0]])
+    >>> vc = variance_components(np.array([1.0, -1.0, 2.0, -2.0]), J,
+    ...                          {"a": ([0, 1], 1.0), "b": ([2, 3], 2.0)})
+    >>> vc.variances.round(3).tolist(), vc.redundancy.tolist()
+    ([1.333, 1.333], [1.5, 1.5])
+    """
+    r = np.asarray(residual, dtype=float)
+    J = np.asarray(jacobian, dtype=float)
+    if J.ndim != 2 or J.shape[0] != r.size:
+        raise UpdateError(f"residual of {r.size} rows and Jacobian {J.shape} do not match")
+    keep = np.ones(J.shape[1], dtype=bool) if free is None else np.asarray(free, dtype=bool)
+    u, s, _ = np.linalg.svd(J[:, keep], full_matrices=False)
+    u = u[:, s > 1e-13 * max(s.max(initial=0.0), 1e-300)]
+    leverage = np.sum(u**2, axis=1)
+    names, sums, redundancy, rows = [], [], [], []
+    for name, (index, weight) in groups.items():
+        index = np.asarray(index)
+        index = np.flatnonzero(index) if index.dtype == bool else index.astype(int)
+        w = np.broadcast_to(np.asarray(weight, dtype=float), index.shape)
+        if np.any(w <= 0):
+            raise UpdateError(f"variance components: group {name!r} has a weight <= 0")
+        names.append(name)
+        sums.append(float(np.sum((r[index] / w) ** 2)))
+        redundancy.append(float(index.size - leverage[index].sum()))
+        rows.append(index.size)
+    return VarianceComponents(tuple(names), np.array(sums), np.array(redundancy), np.array(rows))
