@@ -12,7 +12,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 
-__all__ = ["map_tasks", "one_blas_thread", "single_blas_thread", "watch_parent"]
+__all__ = ["map_tasks", "one_blas_thread", "pinned_call", "single_blas_thread", "watch_parent"]
 
 _CONTROLLER: list = []
 
@@ -40,7 +40,8 @@ def single_blas_thread(function: Callable) -> Callable:
     return pinned
 
 
-def _pinned(function: Callable, task: tuple):
+def pinned_call(function: Callable, task: tuple):
+    """``function(*task)`` with one BLAS thread: what a worker of :func:`map_tasks` runs (picklable)."""
     with one_blas_thread():
         return function(*task)
 
@@ -72,12 +73,12 @@ def map_tasks(function: Callable, tasks: Iterable[tuple], n_jobs: int, *, unorde
     """
     if n_jobs == 1:
         for task in tasks:
-            yield _pinned(function, task)
+            yield pinned_call(function, task)
         return
     from joblib import Parallel, delayed
 
     yield from Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered" if unordered else "generator",
-                        initializer=watch_parent, initargs=(os.getpid(),))(delayed(_pinned)(function, task)
+                        initializer=watch_parent, initargs=(os.getpid(),))(delayed(pinned_call)(function, task)
                                                                             for task in tasks)
 
 

@@ -206,13 +206,23 @@ class _Template:
 #: Templates of the configurations last used (any rig of the same as-built values and base).
 _TEMPLATES: dict[tuple[str, str, str], _Template] = {}
 _TEMPLATES_KEPT = 16
+@dataclass(frozen=True, eq=False)
+class _Intact:
+    """The intact truss of one as-built value set and base, from which every configuration's template derives."""
+
+    template: _Template            # its matrices (no per-diagonal parts)
+    model: object                  # the built model (element ids, coordinates)
+    tubes: dict                    # diagonal → its tube's assembled part
+    ids: dict[str, int]            # diagonal → its tube's element id
+    end_masses: dict[str, list]    # diagonal → its end masses' element ids (tagged with its name)
+
+
 #: The intact truss of recent as-built values and bases (damaged templates derive from it).
-_INTACT: dict[tuple[str, str], tuple[_Template, object, dict]] = {}
+_INTACT: dict[tuple[str, str], _Intact] = {}
 _INTACT_KEPT = 8
 
 
-def _intact(as_built: fte.Parameters, base: fte.FlexibleBase | None) -> tuple[_Template, object, dict]:
-    """The intact truss's template (no diagonal parts), its model, and each diagonal's tube matrices."""
+def _intact(as_built: fte.Parameters, base: fte.FlexibleBase | None) -> _Intact:
     key = (repr(as_built), repr(base))
     if key not in _INTACT:
         model = fte.build(as_built, fte.UNDAMAGED, base=base)
@@ -223,12 +233,18 @@ def _intact(as_built: fte.Parameters, base: fte.FlexibleBase | None) -> tuple[_T
         for eid in springs:
             part = model.element_matrices(eid)
             spring_k[np.ix_(part.dofs, part.dofs)] += part.K
-        diagonals = {element.name: model.element_matrices(eid) for eid, element in model.elements.items()
-                     if getattr(element, "name", None) in set(fte.diagonal_names())}
+        names = set(fte.diagonal_names())
+        ids = {element.name: eid for eid, element in model.elements.items() if getattr(element, "name", None) in names}
+        end_masses: dict[str, list] = {}
+        for eid, element in model.elements.items():
+            for tag in set(element.tags) & names:
+                end_masses.setdefault(tag, []).append(eid)
         while len(_INTACT) >= _INTACT_KEPT:
             _INTACT.pop(next(iter(_INTACT)))
-        _INTACT[key] = (_Template(elastic.K.toarray(), spring_k, elastic.M.toarray(), elastic.dofs, (), np.zeros(1, int),
-                                  np.zeros(0, int), np.zeros(0)), model, diagonals)
+        template = _Template(elastic.K.toarray(), spring_k, elastic.M.toarray(), elastic.dofs, (), np.zeros(1, int),
+                             np.zeros(0, int), np.zeros(0))
+        _INTACT[key] = _Intact(template, model, {name: model.element_matrices(eid) for name, eid in ids.items()},
+                               ids, end_masses)
     return _INTACT[key]
 
 
@@ -241,23 +257,19 @@ def _template(as_built: fte.Parameters, base: fte.FlexibleBase | None, damage: f
     """
     key = (repr(as_built), repr(base), repr(damage))
     if key not in _TEMPLATES:
-        intact, model, parts = _intact(as_built, base)
+        truss = _intact(as_built, base)
+        intact, model, parts = truss.template, truss.model, truss.tubes
         elastic, mass = intact.elastic.copy(), intact.mass.copy()
         n = elastic.shape[0]
-        ids = {element.name: eid for eid, element in model.elements.items() if getattr(element, "name", None) in parts}
-        ends: dict[str, list[int]] = {}  # each diagonal's end masses (tagged with its name)
-        for eid, element in model.elements.items():
-            for tag in set(element.tags) & set(parts):
-                ends.setdefault(tag, []).append(eid)
         tubes = {}
         for name in damage.members:
             if name in damage.removed:
-                for part in [parts[name], *(model.element_matrices(eid) for eid in ends.get(name, ()))]:  # tube, end masses
+                for part in [parts[name], *(model.element_matrices(eid) for eid in truss.end_masses.get(name, ()))]:  # tube, end masses
                     elastic[np.ix_(part.dofs, part.dofs)] -= part.K
                     mass[np.ix_(part.dofs, part.dofs)] -= part.M
                 continue
             old = parts[name]
-            tubes[name] = new = fte.thinner_tube_part(model, ids[name], damage.area_fraction(name))
+            tubes[name] = new = fte.thinner_tube_part(model, truss.ids[name], damage.area_fraction(name))
             elastic[np.ix_(old.dofs, old.dofs)] += new.K - old.K
             mass[np.ix_(old.dofs, old.dofs)] += new.M - old.M
         names, positions, values, bounds = [], [], [], [0]

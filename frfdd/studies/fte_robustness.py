@@ -190,9 +190,10 @@ def severity_ladders(generator: TrainingGenerator, n_variants: int, seed: int, *
     The steps between the catalogue's classes are the mean features of ``n_variants`` variants
     of the analyst's model (:class:`~frfdd.structures.fte_training.TrainingGenerator`, the
     training's nuisances) with the diagonal at that area loss, so that they lie where the
-    classes' centroids lie (the classes are means of the same kind of variants).  Measured on
-    the five realisations (65 % loss, 320 sets): severity within ±10 points in 94.7 % of sets,
-    against 91.6 % for the nominal model's FRFs shifted onto the centroids.
+    classes' centroids lie (the classes are means of the same kind of variants).  Measured by the
+    robustness study on the five realisations (320 sets per loss): severity within ±10 points
+    at 65 % loss in 93.1 % of sets against 91.6 % for the nominal model's FRFs shifted onto the
+    centroids, the member located at 25 / 35 % loss in 40 / 70 % against 46 / 73 %.
     """
     names = fte.diagonal_names()
     states = [fte.Damage(area_loss=((name, s),), label=f"{name}-{round(100 * s)}") for name in names for s in LADDER_GRID]

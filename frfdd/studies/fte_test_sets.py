@@ -26,12 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from frfdd.detect import evaluate
+from frfdd.detect import evaluate, pair_indices
 from frfdd.detect.classifier import NearestRegionClassifier
 from frfdd.detect.evaluation import Evaluation
 from frfdd.errors import OptionError
 from frfdd.measure import MeasuredFRF
-from frfdd.parallel import map_tasks, one_blas_thread, watch_parent
+from frfdd.parallel import map_tasks, one_blas_thread, pinned_call, watch_parent
 from frfdd.structures import fte
 from frfdd.structures.fte_rig import RigSettings, VirtualRig
 from frfdd.studies.fte_detect_settings import CATEGORIES, SENSOR_SETS
@@ -255,11 +255,6 @@ def _draw_key(draw: Draw) -> tuple:
     return (repr(draw.rig), draw.test_seed)
 
 
-def _measured_pinned(rigs: list[RigSettings], seeds: list[int], index: int, n_sets: int) -> dict[str, np.ndarray]:
-    with one_blas_thread():  # as on the pool's workers: the same bits
-        return measured_features(rigs, seeds, index, n_sets)
-
-
 class BackgroundSets:
     """Test sets measured ahead by one worker process, configuration by configuration, while the caller works on.
 
@@ -302,8 +297,8 @@ class BackgroundSets:
             raise OptionError(f"budget_mb = {budget_mb!r}: must be a positive number of megabytes")
         self.n_sets = int(n_sets)
         n_lines = self.draws[0].rig.n_lines
-        per_configuration = 8 * n_lines * self.n_sets * len(self.draws) * sum(
-            len(fte.OUTPUTS) * len(fte.INPUTS) if pairs is None else len(pairs) for pairs in SENSOR_SETS.values())
+        per_configuration = 8 * n_lines * self.n_sets * len(self.draws) * sum(  # float64 features of every sensor set
+            len(pair_indices(fte.OUTPUTS, fte.INPUTS, pairs)) for pairs in SENSOR_SETS.values())
         self.limit = min(len(fte.damage_states()), int(budget_mb * 2**20 // per_configuration)) if enabled else 0
         self._done: dict[int, dict[str, np.ndarray]] = {}
         self._error: BaseException | None = None
@@ -323,7 +318,8 @@ class BackgroundSets:
             for index in range(self.limit):
                 if self._stop.is_set():
                     return
-                self._done[index] = self._executor.submit(_measured_pinned, rigs, seeds, index, self.n_sets).result()
+                self._done[index] = self._executor.submit(  # one BLAS thread, as on the pool's workers: the same bits
+                    pinned_call, measured_features, (rigs, seeds, index, self.n_sets)).result()
         except BaseException as error:  # raised again by stop()
             self._error = error
 
