@@ -23,7 +23,7 @@ from scipy import sparse
 
 from frfdd.dofs import DofIndex
 from frfdd.dynamics import FRF, ModalDamping, frf, modes
-from frfdd.dynamics.response import TWO_PI, modal_inverse_parts
+from frfdd.dynamics.response import TWO_PI, modal_inverse, modal_inverse_parts
 from frfdd.fe.elements import Spring
 from frfdd.measure import MeasuredFRF, noise_levels
 from frfdd.measure.estimation import h1_draws, h1_from_draws
@@ -297,6 +297,12 @@ def _sensor_labels() -> tuple[DofIndex, DofIndex]:
     return DofIndex(fte.OUTPUTS), DofIndex(fte.INPUTS)
 
 
+#: Damping factors each set draws, of its lowest modes (its stream: the same draws whatever ``n_basis``
+#: up to this; factors beyond ``n_basis`` are drawn and not used, as higher modes keep their nominal
+#: damping, whose scatter moves the band's FRFs by less than 1e-6).
+_DAMPING_DRAWS = 60
+
+
 def _label_key(label: str) -> int:
     return zlib.crc32(label.encode())
 
@@ -309,8 +315,9 @@ class VirtualRig:
     settings
         :class:`RigSettings`.
     n_basis
-        Modes kept per configuration for the fast per-set eigenproblem (the rest as a static
-        residual); see ``_reduced``.
+        The configuration's lowest modes in each set's own eigenproblem (temperature moves and
+        mixes them, each with its drawn damping); every higher mode enters by a per-line sum
+        with its nominal damping and its first-order temperature shift; see ``_reduced``.
 
     Examples
     --------
@@ -321,7 +328,7 @@ class VirtualRig:
     """
 
     @single_blas_thread  # the rig's draws must not depend on the caller's thread count
-    def __init__(self, settings: RigSettings | None = None, n_basis: int = 60):
+    def __init__(self, settings: RigSettings | None = None, n_basis: int = 24):
         self.settings = settings or RigSettings()
         self.n_basis = n_basis
         self.lines = fte.frequency_lines(self.settings.n_lines, self.settings.fmin, self.settings.fmax)
@@ -378,9 +385,12 @@ class VirtualRig:
         With ``K(δ) = (1 + δ) K_E + K_s`` (elastic members scale, base springs do not), the
         stiffness in the basis of the configuration's lowest ``n_basis`` modes is
         ``(1 + δ) Λ − δ Φᵀ K_s Φ`` (mass stays the identity): a small dense eigenproblem per set.
-        Its neglected coupling to higher modes changes the band's eigenvalues by O(δ²)
-        (≈ 1e-6 relative at δ = 0.2 %).  The higher modes enter by the first two terms of
-        ``1/(ω_t² − ω²)`` in ω² (measured: FRFs within 1e-4 of the exact solve).
+        Every higher mode ``t`` enters by its exact per-line term ``φ_o φ_i / (λ_t − ω² + iω c_t)``
+        (nominal damping) with its first-order shift ``∂λ_t/∂δ = φ_tᵀ K_E φ_t = λ_t − φ_tᵀ K_s φ_t``:
+        ``R(δ) = R₀ − δ R₁``, both ``(n_freq, n_out·n_in)`` and formed once here.  Neglected: the
+        coupling the temperature makes between the two groups and O(δ²).  Measured against the
+        exact solve: FRFs within 3.4e-5 of the largest (``tests/test_measure.py``); with 60 modes
+        and a two-term residual they were within 3.5e-5, at 3× the cost per set.
         """
         key = f"reduced|{damage.label}"
         if key not in self._configurations:
@@ -393,13 +403,15 @@ class VirtualRig:
             phi = shapes[:, :n_basis]
             springs = phi.T @ (t.springs @ phi)
             out_idx, in_idx = t.dofs.indices(list(fte.OUTPUTS)), t.dofs.indices(list(fte.INPUTS))
-            rest = shapes[:, n_basis:]
-            high = omega2[n_basis:]
-            residual = (rest[out_idx] / high) @ rest[in_idx].T
-            residual2 = (rest[out_idx] / high**2) @ rest[in_idx].T
+            rest, high = shapes[:, n_basis:], omega2[n_basis:]
+            shift = high - np.einsum("ij,ij->j", rest, t.springs @ rest)  # ∂λ_t/∂δ
+            omega = TWO_PI * self.lines
+            viscous = 2.0 * self.damping_model().ratios(omega2.size)[n_basis:] * np.sqrt(np.maximum(high, 0.0))
+            inverse = modal_inverse(omega, high, viscous)  # (n_freq, n_high): 1/(λ_t − ω² + iω c_t)
+            pairs = (rest[out_idx][:, None, :] * rest[in_idx][None, :, :]).reshape(-1, high.size).T
             self._configurations[key] = {"omega2": omega2[:n_basis], "springs": springs,
-                                         "phi_out": phi[out_idx], "phi_in": phi[in_idx], "residual": residual,
-                                         "residual2": residual2}
+                                         "phi_out": phi[out_idx], "phi_in": phi[in_idx],
+                                         "higher": inverse @ pairs, "higher_shift": (inverse**2 * shift) @ pairs}
         return self._configurations[key]
 
     @single_blas_thread  # its eigenproblems and products are the same for any thread count
@@ -429,20 +441,21 @@ class VirtualRig:
         omega = TWO_PI * self.lines
         n_freq, n_out, n_in = omega.size, len(fte.OUTPUTS), len(fte.INPUTS)
         n_basis = reduced["omega2"].size
+        n_factors = max(n_basis, _DAMPING_DRAWS)
         # every set's draws from its own stream, in the order a set alone takes them
-        seeds, deltas, damping_factors, draws = [], np.empty(n_sets), np.empty((n_sets, n_basis)), []
+        seeds, deltas, damping_factors, draws = [], np.empty(n_sets), np.empty((n_sets, n_factors)), []
         for index in range(n_sets):
             seeds.append([int(seed), _label_key(damage.label), index])
             rng = np.random.default_rng(seeds[-1])
             deltas[index] = s.temperature_std * rng.standard_normal()
-            damping_factors[index] = 1.0 + s.damping_std * rng.standard_normal(n_basis)
+            damping_factors[index] = 1.0 + s.damping_std * rng.standard_normal(n_factors)
             draws.append(h1_draws(rng, n_freq, n_out, n_in, s.n_avg))
         # temperature: (1 + δ) Λ − δ ΦᵀK_sΦ in the basis; one batched eigh (each matrix solved alone)
         stiffness = ((1.0 + deltas)[:, None, None] * np.diag(reduced["omega2"])[None]
                      - deltas[:, None, None] * reduced["springs"][None])
         omega2, rotation = np.linalg.eigh(0.5 * (stiffness + stiffness.transpose(0, 2, 1)))
         full = self.damping_model(np.ones(n_basis)).ratios(n_basis)
-        zeta = full[None, :] * damping_factors
+        zeta = full[None, :] * damping_factors[:, :n_basis]
         wr = np.sqrt(np.maximum(omega2, 0.0))
         viscous = 2.0 * zeta * wr  # c_r = 2 ζ_r ω_r per set and mode
         labels = _sensor_labels()
@@ -453,11 +466,9 @@ class VirtualRig:
             pairs = (phi_out[:, None, :] * phi_in[None, :, :]).reshape(-1, n_basis)  # φ_o φ_i per mode
             # one set at a time: its (2, n_freq, n_basis) parts stay in the cache (elementwise: the same bits)
             parts = modal_inverse_parts(omega, omega2[index], viscous[index]).reshape(2 * n_freq, n_basis) @ pairs.T
-            receptance = (parts[:n_freq] + 1j * parts[n_freq:]).reshape(n_freq, n_out, n_in)
-            # the higher modes: 1/(ω_t² − ω²) ≈ 1/ω_t² + ω²/ω_t⁴, their stiffness scaled by 1 + δ
-            receptance += (reduced["residual"][None] / (1.0 + delta)
-                           + (omega**2)[:, None, None] * reduced["residual2"][None] / (1.0 + delta) ** 2)
-            accelerance = -(omega**2)[:, None, None] * receptance
+            receptance = parts[:n_freq] + 1j * parts[n_freq:]
+            receptance += reduced["higher"] - delta * reduced["higher_shift"]  # the higher modes, R₀ − δ R₁
+            accelerance = -(omega**2)[:, None, None] * receptance.reshape(n_freq, n_out, n_in)
             H1, coherence = h1_from_draws(accelerance, draws[index], self.noise_std)
             meta = {"configuration": damage.label, "category": damage.category, "seed": seeds[index],
                     "temperature_delta": float(delta), "noise": s.noise, "n_avg": s.n_avg,
