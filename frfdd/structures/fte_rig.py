@@ -23,7 +23,7 @@ from scipy import sparse
 
 from frfdd.dofs import DofIndex
 from frfdd.dynamics import FRF, ModalDamping, frf, modes
-from frfdd.dynamics.response import TWO_PI, modal_inverse, modal_inverse_parts
+from frfdd.dynamics.response import TWO_PI, modal_inverse_parts
 from frfdd.fe.elements import Spring
 from frfdd.measure import MeasuredFRF, noise_levels
 from frfdd.measure.estimation import h1_draws, h1_from_draws
@@ -401,17 +401,22 @@ class VirtualRig:
             omega2, shapes = scipy.linalg.eigh(c.elastic + t.springs, t.mass, driver="gvd", check_finite=False)
             n_basis = min(self.n_basis, omega2.size)
             phi = shapes[:, :n_basis]
-            springs = phi.T @ (t.springs @ phi)
+            base = np.flatnonzero(t.springs.any(axis=1))  # the springs act at the base DOFs only
+            k_s = t.springs[np.ix_(base, base)]
+            springs = phi[base].T @ (k_s @ phi[base])
             out_idx, in_idx = t.dofs.indices(list(fte.OUTPUTS)), t.dofs.indices(list(fte.INPUTS))
             rest, high = shapes[:, n_basis:], omega2[n_basis:]
-            shift = high - np.einsum("ij,ij->j", rest, t.springs @ rest)  # ∂λ_t/∂δ
-            omega = TWO_PI * self.lines
+            shift = high - np.einsum("ij,ij->j", rest[base], k_s @ rest[base])  # ∂λ_t/∂δ
+            omega, n_freq = TWO_PI * self.lines, self.lines.size
             viscous = 2.0 * self.damping_model().ratios(omega2.size)[n_basis:] * np.sqrt(np.maximum(high, 0.0))
-            inverse = modal_inverse(omega, high, viscous)  # (n_freq, n_high): 1/(λ_t − ω² + iω c_t)
+            x, y = modal_inverse_parts(omega, high, viscous)  # 1/(λ_t − ω² + iω c_t) = x + iy, (n_freq, n_high) each
             pairs = (rest[out_idx][:, None, :] * rest[in_idx][None, :, :]).reshape(-1, high.size).T
+            # R₀ = Σ φφ (x + iy), R₁ = Σ φφ ∂λ_t/∂δ (x + iy)²: one real product
+            sums = np.concatenate([x, y, (x * x - y * y) * shift, 2.0 * x * y * shift]) @ pairs
             self._configurations[key] = {"omega2": omega2[:n_basis], "springs": springs,
                                          "phi_out": phi[out_idx], "phi_in": phi[in_idx],
-                                         "higher": inverse @ pairs, "higher_shift": (inverse**2 * shift) @ pairs}
+                                         "higher": sums[:n_freq] + 1j * sums[n_freq:2 * n_freq],
+                                         "higher_shift": sums[2 * n_freq:3 * n_freq] + 1j * sums[3 * n_freq:]}
         return self._configurations[key]
 
     @single_blas_thread  # its eigenproblems and products are the same for any thread count
