@@ -32,6 +32,7 @@ from frfdd.studies.study_report import StudyReport
 from frfdd.io.tables import markdown_table, write_table
 
 if TYPE_CHECKING:
+    from frfdd.plot.queue import FigureQueue
     from frfdd.studies.fte_detect import DetectionStudyResult
 
 #: The files of the kept detectors (``frfdd detect --detector FILE``), by sensor set.
@@ -76,13 +77,16 @@ def detection_study_summary(result: DetectionStudyResult, catalogue_file: str | 
     return summary
 
 
-def write_detection_report(out_dir: str | Path, result: DetectionStudyResult) -> StudyReport:
+def write_detection_report(out_dir: str | Path, result: DetectionStudyResult, *,
+                           figures: FigureQueue | None = None) -> StudyReport:
     """Write the detection study's outputs for ``result`` into ``out_dir``.
 
     ``fte_catalogue.h5`` (and ``fte_catalogue_calibration.h5``), ``table3``, ``table3_spread``,
     ``table3_per_realisation``, ``table3_default_draw``, ``confusions``, ``confusions_default_draw``
     (CSV and Markdown each), ``accuracy_by_category.png``, ``confusion_curve_fit_2dp.png``,
     ``truss_<shown>.png``, ``detection_summary.json`` and ``detection_report.md``.
+    ``figures``: a :class:`~frfdd.plot.queue.FigureQueue` to record the figures in (the caller
+    draws them); ``None``: drawn here, on ``result.settings.n_jobs`` workers, before returning.
 
     Returns
     -------
@@ -116,7 +120,12 @@ def write_detection_report(out_dir: str | Path, result: DetectionStudyResult) ->
                          f"Most frequent mistakes per detector over {k} realisations (top 10; count per realisation)")
     paths += write_table(confusion_rows(evaluations[0]), out / "confusions_default_draw",
                          "Most frequent mistakes per detector, default draw (top 10)")
-    paths += _plots(out, result)
+    from frfdd.plot.queue import FigureQueue
+
+    queue = FigureQueue() if figures is None else figures
+    paths += _plots(out, result, queue)
+    if figures is None:
+        queue.draw(settings.n_jobs)
     for sensors, kept in result.trained.kept.items():  # the physics-trained healthy-first classifiers, for frfdd detect
         paths.append(kept.save(out / DETECTOR_FILES.get(sensors, f"detector_{sensors.replace(' ', '_')}.npz")))
 
@@ -154,8 +163,9 @@ def write_detection_report(out_dir: str | Path, result: DetectionStudyResult) ->
     return StudyReport(summary, [*paths, summary_path, report_path])
 
 
-def _plots(out: Path, result: DetectionStudyResult) -> list[Path]:
-    """Accuracy by category over the realisations, the paper method's pooled confusions, the truss of one set."""
+def _plots(out: Path, result: DetectionStudyResult, figures: FigureQueue) -> list[Path]:
+    """Accuracy by category over the realisations, the paper method's pooled confusions, the truss of one set
+    (recorded in ``figures``)."""
     from frfdd.plot import plot_accuracy_by_category, plot_confusion, plot_members_3d
 
     settings, outcome, tests = result.settings, result.outcome, result.tests
@@ -166,14 +176,14 @@ def _plots(out: Path, result: DetectionStudyResult) -> list[Path]:
     points = {name: {c: [100 * v for v in f[c].values] for c in keys} for name, f in outcome.summary.items()}
     paper = {name: {"overall": v["overall_tests_pct"]} for name, v in PAPER_TABLE3.items()}
     accuracy_path = out / "accuracy_by_category.png"
-    plot_accuracy_by_category(accuracy, accuracy_path, paper, intervals=intervals, points=points,
-                              title=f"Detection accuracy over {settings.realisations} realisations "
-                                    "(bars: mean, whiskers: 95 % interval, dots: realisations, black: the paper)")
+    figures.add(plot_accuracy_by_category, accuracy, accuracy_path, paper, intervals=intervals, points=points,
+                title=f"Detection accuracy over {settings.realisations} realisations "
+                      "(bars: mean, whiskers: 95 % interval, dots: realisations, black: the paper)")
     paper_method = "curve-fit, 2 driving points"
     pooled_predicted = [p for by_detector in tests.predicted[1:] for p in by_detector[paper_method]]
     confusion_path = out / "confusion_curve_fit_2dp.png"
-    plot_confusion(tests.true * (len(tests.predicted) - 1), pooled_predicted, labels, confusion_path,
-                   title=f"{paper_method}: identified vs true configuration, {settings.realisations} realisations")
+    figures.add(plot_confusion, tests.true * (len(tests.predicted) - 1), pooled_predicted, labels, confusion_path,
+                title=f"{paper_method}: identified vs true configuration, {settings.realisations} realisations")
     states = fte.damage_states()
     shown = settings.shown_configuration  # a configuration label: checked by DetectionSettings
     best = max(outcome.summary, key=lambda name: outcome.summary[name]["overall"].mean)
@@ -185,6 +195,7 @@ def _plots(out: Path, result: DetectionStudyResult) -> list[Path]:
             members[element.name] = (model.coords(element.n1), model.coords(element.n2))
     by_label = {s.label: s for s in states}
     truss_path = out / f"truss_{shown}.png"
-    plot_members_3d(members, list(by_label[shown].members), list(by_label[identified].members) if identified in by_label
-                    else [], truss_path, title=f"{best}: test set 1 of {shown} (default draw) identified as {identified}")
+    figures.add(plot_members_3d, members, list(by_label[shown].members),
+                list(by_label[identified].members) if identified in by_label else [], truss_path,
+                title=f"{best}: test set 1 of {shown} (default draw) identified as {identified}")
     return [accuracy_path, confusion_path, truss_path]

@@ -77,6 +77,8 @@ def write_fte_report(out_dir: str | Path, result: FteStudyResult) -> StudyReport
     ``spec_check``, ``modes``, ``antiresonances`` (CSV and Markdown each), the driving-point FRF
     plots, everything of :func:`~frfdd.studies.fte_update.write_update_report` and
     :func:`~frfdd.studies.fte_detect.write_detection_report`, ``summary.json`` and ``report.md``.
+    The figures of all three are drawn together at the end, on ``result.settings.detection.n_jobs``
+    workers (:class:`~frfdd.plot.queue.FigureQueue`).
 
     Returns
     -------
@@ -93,15 +95,18 @@ def write_fte_report(out_dir: str | Path, result: FteStudyResult) -> StudyReport
     paths += write_table(zeros, out / "antiresonances",
                          f"Antiresonances in {rig.fmin:g}–{rig.fmax:g} Hz, input {fte.INPUTS[0]}")
     from frfdd.plot import plot_frf_overlay
+    from frfdd.plot.queue import FigureQueue
 
+    figures = FigureQueue()  # every figure of the three reports, drawn at the end on the study's idle workers
     for output, input in fte.DRIVING_POINTS:
         markers = {"as-built antiresonances": result.zeros[output][1].freqs} if input == fte.INPUTS[0] else {}
         path = out / f"frf_{output.replace(':', '')}_{input.replace(':', '')}.png"
-        plot_frf_overlay({"as-built (noise-free)": result.H_as_built, "initial model": result.H_initial}, output,
-                         input, path, markers=markers, title=f"Truss accelerance H({output}, {input})")
+        figures.add(plot_frf_overlay, {"as-built (noise-free)": result.H_as_built, "initial model": result.H_initial},
+                    output, input, path, markers=markers, title=f"Truss accelerance H({output}, {input})")
         paths.append(path)
-    update_report = write_update_report(out, result.update)
-    detection_report = write_detection_report(out, result.detection)
+    update_report = write_update_report(out, result.update, figures=figures)
+    detection_report = write_detection_report(out, result.detection, figures=figures)
+    figures.draw(result.settings.detection.n_jobs)
     paths += update_report.paths + detection_report.paths
     update, detection = update_report.summary, detection_report.summary
 

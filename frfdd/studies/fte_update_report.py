@@ -17,6 +17,7 @@ from frfdd.io.tables import markdown_table, write_table
 from frfdd.updating import UpdateResult
 
 if TYPE_CHECKING:
+    from frfdd.plot.queue import FigureQueue
     from frfdd.studies.fte_update import UpdateStudyResult
 
 __all__ = ["PAPER_COSTS", "write_update_report", "update_summary", "cost_rows", "parameter_rows"]
@@ -57,12 +58,15 @@ def update_summary(result: UpdateStudyResult) -> dict:
     }
 
 
-def write_update_report(out_dir: str | Path, result: UpdateStudyResult) -> StudyReport:
+def write_update_report(out_dir: str | Path, result: UpdateStudyResult, *,
+                        figures: FigureQueue | None = None) -> StudyReport:
     """Write the updating study's outputs for ``result`` into ``out_dir``.
 
     ``identified_modes``, ``identified_antiresonances``, ``table2_frf_cost``, ``table1_parameters``,
     ``pairs_ar``, ``pairs_non_ar`` (CSV and Markdown each), ``update_frf_41ux.png``,
     ``update_frf_81ux.png``, ``update_summary.json`` and ``update_report.md``.
+    ``figures``: a :class:`~frfdd.plot.queue.FigureQueue` to record the figures in (the caller
+    draws them); ``None``: drawn here before returning.
 
     Returns
     -------
@@ -93,12 +97,17 @@ def write_update_report(out_dir: str | Path, result: UpdateStudyResult) -> Study
                          "Frequency-only update: paired targets at the final iterate")
 
     from frfdd.plot import plot_frf_overlay
+    from frfdd.plot.queue import FigureQueue
 
+    queue = FigureQueue() if figures is None else figures
     curves = {"measured": result.measured.frf, **{f"{k} model": v for k, v in result.model_frfs.items()}}
     for output in ("41:ux", "81:ux"):
         path = out / f"update_frf_{output.replace(':', '')}.png"
-        plot_frf_overlay(curves, output, fte.INPUTS[0], path, title=f"Measured vs models, H({output}, {fte.INPUTS[0]})")
+        queue.add(plot_frf_overlay, curves, output, fte.INPUTS[0], path,
+                  title=f"Measured vs models, H({output}, {fte.INPUTS[0]})")
         paths.append(path)
+    if figures is None:
+        queue.draw()
 
     summary = update_summary(result)
     summary_path = out / "update_summary.json"
