@@ -178,3 +178,25 @@ def test_h1_from_draws_gives_each_set_of_a_batch_what_it_gives_alone():
     unit = H1Draws(np.broadcast_to(np.eye(2), (40, 2, 2)).astype(complex), draws[0].A, draws[0].rest)
     np.testing.assert_allclose(h1_from_draws(H[0], unit, sigma)[0], H[0] + sigma[None, :, None] * draws[0].A,
                                rtol=1e-14)
+
+
+def test_measure_data_is_the_measured_frfs_bit_for_bit(rig):
+    """The bulk path skips coherence (its draws are each set's last) and objects, not a single bit of H1."""
+    for state in (fte.UNDAMAGED, fte.damage_states()[70]):
+        sets = rig.measure(state, 3, seed=11)
+        data = rig.measure_data(state, 3, seed=11)
+        assert data.shape == (3, rig.lines.size, 8, 2)
+        np.testing.assert_array_equal(data, np.stack([m.frf.data for m in sets]))
+
+
+def test_draws_without_coherence_keep_the_estimate():
+    from frfdd.measure import h1_draws, h1_from_draws
+
+    full = h1_draws(np.random.default_rng(4), 30, 3, 2, 20)
+    lean = h1_draws(np.random.default_rng(4), 30, 3, 2, 20, coherence=False)
+    assert lean.rest is None
+    H = np.random.default_rng(5).standard_normal((30, 3, 2)) + 0j
+    sigma = np.array([0.1, 0.2, 0.3])
+    (h_full, c_full), (h_lean, c_lean) = h1_from_draws(H, full, sigma), h1_from_draws(H, lean, sigma)
+    np.testing.assert_array_equal(h_full, h_lean)
+    assert c_lean is None and c_full.shape == (30, 3)

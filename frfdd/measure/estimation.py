@@ -87,21 +87,27 @@ class H1Draws:
     A
         ``(..., n_freq, n_out, n_in)`` the noise's component in the span of the forces, ``CN(0, 1)``.
     rest
-        ``(..., n_freq, n_out)`` the rest of each output's noise power, ``Gamma(n_avg − n_in)``.
+        ``(..., n_freq, n_out)`` the rest of each output's noise power, ``Gamma(n_avg − n_in)``
+        (``None``: not drawn, no coherence).
     """
 
     L: np.ndarray
     A: np.ndarray
-    rest: np.ndarray
+    rest: np.ndarray | None
 
     @classmethod
     def stack(cls, draws: "list[H1Draws]") -> "H1Draws":
         """One batch of several sets' draws (a leading axis)."""
-        return cls(np.stack([d.L for d in draws]), np.stack([d.A for d in draws]), np.stack([d.rest for d in draws]))
+        rest = None if any(d.rest is None for d in draws) else np.stack([d.rest for d in draws])
+        return cls(np.stack([d.L for d in draws]), np.stack([d.A for d in draws]), rest)
 
 
-def h1_draws(rng: np.random.Generator, n_freq: int, n_out: int, n_in: int, n_avg: int) -> H1Draws:
+def h1_draws(rng: np.random.Generator, n_freq: int, n_out: int, n_in: int, n_avg: int, *,
+             coherence: bool = True) -> H1Draws:
     """Draw one set's :class:`H1Draws` from ``rng`` (the order every sampled estimate of frfdd uses).
+
+    ``coherence=False``: the noise powers that only the coherence needs (``rest``, the last
+    draws) are not drawn; ``L`` and ``A``, and so the H1 estimate, are the same.
 
     Raises
     ------
@@ -116,7 +122,7 @@ def h1_draws(rng: np.random.Generator, n_freq: int, n_out: int, n_in: int, n_avg
         for k in range(j):
             L[:, j, k] = complex_normal(rng, n_freq)
     A = complex_normal(rng, (n_freq, n_out, n_in))
-    rest = rng.gamma(n_avg - n_in, 1.0, (n_freq, n_out))
+    rest = rng.gamma(n_avg - n_in, 1.0, (n_freq, n_out)) if coherence else None
     return H1Draws(L, A, rest)
 
 
@@ -125,7 +131,7 @@ def h1_from_draws(H: np.ndarray, draws: H1Draws, noise_std: np.ndarray) -> tuple
 
     ``H1 = B L⁻¹`` with ``B = H L + σ A``, ``S_yy = ‖B‖² + σ² rest``, coherence ``‖B‖² / S_yy``;
     everything elementwise over the (few) inputs, so a batch of sets gives each set exactly what it
-    gives alone.
+    gives alone.  Coherence ``None`` for draws without ``rest`` (``h1_draws(..., coherence=False)``).
     """
     sigma = np.asarray(noise_std, dtype=float)
     L, n_in = draws.L, H.shape[-1]
@@ -135,9 +141,11 @@ def h1_from_draws(H: np.ndarray, draws: H1Draws, noise_std: np.ndarray) -> tuple
         for k in range(n_in - 1, j - 1, -1):
             column = column + H[..., k] * L[..., None, k, j]
         B[..., j] = column
-    explained = np.sum(B.real**2 + B.imag**2, axis=-1)
-    s_yy = explained + sigma**2 * draws.rest
-    coherence = np.where(s_yy > 0, explained / np.where(s_yy > 0, s_yy, 1.0), 0.0)
+    coherence = None
+    if draws.rest is not None:
+        explained = np.sum(B.real**2 + B.imag**2, axis=-1)
+        s_yy = explained + sigma**2 * draws.rest
+        coherence = np.where(s_yy > 0, explained / np.where(s_yy > 0, s_yy, 1.0), 0.0)
     H1 = np.empty_like(B)  # back substitution X L = B over the inputs
     for j in range(n_in - 1, -1, -1):
         column = B[..., j]

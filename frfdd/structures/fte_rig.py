@@ -442,6 +442,38 @@ class VirtualRig:
             Accelerances ``(n_lines, 8, 2)`` with coherence; ``meta`` records seeds and draws.
         """
         s = self.settings
+        labels = _sensor_labels()
+        out = []
+        for index, set_seed, delta, factors, accelerance, H1, coherence in self._sets(damage, n_sets, seed, True):
+            meta = {"configuration": damage.label, "category": damage.category, "seed": set_seed,
+                    "temperature_delta": float(delta), "noise": s.noise, "n_avg": s.n_avg,
+                    "reassembly_seed": s.reassembly_seed, "scatter_seed": s.scatter_seed}
+            if return_truth:
+                system = self.true_system(damage, 1.0 + delta)
+                set_modes = modes(system)
+                damping = self.damping_model(factors)
+                meta.update(system=system, modes=set_modes, damping=damping,
+                            truth=self._frf(system, set_modes, damping), fast_truth=accelerance)
+            out.append(MeasuredFRF(FRF(self.lines, H1, *labels, "accelerance"), coherence,
+                                   s.n_avg, meta))
+        return out
+
+    @single_blas_thread
+    def measure_data(self, damage: fte.Damage, n_sets: int = 1, seed: int = 0) -> np.ndarray:
+        """The H1 estimates alone, ``(n_sets, n_lines, 8, 2)``: the FRFs of :meth:`measure` bit for bit.
+
+        For bulk test sets (a study's features need nothing else): no coherence, so its noise
+        powers are not drawn (they are each set's last draws: the others stay as they are), and
+        no objects.  About 30 % faster per set than :meth:`measure`.
+        """
+        out = np.empty((int(n_sets), self.lines.size, len(fte.OUTPUTS), len(fte.INPUTS)), dtype=complex)
+        for index, _, _, _, _, H1, _ in self._sets(damage, n_sets, seed, False):
+            out[index] = H1
+        return out
+
+    def _sets(self, damage: fte.Damage, n_sets: int, seed: int, coherence: bool):
+        """Each set's ``(index, seed, δ, damping factors, noise-free accelerance, H1, coherence or None)``."""
+        s = self.settings
         reduced = self._reduced(damage)
         omega = TWO_PI * self.lines
         n_freq, n_out, n_in = omega.size, len(fte.OUTPUTS), len(fte.INPUTS)
@@ -454,7 +486,7 @@ class VirtualRig:
             rng = np.random.default_rng(seeds[-1])
             deltas[index] = s.temperature_std * rng.standard_normal()
             damping_factors[index] = 1.0 + s.damping_std * rng.standard_normal(n_factors)
-            draws.append(h1_draws(rng, n_freq, n_out, n_in, s.n_avg))
+            draws.append(h1_draws(rng, n_freq, n_out, n_in, s.n_avg, coherence=coherence))
         # temperature: (1 + δ) Λ − δ ΦᵀK_sΦ in the basis; one batched eigh (each matrix solved alone)
         stiffness = ((1.0 + deltas)[:, None, None] * np.diag(reduced["omega2"])[None]
                      - deltas[:, None, None] * reduced["springs"][None])
@@ -463,8 +495,6 @@ class VirtualRig:
         zeta = full[None, :] * damping_factors[:, :n_basis]
         wr = np.sqrt(np.maximum(omega2, 0.0))
         viscous = 2.0 * zeta * wr  # c_r = 2 ζ_r ω_r per set and mode
-        labels = _sensor_labels()
-        out = []
         for index in range(n_sets):
             delta = deltas[index]
             phi_out, phi_in = reduced["phi_out"] @ rotation[index], reduced["phi_in"] @ rotation[index]
@@ -474,16 +504,5 @@ class VirtualRig:
             receptance = parts[:n_freq] + 1j * parts[n_freq:]
             receptance += reduced["higher"] - delta * reduced["higher_shift"]  # the higher modes, R₀ − δ R₁
             accelerance = -(omega**2)[:, None, None] * receptance.reshape(n_freq, n_out, n_in)
-            H1, coherence = h1_from_draws(accelerance, draws[index], self.noise_std)
-            meta = {"configuration": damage.label, "category": damage.category, "seed": seeds[index],
-                    "temperature_delta": float(delta), "noise": s.noise, "n_avg": s.n_avg,
-                    "reassembly_seed": s.reassembly_seed, "scatter_seed": s.scatter_seed}
-            if return_truth:
-                system = self.true_system(damage, 1.0 + delta)
-                set_modes = modes(system)
-                damping = self.damping_model(damping_factors[index])
-                meta.update(system=system, modes=set_modes, damping=damping,
-                            truth=self._frf(system, set_modes, damping), fast_truth=accelerance)
-            out.append(MeasuredFRF(FRF(self.lines, H1, *labels, "accelerance"), coherence,
-                                   s.n_avg, meta))
-        return out
+            H1, set_coherence = h1_from_draws(accelerance, draws[index], self.noise_std)
+            yield index, seeds[index], delta, damping_factors[index], accelerance, H1, set_coherence

@@ -100,9 +100,9 @@ def measured_features(rigs: Sequence[RigSettings], seeds: Sequence[int], index: 
     data = []
     for rig_settings, seed in zip(rigs, seeds):
         rig = _rig(rig_settings)
-        data += [s.frf.data for s in rig.measure(state, n_sets, seed=seed)]
+        data.append(rig.measure_data(state, n_sets, seed=seed))
         rig.forget(state)  # each (draw, configuration) is visited once
-    return sensor_features(np.stack(data))
+    return sensor_features(np.concatenate(data))
 
 
 def _predict(detectors: Mapping[str, Detector], baseline: dict[str, np.ndarray], features: dict[str, np.ndarray]
