@@ -139,7 +139,7 @@ def test_fast_per_set_model_matches_the_exact_solve(rig):
     for state in (fte.UNDAMAGED, fte.damage_states()[40]):
         for m in rig.measure(state, 2, seed=21, return_truth=True):
             fast, exact = m.meta["fast_truth"], m.meta["truth"].data
-            assert np.abs(fast - exact).max() <= 1e-4 * np.abs(exact).max()  # measured 1.6e-5 to 3.4e-5
+            assert np.abs(fast - exact).max() <= 1e-4 * np.abs(exact).max()  # measured 2.0e-5 to 4.2e-5
 
 
 def test_sampled_h1_has_the_distribution_of_the_block_simulation():

@@ -297,6 +297,10 @@ def _sensor_labels() -> tuple[DofIndex, DofIndex]:
     return DofIndex(fte.OUTPUTS), DofIndex(fte.INPUTS)
 
 
+#: Modes up to this one (by order) enter each line exactly; higher ones by their static and first
+#: dynamic terms (the truss's 61st mode is at 2.8 × the top line: their next term is < 1.5 % of theirs).
+_EXACT_MODES = 60
+
 #: Damping factors each set draws, of its lowest modes (its stream: the same draws whatever ``n_basis``
 #: up to this; factors beyond ``n_basis`` are drawn and not used, as higher modes keep their nominal
 #: damping, whose scatter moves the band's FRFs by less than 1e-6).
@@ -385,12 +389,15 @@ class VirtualRig:
         With ``K(δ) = (1 + δ) K_E + K_s`` (elastic members scale, base springs do not), the
         stiffness in the basis of the configuration's lowest ``n_basis`` modes is
         ``(1 + δ) Λ − δ Φᵀ K_s Φ`` (mass stays the identity): a small dense eigenproblem per set.
-        Every higher mode ``t`` enters by its exact per-line term ``φ_o φ_i / (λ_t − ω² + iω c_t)``
-        (nominal damping) with its first-order shift ``∂λ_t/∂δ = φ_tᵀ K_E φ_t = λ_t − φ_tᵀ K_s φ_t``:
-        ``R(δ) = R₀ − δ R₁``, both ``(n_freq, n_out·n_in)`` and formed once here.  Neglected: the
-        coupling the temperature makes between the two groups and O(δ²).  Measured against the
-        exact solve: FRFs within 3.4e-5 of the largest (``tests/test_measure.py``); with 60 modes
-        and a two-term residual they were within 3.5e-5, at 3× the cost per set.
+        Every higher mode ``t`` up to the 60th enters by its exact per-line term
+        ``φ_o φ_i / (λ_t − ω² + iω c_t)`` (nominal damping) with its first-order shift
+        ``∂λ_t/∂δ = φ_tᵀ K_E φ_t = λ_t − φ_tᵀ K_s φ_t``, the modes beyond by the static and first
+        dynamic terms ``1/λ_t + ω²/λ_t²`` of the same: ``R(δ) = R₀ − δ R₁``, both
+        ``(n_freq, n_out·n_in)`` and formed once here.  Neglected: the coupling the temperature
+        makes between the groups and O(δ²).  Measured against the exact solve: FRFs within 2.0e-5 to
+        4.2e-5 of the largest (``tests/test_measure.py``; every mode exact per line: 1.0e-5 to
+        2.8e-5, at 1.3× the set-up); a 60-mode eigenproblem per set with a two-term residual was
+        within 2.1e-5 to 3.5e-5, at 1.5× the cost per set.
         """
         key = f"reduced|{damage.label}"
         if key not in self._configurations:
@@ -407,16 +414,24 @@ class VirtualRig:
             out_idx, in_idx = t.dofs.indices(list(fte.OUTPUTS)), t.dofs.indices(list(fte.INPUTS))
             rest, high = shapes[:, n_basis:], omega2[n_basis:]
             shift = high - np.einsum("ij,ij->j", rest[base], k_s @ rest[base])  # ∂λ_t/∂δ
-            omega, n_freq = TWO_PI * self.lines, self.lines.size
-            viscous = 2.0 * self.damping_model().ratios(omega2.size)[n_basis:] * np.sqrt(np.maximum(high, 0.0))
-            x, y = modal_inverse_parts(omega, high, viscous)  # 1/(λ_t − ω² + iω c_t) = x + iy, (n_freq, n_high) each
             pairs = (rest[out_idx][:, None, :] * rest[in_idx][None, :, :]).reshape(-1, high.size).T
+            omega, n_freq = TWO_PI * self.lines, self.lines.size
+            near = slice(0, max(_EXACT_MODES - n_basis, 0))  # per line, exactly
+            viscous = 2.0 * self.damping_model().ratios(omega2.size)[n_basis:][near] * np.sqrt(np.maximum(high[near], 0.0))
+            x, y = modal_inverse_parts(omega, high[near], viscous)  # 1/(λ_t − ω² + iω c_t) = x + iy, (n_freq, n_near)
             # R₀ = Σ φφ (x + iy), R₁ = Σ φφ ∂λ_t/∂δ (x + iy)²: one real product
-            sums = np.concatenate([x, y, (x * x - y * y) * shift, 2.0 * x * y * shift]) @ pairs
+            d = shift[near]
+            sums = np.concatenate([x, y, (x * x - y * y) * d, 2.0 * x * y * d]) @ pairs[near]
+            # the far modes: 1/(λ − ω²) ≈ 1/λ + ω²/λ², and ∂/∂λ of it, undamped
+            far, w2 = slice(near.stop, None), (omega**2)[:, None]
+            lam, d = high[far], shift[far]
+            static = np.stack([1.0 / lam, 1.0 / lam**2, d / lam**2, 2.0 * d / lam**3]) @ pairs[far]
             self._configurations[key] = {"omega2": omega2[:n_basis], "springs": springs,
                                          "phi_out": phi[out_idx], "phi_in": phi[in_idx],
-                                         "higher": sums[:n_freq] + 1j * sums[n_freq:2 * n_freq],
-                                         "higher_shift": sums[2 * n_freq:3 * n_freq] + 1j * sums[3 * n_freq:]}
+                                         "higher": (sums[:n_freq] + static[0] + w2 * static[1])
+                                         + 1j * sums[n_freq:2 * n_freq],
+                                         "higher_shift": (sums[2 * n_freq:3 * n_freq] + static[2] + w2 * static[3])
+                                         + 1j * sums[3 * n_freq:]}
         return self._configurations[key]
 
     @single_blas_thread  # its eigenproblems and products are the same for any thread count
