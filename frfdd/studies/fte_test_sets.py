@@ -97,12 +97,12 @@ def measured_features(rigs: Sequence[RigSettings], seeds: Sequence[int], index: 
     depends on the draw, the configuration and the set only (wherever this runs).
     """
     state = fte.damage_states()[index]
-    data = []
+    parts = []
     for rig_settings, seed in zip(rigs, seeds):
         rig = _rig(rig_settings)
-        data.append(rig.measure_data(state, n_sets, seed=seed))
+        parts.append(sensor_features(rig.measure_data(state, n_sets, seed=seed)))  # row by row: the same bits
         rig.forget(state)  # each (draw, configuration) is visited once
-    return sensor_features(np.concatenate(data))
+    return {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
 
 
 def _predict(detectors: Mapping[str, Detector], baseline: dict[str, np.ndarray], features: dict[str, np.ndarray]
