@@ -186,6 +186,37 @@ def bench_matching(n_tests: int) -> dict:
     return out
 
 
+def bench_study_parts(repeats: int) -> dict:
+    """The truss study's unit costs: a rig configuration's set-up, one test set, one training variant."""
+    from frfdd.detect import pair_indices
+    from frfdd.structures.fte_rig import VirtualRig
+    from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
+
+    rig = VirtualRig()
+    states = fte.damage_states()
+    chosen = [states[k] for k in (0, 5, 40, 90)]
+
+    def set_ups():
+        for state in chosen:
+            rig.forget(state)
+            rig._reduced(state)
+
+    t_setup = median_time(set_ups, repeats) / len(chosen)
+    state = states[40]
+    t_sets = median_time(lambda: rig.measure(state, 20, seed=1), repeats) / 20
+    t_data = median_time(lambda: rig.measure_data(state, 20, seed=1), repeats) / 20
+    truth = rig.measure(state, 2, seed=3, return_truth=True)
+    error = max(float(np.abs(m.meta["fast_truth"] - m.meta["truth"].data).max() / np.abs(m.meta["truth"].data).max())
+                for m in truth)
+    generator = TrainingGenerator(fte.INITIAL, fd.ModalDamping(0.01), rig.lines,
+                                  PhysicsVariability(0.12, 0.03, (2e7, 1e9), noise=0.01, n_avg=20))
+    pairs = {"16 FRFs": pair_indices(fte.OUTPUTS, fte.INPUTS, None)}
+    training_features(generator, states[:1], 2, 1, pairs)
+    t_variants = median_time(lambda: training_features(generator, [states[7]], 60, 1, pairs), repeats) / 60
+    return {"rig_setup_s": t_setup, "rig_set_s": t_sets, "rig_set_data_s": t_data, "rig_max_rel_error": error,
+            "training_variant_s": t_variants}
+
+
 def bench_scale(bays: tuple[int, ...], lines: np.ndarray) -> dict:
     out = {}
     for n in bays:
@@ -254,6 +285,20 @@ def write_outputs(results: dict, out: Path) -> None:
               "## Matching (test sets per second, 113 cases)", "", "| FRFs | curve fit | classifier |", "|---|---|---|"]
     for name, m in results["matching"].items():
         lines.append(f"| {name} | {m['curve_fit_sets_per_s']:.0f} | {m['classifier_sets_per_s']:.0f} |")
+    if "study" in results:
+        st = results["study"]
+        lines += ["", "## The truss study's unit costs", "", "| item | ms | eigh-times |", "|---|---|---|",
+                  f"| rig: a configuration's set-up (its modes, the higher modes per line) | {st['rig_setup_s'] * 1e3:.2f} "
+                  f"| {times(st['rig_setup_s'])} |",
+                  f"| rig: one test set (`measure`, with coherence) | {st['rig_set_s'] * 1e3:.3f} | {times(st['rig_set_s'])} |",
+                  f"| rig: one test set (`measure_data`, the study's path) | {st['rig_set_data_s'] * 1e3:.3f} "
+                  f"| {times(st['rig_set_data_s'])} |",
+                  f"| training: one physics variant (reduced basis) | {st['training_variant_s'] * 1e3:.3f} "
+                  f"| {times(st['training_variant_s'])} |", "",
+                  f"Rig accuracy: noise-free FRFs within {st['rig_max_rel_error']:.1e} of the exact solve (of the largest).",
+                  "The default study measures 678 configurations (113 × 6 draws), 13,560 sets and 3,790 + 1,200 "
+                  "variants: " + times(678 * st["rig_setup_s"] + 13560 * st["rig_set_data_s"]
+                                      + 4990 * st["training_variant_s"]) + " eigh-times of CPU in these alone."]
     lines += ["", "## Scale (N-bay truss, all double-damage cases within bays)", "",
               "| N | DOFs | cases | cases/s | prepare s | peak MB |", "|---|---|---|---|---|---|"]
     for n, s in results["scale"].items():
@@ -297,17 +342,19 @@ def main() -> None:
 def run(args: argparse.Namespace, repeats: int) -> dict:
     """Every section, between two measurements of the yardstick."""
     results = {}
-    print("[0/5] yardstick: dense eigh of the truss", flush=True)
+    print("[0/6] yardstick: dense eigh of the truss", flush=True)
     first = yardstick()
-    print("[1/5] FRF synthesis", flush=True)
+    print("[1/6] FRF synthesis", flush=True)
     results["frf"] = bench_frf(repeats)
-    print("[2/5] catalogue", flush=True)
+    print("[2/6] catalogue", flush=True)
     results["catalogue"] = bench_catalogue(6 if args.quick else 12, (1, 2))
-    print("[3/5] updating", flush=True)
+    print("[3/6] updating", flush=True)
     results["update"] = bench_update()
-    print("[4/5] matching", flush=True)
+    print("[4/6] matching", flush=True)
     results["matching"] = bench_matching(2000)
-    print("[5/5] scale", flush=True)
+    print("[5/6] the truss study's unit costs: rig set-up and sets, training variants", flush=True)
+    results["study"] = bench_study_parts(repeats)
+    print("[6/6] scale", flush=True)
     bays = (8, 16) if args.quick else (8, 32, 128)
     results["scale"] = bench_scale(bays, fte.frequency_lines(400))
     last = yardstick()
