@@ -13,7 +13,11 @@ space.  A sample ``z``:
    nearer than all of them (then no member) and the sample is not known to have changed (a
    baseline change test);
 2. *severity*: the nearest point of the member's polyline ``c_0 → c_1 → …``; on the segment
-   ``i`` at ``t ∈ [0, 1]`` it reads ``s_i + t (s_{i+1} − s_i)``;
+   ``i`` at ``t ∈ [0, 1]`` it reads ``s_i + t (s_{i+1} − s_i)``.  The distance is the pooled
+   Mahalanobis one, or, given the scatter of the member's own ladder variants
+   (:func:`ladder_scatter`), that of ``(1 − w) Σ_pooled + w S_member`` (``w`` =
+   ``local_weight``): the scatter of a damaged member's variants differs from the classes'
+   pooled one, and the reading along its ladder weighs the features by it;
 3. *interval*: ``± k σ``, with ``σ`` the root-mean-square difference between the estimate and
    the nominal severity over the training rows of the ladders' damaged classes (their scatter
    about the class included), computed at :meth:`SeverityInterpolator.fit`.
@@ -34,7 +38,7 @@ from frfdd.detect.classifier import NearestRegionClassifier
 from frfdd.errors import OptionError
 from frfdd.ties import first_minimum
 
-__all__ = ["SeverityEstimate", "SeverityInterpolator", "SeverityBound", "known_factor_bound"]
+__all__ = ["SeverityEstimate", "SeverityInterpolator", "SeverityBound", "known_factor_bound", "ladder_scatter"]
 
 
 @dataclass(frozen=True)
@@ -72,6 +76,21 @@ class SeverityInterpolator:
         model's FRFs at a severity the catalogue does not hold), projected like a sample.
     k
         Interval half-width in units of the calibrated σ (2: about 95 % for Gaussian errors).
+    scatter
+        Optional member name → covariance ``(n_components, n_components)`` of that member's
+        ladder variants about their steps' means, in the classifier's principal-component
+        coordinates (those of ``centroids_`` and ``precision_``; :func:`ladder_scatter` computes
+        it).  The severity reading of a member with a scatter uses the metric of
+        ``(1 − local_weight) Σ_pooled + local_weight · scatter``; the member's choice keeps the
+        pooled metric (distances of different metrics are not compared).
+    local_weight
+        Weight ``w ∈ [0, 1]`` of a member's scatter in its severity metric (1 needs a
+        positive-definite scatter; ignored for members without one).  Measured by the robustness
+        study (100 variants per ladder step, 320 sets per loss), severity within ±10 points at
+        65 % loss for ``w = 0, 0.25, 0.5, 0.75, 0.9, 1``: 95.6, 98.4, 99.1, 99.4, 99.4, 99.1 % on
+        its five realisations, 94.4, 96.2, 97.2, 97.5, 98.1, 98.1 % on five others; rms error
+        against each set's effective stiffness loss 3.8 points at ``w = 0``, 2.7 at 0.75 (both
+        sets).  The member's choice is the same for every ``w``.
 
     Examples
     --------
@@ -88,12 +107,15 @@ class SeverityInterpolator:
     """
 
     def __init__(self, classifier: NearestRegionClassifier, ladders: Mapping[str, Sequence[tuple[float, str]]],
-                 k: float = 2.0):
+                 k: float = 2.0, *, scatter: Mapping[str, np.ndarray] | None = None, local_weight: float = 0.75):
         if not hasattr(classifier, "centroids_"):
             raise OptionError("classifier: give a fitted NearestRegionClassifier (call fit first)")
         classes = [str(c) for c in classifier.classes_]
         self.classifier = classifier
         self.k = float(k)
+        if isinstance(local_weight, bool) or not isinstance(local_weight, (int, float)) or not 0.0 <= local_weight <= 1.0:
+            raise OptionError(f"local_weight must be a number in [0, 1], got {local_weight!r}")
+        self.local_weight = float(local_weight)
         self._ladders: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         healthy = None
         n_features = classifier.components_.shape[1]
@@ -128,7 +150,32 @@ class SeverityInterpolator:
             raise OptionError("ladders: give at least one member's ladder")
         self.healthy_label = healthy
         self._healthy_index = classes.index(healthy)
+        self._precisions = self._member_precisions(dict(scatter or {}))
         self.sigma_: float | None = None
+
+    def _member_precisions(self, scatter: dict) -> dict[str, np.ndarray]:
+        """Member → precision of its severity metric (the pooled one for members without a scatter)."""
+        pooled = self.classifier.precision_
+        k = pooled.shape[0]
+        unknown = sorted(set(map(str, scatter)) - set(self._ladders))
+        if unknown:
+            raise OptionError(f"scatter: members {unknown} have no ladder")
+        out = {member: pooled for member in self._ladders}
+        if not scatter or self.local_weight == 0.0:
+            return out
+        covariance = np.linalg.inv(pooled)
+        for member, S in scatter.items():
+            S = np.asarray(S, dtype=float)
+            if S.shape != (k, k) or not np.all(np.isfinite(S)) or not np.allclose(S, S.T, rtol=1e-8, atol=1e-12):
+                raise OptionError(f"scatter[{member!r}]: give a finite symmetric ({k}, {k}) covariance, got shape {S.shape}")
+            mixed = (1.0 - self.local_weight) * covariance + self.local_weight * 0.5 * (S + S.T)
+            values = np.linalg.eigvalsh(mixed)
+            if values[0] <= 1e-12 * max(values[-1], 1e-300):
+                raise OptionError(f"scatter[{member!r}]: the mixed covariance is not positive definite "
+                                  f"(local_weight {self.local_weight:g}); lower local_weight or give more variants")
+            precision = np.linalg.inv(mixed)
+            out[str(member)] = 0.5 * (precision + precision.T)
+        return out
 
     @staticmethod
     def _project_with(classifier: NearestRegionClassifier, X: np.ndarray) -> np.ndarray:
@@ -137,11 +184,12 @@ class SeverityInterpolator:
     def _project(self, X: np.ndarray) -> np.ndarray:
         return self._project_with(self.classifier, X)
 
-    def _nearest(self, z: np.ndarray, member: str, first: int = 0) -> tuple[float, float]:
+    def _nearest(self, z: np.ndarray, member: str, first: int = 0, local: bool = False) -> tuple[float, float]:
         """Severity and squared distance of the nearest point of ``member``'s polyline to ``z``,
-        over its segments from ``first`` on (projected coordinates; ties: the lower severity)."""
+        over its segments from ``first`` on (projected coordinates; ties: the lower severity);
+        ``local``: in the member's severity metric, else the pooled one."""
         severities, _, c = self._ladders[member]
-        P = self.classifier.precision_
+        P = self._precisions[member] if local else self.classifier.precision_
         best, best_distance = 0.0, np.inf
         for i in range(first, len(c) - 1):
             step = c[i + 1] - c[i]
@@ -154,8 +202,8 @@ class SeverityInterpolator:
         return best, best_distance
 
     def _along(self, z: np.ndarray, member: str) -> float:
-        """Severity of the nearest point of ``member``'s polyline to ``z`` (projected coordinates)."""
-        return self._nearest(z, member)[0]
+        """Severity of the nearest point of ``member``'s polyline to ``z`` (projected coordinates, its severity metric)."""
+        return self._nearest(z, member, local=True)[0]
 
     def _members(self, Z: np.ndarray, changed: np.ndarray) -> list[str | None]:
         """The member whose ladder beyond its first step passes nearest (``None``: the healthy centroid is
@@ -209,6 +257,50 @@ class SeverityInterpolator:
         low = np.where([m is None for m in members], 0.0, np.clip(severity - half, 0.0, top))
         high = np.where([m is None for m in members], 0.0, np.clip(severity + half, 0.0, top))
         return SeverityEstimate(members, severity, low, high)
+
+
+def ladder_scatter(classifier: NearestRegionClassifier, groups: Sequence[np.ndarray]) -> np.ndarray:
+    """Pooled covariance of feature rows about their groups' means, in ``classifier``'s principal-component coordinates.
+
+    Parameters
+    ----------
+    classifier
+        A fitted :class:`~frfdd.detect.classifier.NearestRegionClassifier`.
+    groups
+        Feature arrays ``(n_i, n_features)``, e.g. one member's physics variants at each ladder
+        step (``n_i >= 1``; ``Σ (n_i − 1) >= 1``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``Σ_i Σ_rows (z − z̄_i)(z − z̄_i)ᵀ / Σ_i (n_i − 1)``, shape ``(n_components, n_components)``,
+        in the units of the projected features (``log10|H|``), for ``SeverityInterpolator(scatter=…)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> X = rng.normal(size=(60, 3)); y = np.repeat(["a", "b"], 30)
+    >>> clf = NearestRegionClassifier(n_components=3).fit(X, y)
+    >>> ladder_scatter(clf, [X[:30], X[30:]]).shape
+    (3, 3)
+    """
+    if not hasattr(classifier, "components_"):
+        raise OptionError("classifier: give a fitted NearestRegionClassifier (call fit first)")
+    n_features = classifier.components_.shape[1]
+    k = classifier.components_.shape[0]
+    total, dof = np.zeros((k, k)), 0
+    for i, group in enumerate(groups):
+        X = np.asarray(group, dtype=float)
+        if X.ndim != 2 or X.shape[0] < 1 or X.shape[1] != n_features:
+            raise OptionError(f"groups[{i}]: give an (n >= 1, {n_features}) feature array, got shape {X.shape}")
+        Z = SeverityInterpolator._project_with(classifier, X)
+        R = Z - Z.mean(axis=0)
+        total += R.T @ R
+        dof += X.shape[0] - 1
+    if dof < 1:
+        raise OptionError("groups: need at least two rows in one group (Σ (n_i − 1) >= 1)")
+    return total / dof
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,12 @@ seed of its own) with ``sets_per_configuration`` sets of all 113 configurations.
 *Unseen severities.*  Diagonals that lost 25–90 % of their area (the catalogue holds 50 % and
 removal) are measured on the study's realisations; the member and its severity come from the
 16-FRF classifier by interpolation along each member's ladder (:mod:`frfdd.detect.severity`):
-intact, the mean of physics variants at 10 … 90 % loss, half area, removed.  The interval's σ
+intact, the mean of physics variants at 10 … 90 % loss, half area, removed.  The member is the
+nearest ladder in the classifier's pooled metric; its severity is read in a metric that mixes
+the pooled covariance with the scatter of that member's ladder variants (weight
+``severity_local_weight``).  Measured on the five realisations (320 sets per loss): within ±10
+points at 65 % loss in 99.4 % of sets against 93.1 % with 20 variants per step and the pooled
+metric (25 / 35 % loss: member located in 49.1 / 76.2 % against 39.7 / 69.4 %).  The interval's σ
 is calibrated on physics variants drawn with a seed the training did not use.  Beside each
 rate stands the best any detector could reach, knowing every diagonal's stiffness exactly
 (:func:`~frfdd.detect.severity.known_factor_bound` with the rig's member and re-assembly
@@ -35,10 +40,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from frfdd.detect.features import log_magnitude_features, pair_indices
-from frfdd.detect.severity import SeverityInterpolator, known_factor_bound
+from frfdd.detect.severity import SeverityInterpolator, known_factor_bound, ladder_scatter
 from frfdd.dynamics import ModalDamping
 from frfdd.parallel import map_tasks
-from frfdd.settings_checks import SettingCheck, check_settings, integer_at_least, is_sequence
+from frfdd.settings_checks import SettingCheck, check_settings, integer_at_least, is_sequence, number_in
 from frfdd.structures import fte
 from frfdd.structures.fte_rig import RigSettings, VirtualRig
 from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
@@ -81,6 +86,7 @@ _CHECKS: dict[str, SettingCheck] = {
     "severities": SettingCheck("a non-empty sequence of area-loss fractions in (0, 1)", _losses, tuple),
     "severity_sets": integer_at_least(1),
     "ladder_variants": integer_at_least(1),
+    "severity_local_weight": number_in(0.0, 1.0),
     "seed": integer_at_least(0),
 }
 
@@ -100,7 +106,11 @@ class RobustnessSettings:
     severity_sets
         Test sets of each (diagonal, loss, realisation).
     ladder_variants
-        Physics variants averaged into each ladder step between the catalogue's classes.
+        Physics variants averaged into each ladder step between the catalogue's classes (their
+        scatter about the steps' means also gives each member's severity metric).
+    severity_local_weight
+        Weight of a member's variant scatter in its severity metric
+        (:class:`~frfdd.detect.severity.SeverityInterpolator` ``local_weight``; 0: the pooled metric).
     seed
         Base of the levels' re-assembly and test seeds and of the severity calibration variants.
 
@@ -117,7 +127,8 @@ class RobustnessSettings:
     temperature_std: tuple[float, ...] = (0.002, 0.005, 0.01)
     severities: tuple[float, ...] = (0.25, 0.35, 0.65, 0.75, 0.9)
     severity_sets: int = 2
-    ladder_variants: int = 20
+    ladder_variants: int = 100
+    severity_local_weight: float = 0.75
     seed: int = 3000
 
     def __post_init__(self) -> None:
@@ -183,24 +194,37 @@ def test_nuisances(trained: TrainedDetectors, levels: Sequence[NuisanceLevel], n
 
 
 # --- unseen severities ------------------------------------------------------------------------------------
-def severity_ladders(generator: TrainingGenerator, n_variants: int, seed: int, *,
-                     n_jobs: int = 1) -> dict[str, list]:
-    """Each diagonal's ladder: intact, the mean of physics variants at each :data:`LADDER_GRID` loss, half area, removed.
+def severity_ladders(generator: TrainingGenerator, n_variants: int, seed: int, classifier, *,
+                     n_jobs: int = 1) -> tuple[dict[str, list], dict[str, np.ndarray]]:
+    """Each diagonal's ladder (intact, the mean of physics variants at each :data:`LADDER_GRID` loss, half area,
+    removed) and the scatter of its variants (:func:`~frfdd.detect.severity.ladder_scatter`, ``classifier``'s coordinates).
 
     The steps between the catalogue's classes are the mean features of ``n_variants`` variants
     of the analyst's model (:class:`~frfdd.structures.fte_training.TrainingGenerator`, the
     training's nuisances) with the diagonal at that area loss, so that they lie where the
-    classes' centroids lie (the classes are means of the same kind of variants).  Measured by the
-    robustness study on the five realisations (320 sets per loss): severity within ±10 points
-    at 65 % loss in 93.1 % of sets against 91.6 % for the nominal model's FRFs shifted onto the
-    centroids, the member located at 25 / 35 % loss in 40 / 70 % against 46 / 73 %.
+    classes' centroids lie (the classes are means of the same kind of variants).  The variants
+    are made four diagonals at a time (bounded memory); their rows depend on ``seed`` and each
+    state's label only.  Measured by the robustness study on the five realisations (320 sets per
+    loss), severity read in the pooled metric: within ±10 points at 65 % loss in 93.1 % of sets
+    with 20 variants, 95.0 % with 50, 95.6 % with 100; the member located at 25 / 35 % loss in
+    40 / 69 %, 47 / 75 %, 49 / 76 %.  Read in the member's metric (``local_weight`` 0.75): 97.2,
+    97.5, 99.4 % at 65 % loss with 20, 50, 100 variants.  Earlier: the nominal model's FRFs
+    shifted onto the centroids, 91.6 % and 46 / 73 %.
     """
     names = fte.diagonal_names()
-    states = [fte.Damage(area_loss=((name, s),), label=f"{name}-{round(100 * s)}") for name in names for s in LADDER_GRID]
     pairs = {"16 FRFs": pair_indices(fte.OUTPUTS, fte.INPUTS, None)}
-    X = training_features(generator, states, int(n_variants), seed, pairs, n_jobs=n_jobs)["16 FRFs"]
-    means = X.reshape(len(states), int(n_variants), -1).mean(axis=1, dtype=float)
-    by_label = dict(zip([state.label for state in states], means))
+    by_label, scatter = {}, {}
+    for k in range(0, len(names), 4):
+        group = names[k:k + 4]
+        states = [fte.Damage(area_loss=((name, s),), label=f"{name}-{round(100 * s)}") for name in group
+                  for s in LADDER_GRID]
+        X = training_features(generator, states, int(n_variants), seed, pairs, n_jobs=n_jobs)["16 FRFs"]
+        X = X.reshape(len(group), len(LADDER_GRID), int(n_variants), -1)  # float32; each step in float64 below
+        for name, variants in zip(group, X):
+            by_label.update({f"{name}-{round(100 * s)}": v.mean(axis=0, dtype=float) for s, v in zip(LADDER_GRID, variants)})
+            if int(n_variants) > 1:
+                scatter[name] = ladder_scatter(classifier, list(variants))
+        del X
     ladders = {}
     for name in names:
         steps: list = [(0.0, "undamaged")]
@@ -208,7 +232,7 @@ def severity_ladders(generator: TrainingGenerator, n_variants: int, seed: int, *
             steps.append((0.5, f"{name}-50") if s == 0.5 else (s, by_label[f"{name}-{round(100 * s)}"]))
         steps.append((1.0, name))
         ladders[name] = steps
-    return ladders
+    return ladders, scatter
 
 
 _SEVERITY_RIGS: dict[str, VirtualRig] = {}  # a worker's rigs (one per realisation)
@@ -254,12 +278,14 @@ def test_unseen_severities(classifier, params: fte.Parameters, damping: ModalDam
                                      training.training_base_stiffness, modulus_std=training.training_modulus_std,
                                      damping_std=training.training_damping_std, noise=rig.noise, n_avg=rig.n_avg)
     generator = TrainingGenerator(params, damping, lines, variability)
-    ladders = severity_ladders(generator, settings.ladder_variants, settings.seed + 2, n_jobs=n_jobs)
+    ladders, scatter = severity_ladders(generator, settings.ladder_variants, settings.seed + 2, classifier,
+                                        n_jobs=n_jobs)
     calibration_states = [s for s in fte.damage_states() if s.category in ("50%", "100%")]
     pairs = {"16 FRFs": pair_indices(fte.OUTPUTS, fte.INPUTS, None)}
     X = training_features(generator, calibration_states, 10, settings.seed + 1, pairs, n_jobs=n_jobs)["16 FRFs"]
     y = np.repeat([s.label for s in calibration_states], 10)
-    interpolator = SeverityInterpolator(classifier, ladders).fit(X, y)
+    interpolator = SeverityInterpolator(classifier, ladders, scatter=scatter,
+                                        local_weight=settings.severity_local_weight).fit(X, y)
     states = [fte.Damage(area_loss=((name, float(s)),), label=f"{name}-{round(100 * s)}", category="unseen")
               for s in settings.severities for name in fte.diagonal_names()]
     chunks = [states[k:k + 16] for k in range(0, len(states), 16)]

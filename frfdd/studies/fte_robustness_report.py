@@ -123,7 +123,9 @@ def write_robustness_report(output_dir: str | Path, result: RobustnessResult) ->
         "",
         f"Each of the 32 diagonals at each area loss, {s.severity_sets} set(s) on every realisation; the member "
         "and the severity from the 16-FRF classifier's ladder of classes (intact, the mean of physics variants at "
-        f"10 … 90 % loss, half area, removed); interval ± 2σ with σ = {100 * result.severity.sigma:.1f} points calibrated on held-out "
+        f"10 … 90 % loss, {s.ladder_variants} variants per step, half area, removed), the severity read in a metric "
+        f"mixing the pooled covariance with the scatter of the member's variants (weight {s.severity_local_weight:g}); "
+        f"interval ± 2σ with σ = {100 * result.severity.sigma:.1f} points calibrated on held-out "
         "physics variants of the catalogue's 50 % and removed classes. Rule `classifier`: the member is the nearest "
         "damaged class unless the healthy class is nearer; `baseline-checked`: a set that changed since its "
         "structure's measured baseline always gets a member. The `best possible` columns are what a detector "
