@@ -150,7 +150,7 @@ def _build_parser() -> argparse.ArgumentParser:
     update.add_argument("--output", "-o", default="frfdd-output/fte-update", help="output folder (default: %(default)s)")
     _add_rig_options(update)
     robust = studies.add_parser("fte-robustness", help="the truss detectors against each nuisance and at severities "
-                                                        "the catalogue does not hold (about 70 s)")
+                                                        "the catalogue does not hold (about 60 s)")
     robust.add_argument("--output", "-o", default="frfdd-output/fte-robustness",
                         help="output folder (default: %(default)s)")
     robust.add_argument("--sets", type=_POSITIVE_INT, default=None,
