@@ -297,8 +297,8 @@ def write_outputs(results: dict, out: Path) -> None:
                   f"| {times(st['training_variant_s'])} |", "",
                   f"Rig accuracy: noise-free FRFs within {st['rig_max_rel_error']:.1e} of the exact solve (of the largest).",
                   "The default study measures 678 configurations (113 × 6 draws), 13,560 sets and 3,790 + 1,200 "
-                  "variants: " + times(678 * st["rig_setup_s"] + 13560 * st["rig_set_data_s"]
-                                      + 4990 * st["training_variant_s"]) + " eigh-times of CPU in these alone."]
+                  "variants: " + (f"{(678 * st['rig_setup_s'] + 13560 * st['rig_set_data_s'] + 4990 * st['training_variant_s']) / eigh:,.0f}"
+                                  if eigh else "–") + " eigh-times of CPU in these alone."]
     lines += ["", "## Scale (N-bay truss, all double-damage cases within bays)", "",
               "| N | DOFs | cases | cases/s | prepare s | peak MB |", "|---|---|---|---|---|---|"]
     for n, s in results["scale"].items():
