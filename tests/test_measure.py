@@ -200,3 +200,20 @@ def test_draws_without_coherence_keep_the_estimate():
     (h_full, c_full), (h_lean, c_lean) = h1_from_draws(H, full, sigma), h1_from_draws(H, lean, sigma)
     np.testing.assert_array_equal(h_full, h_lean)
     assert c_lean is None and c_full.shape == (30, 3)
+
+
+@pytest.mark.parametrize("n_basis", [0, -1, 2.5, True, "24"])
+def test_rig_refuses_a_bad_basis_size(n_basis):
+    from frfdd.errors import OptionError
+
+    with pytest.raises(OptionError, match="n_basis"):
+        VirtualRig(RigSettings(n_lines=20), n_basis=n_basis)
+
+
+def test_rig_with_every_mode_in_the_basis_matches_the_exact_solve():
+    """n_basis beyond the mode count: every mode in each set's eigenproblem, no higher-mode terms."""
+    rig = VirtualRig(RigSettings(n_lines=40), n_basis=10_000)
+    m = rig.measure(fte.UNDAMAGED, 1, seed=2, return_truth=True)[0]
+    exact = m.meta["truth"].data
+    # every mode with its drawn damping, temperature solved in the full modal basis: round-off only (measured 1.3e-10)
+    assert np.abs(m.meta["fast_truth"] - exact).max() <= 1e-8 * np.abs(exact).max()

@@ -24,6 +24,7 @@ from scipy import sparse
 from frfdd.dofs import DofIndex
 from frfdd.dynamics import FRF, ModalDamping, frf, modes
 from frfdd.dynamics.response import TWO_PI, modal_inverse_parts
+from frfdd.errors import OptionError
 from frfdd.measure import MeasuredFRF, noise_levels
 from frfdd.measure.estimation import h1_draws, h1_from_draws
 from frfdd.parallel import single_blas_thread
@@ -214,8 +215,11 @@ class VirtualRig:
 
     @single_blas_thread  # the rig's draws must not depend on the caller's thread count
     def __init__(self, settings: RigSettings | None = None, n_basis: int = 24):
+        if isinstance(n_basis, bool) or not isinstance(n_basis, (int, np.integer)) or n_basis < 1:
+            raise OptionError(f"n_basis = {n_basis!r}: must be an integer >= 1 (modes in each set's eigenproblem; "
+                              "more than the structure has means all of them)")
         self.settings = settings or RigSettings()
-        self.n_basis = n_basis
+        self.n_basis = int(n_basis)
         self.lines = fte.frequency_lines(self.settings.n_lines, self.settings.fmin, self.settings.fmax)
         self.scatter = member_scatter(self.settings.scatter_seed, self.settings.scatter_std)
         self._configurations: dict[str, _Configuration] = {}
@@ -295,7 +299,7 @@ class VirtualRig:
             out_idx, in_idx = t.dofs.indices(list(fte.OUTPUTS)), t.dofs.indices(list(fte.INPUTS))
             rest, high = shapes[:, n_basis:], omega2[n_basis:]
             shift = high - np.einsum("ij,ij->j", rest[base], k_s @ rest[base])  # ∂λ_t/∂δ
-            pairs = (rest[out_idx][:, None, :] * rest[in_idx][None, :, :]).reshape(-1, high.size).T
+            pairs = (rest[out_idx][:, None, :] * rest[in_idx][None, :, :]).reshape(len(out_idx) * len(in_idx), -1).T
             omega, n_freq = TWO_PI * self.lines, self.lines.size
             near = slice(0, max(_EXACT_MODES - n_basis, 0))  # per line, exactly
             viscous = 2.0 * self.damping_model().ratios(omega2.size)[n_basis:][near] * np.sqrt(np.maximum(high[near], 0.0))
