@@ -217,3 +217,12 @@ def test_rig_with_every_mode_in_the_basis_matches_the_exact_solve():
     exact = m.meta["truth"].data
     # every mode with its drawn damping, temperature solved in the full modal basis: round-off only (measured 1.3e-10)
     assert np.abs(m.meta["fast_truth"] - exact).max() <= 1e-8 * np.abs(exact).max()
+
+
+@pytest.mark.parametrize("n_sets", [0, -2, 1.5, True])
+def test_rig_refuses_a_bad_set_count_before_measuring(rig, n_sets):
+    from frfdd.errors import OptionError
+
+    for measure in (rig.measure, rig.measure_data):
+        with pytest.raises(OptionError, match="n_sets"):
+            measure(fte.UNDAMAGED, n_sets, seed=1)

@@ -38,3 +38,16 @@ def test_figures_drawn_on_workers_are_the_same_files(tmp_path, monkeypatch):
     assert queue.draw(n_jobs=2) == [there, tmp_path / "second.png"]
     monkeypatch.undo()
     assert here.read_bytes() == there.read_bytes()
+
+
+def test_a_bad_worker_count_is_refused_and_the_calls_kept(tmp_path):
+    import pytest
+
+    from frfdd.errors import OptionError
+
+    queue = FigureQueue()
+    queue.add(plot_frf_overlay, _curves(), "1:ux", "1:ux", tmp_path / "f.png")
+    for n_jobs in (0, -1, 1.5, True):
+        with pytest.raises(OptionError, match="n_jobs"):
+            queue.draw(n_jobs)
+    assert len(queue) == 1 and not (tmp_path / "f.png").exists()

@@ -19,6 +19,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from frfdd.errors import OptionError
 from frfdd.parallel import map_tasks
 
 __all__ = ["FigureQueue"]
@@ -49,8 +50,10 @@ class FigureQueue:
         list of Path
             What each call returned, in the order they were added.
         """
+        if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
+            raise OptionError(f"n_jobs = {n_jobs!r}: must be an integer >= 1 (worker processes; 1: here)")
         calls, self._calls = self._calls, []
         if not calls:
             return []
-        workers = 1 if "matplotlib" in sys.modules else min(int(n_jobs), len(calls))
+        workers = 1 if "matplotlib" in sys.modules else min(n_jobs, len(calls))
         return list(map_tasks(_draw, calls, workers))

@@ -189,6 +189,12 @@ _EXACT_MODES = 60
 _DAMPING_DRAWS = 60
 
 
+def _check_count(n_sets, damage: fte.Damage) -> int:
+    if isinstance(n_sets, bool) or not isinstance(n_sets, (int, np.integer)) or n_sets < 1:
+        raise OptionError(f"n_sets = {n_sets!r}: must be an integer >= 1 (measured sets of {damage.label})")
+    return int(n_sets)
+
+
 def _label_key(label: str) -> int:
     return zlib.crc32(label.encode())
 
@@ -305,12 +311,12 @@ class VirtualRig:
             viscous = 2.0 * self.damping_model().ratios(omega2.size)[n_basis:][near] * np.sqrt(np.maximum(high[near], 0.0))
             x, y = modal_inverse_parts(omega, high[near], viscous)  # 1/(λ_t − ω² + iω c_t) = x + iy, (n_freq, n_near)
             # R₀ = Σ φφ (x + iy), R₁ = Σ φφ ∂λ_t/∂δ (x + iy)²: one real product
-            d = shift[near]
-            sums = np.concatenate([x, y, (x * x - y * y) * d, 2.0 * x * y * d]) @ pairs[near]
+            shift_near = shift[near]
+            sums = np.concatenate([x, y, (x * x - y * y) * shift_near, 2.0 * x * y * shift_near]) @ pairs[near]
             # the far modes: 1/(λ − ω²) ≈ 1/λ + ω²/λ², and ∂/∂λ of it, undamped
             far, w2 = slice(near.stop, None), (omega**2)[:, None]
-            lam, d = high[far], shift[far]
-            static = np.stack([1.0 / lam, 1.0 / lam**2, d / lam**2, 2.0 * d / lam**3]) @ pairs[far]
+            lam, shift_far = high[far], shift[far]
+            static = np.stack([1.0 / lam, 1.0 / lam**2, shift_far / lam**2, 2.0 * shift_far / lam**3]) @ pairs[far]
             self._configurations[key] = {"omega2": omega2[:n_basis], "springs": springs,
                                          "phi_out": phi[out_idx], "phi_in": phi[in_idx],
                                          "higher": (sums[:n_freq] + static[0] + w2 * static[1])
@@ -341,7 +347,7 @@ class VirtualRig:
         list of MeasuredFRF
             Accelerances ``(n_lines, 8, 2)`` with coherence; ``meta`` records seeds and draws.
         """
-        s = self.settings
+        n_sets, s = _check_count(n_sets, damage), self.settings
         labels = _sensor_labels()
         out = []
         for index, set_seed, delta, factors, accelerance, H1, coherence in self._sets(damage, n_sets, seed, True):
@@ -366,7 +372,8 @@ class VirtualRig:
         powers are not drawn (they are each set's last draws: the others stay as they are), and
         no objects.  About 30 % faster per set than :meth:`measure`.
         """
-        out = np.empty((int(n_sets), self.lines.size, len(fte.OUTPUTS), len(fte.INPUTS)), dtype=complex)
+        n_sets = _check_count(n_sets, damage)
+        out = np.empty((n_sets, self.lines.size, len(fte.OUTPUTS), len(fte.INPUTS)), dtype=complex)
         for index, _, _, _, _, H1, _ in self._sets(damage, n_sets, seed, False):
             out[index] = H1
         return out
