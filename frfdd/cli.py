@@ -180,27 +180,44 @@ def _build_parser() -> argparse.ArgumentParser:
     for action in ("info", "verify"):
         sub = catalogue_commands.add_parser(action, help=f"{action} a catalogue file")
         sub.add_argument("file")
-    train = catalogue_commands.add_parser("train-detector", help="train a healthy-first detector on variants of a "
-                                                                 "catalogue's FRFs and save it (.npz, no pickles)")
-    train.add_argument("file", help="catalogue file (HDF5)")
+    train = catalogue_commands.add_parser("train-detector", help="train a detector and save it (sealed .npz): on "
+                                                                 "physics variants of a spec's model ([variability]), "
+                                                                 "or on a catalogue file's FRFs")
+    train.add_argument("file", help="catalogue specification (.toml with a [variability] section: physics variants, "
+                                    "baseline change test, severity reading) or catalogue file (.h5: FRF variants)")
     train.add_argument("--output", "-o", required=True, help="detector file to write (.npz)")
     train.add_argument("--frfs", default="all", help="'all' (every output × input, default), 'driving', or "
                                                       "'OUT/IN,OUT/IN'")
     train.add_argument("--per-case", type=_POSITIVE_INT, default=30, help="training variants per case (default 30)")
-    train.add_argument("--noise", type=float, default=0.01, help="the test's noise ratio (default 0.01)")
-    train.add_argument("--false-alarm", type=float, default=0.01, help="α of the healthy and novelty tests (default 0.01)")
+    train.add_argument("--healthy", type=_POSITIVE_INT, default=400,
+                       help="training variants of the healthy case (default 400)")
+    train.add_argument("--pairs", type=_POSITIVE_INT, default=400,
+                       help="remeasured pairs of the change test (.toml; default 400)")
+    train.add_argument("--no-severity", action="store_true", help="no severity reading (.toml)")
+    train.add_argument("--n-jobs", type=_POSITIVE_INT, default=1, help="worker processes (.toml; default 1)")
+    train.add_argument("--noise", type=float, default=None,
+                       help="the test's noise ratio (.h5; default 0.01; a .toml states it in [variability])")
+    train.add_argument("--false-alarm", type=float, default=None,
+                       help="α of the change, healthy and novelty tests (default 0.01, or [variability] false_alarm)")
     train.add_argument("--seed", type=_SEED, default=0, help="seed of the variants (default 0)")
     detect = commands.add_parser("detect", help="match measured FRFs (UFF 58 files) against a catalogue, or apply "
                                                 "a trained detector")
     target = detect.add_mutually_exclusive_group(required=True)
     target.add_argument("--catalogue", help="catalogue file (HDF5) from frfdd catalogue build: rank its cases")
-    target.add_argument("--detector", help="detector file (.npz) from frfdd catalogue train-detector: class "
-                                           "probabilities and the healthy / damaged / not-in-catalogue verdict")
+    target.add_argument("--detector", help="detector file (.npz) from frfdd catalogue train-detector: the verdict "
+                                           "(unchanged / healthy / damaged / not in the catalogue), probabilities, "
+                                           "severity")
     source = detect.add_mutually_exclusive_group(required=True)
-    source.add_argument("--measured", nargs="+", help="UFF files or folders holding one measured set of FRFs")
+    source.add_argument("--measured", nargs="+", action="append",
+                        help="UFF files or folders holding one measured set of FRFs; repeat the option for more sets")
+    source.add_argument("--batch", metavar="FOLDER",
+                        help="a folder whose every subfolder (or UFF file) is one measured set, taken in name order")
     source.add_argument("--measured-time", nargs="+", metavar="PATH",
                         help="UFF files or folders of force and response time histories (function type 1): "
                              "H1 FRFs are estimated on the catalogue's lines (needs --nperseg)")
+    detect.add_argument("--baseline", nargs="+", metavar="PATH",
+                        help="UFF files or folders of the structure's healthy baseline set (with --detector: the "
+                             "change test since the baseline, then the case)")
     detect.add_argument("--nperseg", type=_POSITIVE_INT, default=None,
                         help="samples per Welch segment for --measured-time (resolution fs/N)")
     detect.add_argument("--overlap", type=float, default=0.5, help="Welch segment overlap in [0, 1) (default 0.5)")
@@ -211,7 +228,7 @@ def _build_parser() -> argparse.ArgumentParser:
     detect.add_argument("--top", type=_POSITIVE_INT, default=5, help="ranked cases to print (default 5)")
     detect.add_argument("--resample", action="store_true",
                         help="interpolate the measured FRFs onto the catalogue's lines when the grids differ")
-    detect.add_argument("--csv", default=None, help="also write the full ranking to this CSV file")
+    detect.add_argument("--csv", default=None, help="also write every set's result to this CSV file")
     commands.add_parser("info", help="print the version and the available commands")
     return parser
 

@@ -1,100 +1,218 @@
 """The ``frfdd detect`` commands and ``frfdd catalogue train-detector``: thin shells over
-:func:`frfdd.detect.matching.rank_catalogue` and :class:`frfdd.detect.TrainedDetector`."""
+:func:`frfdd.detect.matching.rank_catalogue`, :class:`frfdd.detect.TrainedDetector` and
+:func:`frfdd.detect.recipe.train_physics_detector`."""
 
 from __future__ import annotations
 
 import argparse
+import csv
 import sys
+from pathlib import Path
 
 from frfdd.cli import UsageExit, _one_line
 from frfdd.errors import FrfddError
 
 __all__ = ["detect_command", "train_detector_command"]
 
+_UFF_SUFFIXES = (".uff", ".unv")
+
+
+def _measured_sets(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
+    """``(name, paths)`` of every measured set: each ``--measured`` occurrence, or each entry of ``--batch``."""
+    if args.batch is not None:
+        folder = Path(args.batch)
+        if not folder.is_dir():
+            raise UsageExit(f"--batch {args.batch!r} is not a folder (give a folder of set folders or UFF files)")
+        entries = sorted(p for p in folder.iterdir() if p.is_dir() or p.suffix.lower() in _UFF_SUFFIXES)
+        if not entries:
+            raise UsageExit(f"--batch {args.batch!r} holds no set folders or UFF files")
+        return [(p.name, [str(p)]) for p in entries]
+    return [(" ".join(paths), list(paths)) for paths in args.measured]
+
+
+def _check_csv(path: str | None) -> None:
+    """Refuse an output CSV that cannot be written, before any work."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir():
+        raise UsageExit(f"--csv {path!r} is a folder; it must name a file")
+    if not target.parent.exists():
+        raise UsageExit(f"--csv {path!r}: the folder {str(target.parent)!r} does not exist")
+
 
 def detect_command(args: argparse.Namespace) -> int:
-    """``frfdd detect``: rank a catalogue's cases, or apply a detector, for one measured set."""
-    import csv
-
+    """``frfdd detect``: rank a catalogue's cases, or apply a detector, for one or many measured sets."""
     from frfdd.catalogue import Catalogue
     from frfdd.detect.matching import rank_catalogue
 
     if args.measured_time is None and args.nperseg is not None:
         raise UsageExit("--nperseg is for --measured-time (time histories); --measured files hold FRFs already")
+    _check_csv(args.csv)
     if args.detector is not None:
         return _apply_detector(args)
+    if args.baseline is not None:
+        raise UsageExit("--baseline is for --detector (the change test since the baseline); the curve fit of "
+                        "--catalogue ranks absolute FRFs")
+    rows = []
     try:
         catalogue = Catalogue.open(args.catalogue)
-        measured, note = _measured_set(args, catalogue)
-        ranking = rank_catalogue(catalogue, measured, frfs=args.frfs, resample_lines=args.resample)
+        sets = [("time histories", None)] if args.measured_time is not None else _measured_sets(args)
+        for name, paths in sets:
+            measured, note = _measured_set(args, catalogue, paths)
+            ranking = rank_catalogue(catalogue, measured, frfs=args.frfs, resample_lines=args.resample)
+            if note:
+                print(note)
+            if len(sets) > 1:
+                print(f"set {name}:")
+            print(f"{len(ranking.frfs)} FRFs × {ranking.n_lines} lines against {len(ranking.labels)} cases of "
+                  f"{args.catalogue}")
+            print(f"{'rank':>4}  {'case':<14} {'category':<10} {'cost (eq 11)':>12}")
+            for row in ranking.rows(args.top):
+                print(f"{row['rank']:>4}  {row['case']:<14} {row['category']:<10} {row['cost']:12.3f}")
+            rows += [[name, r["rank"], r["case"], r["category"], repr(r["cost"])] for r in ranking.rows()]
     except FrfddError as error:
         print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
         return 2
-    if note:
-        print(note)
-    print(f"{len(ranking.frfs)} FRFs × {ranking.n_lines} lines against {len(ranking.labels)} cases of {args.catalogue}")
-    print(f"{'rank':>4}  {'case':<14} {'category':<10} {'cost (eq 11)':>12}")
-    for row in ranking.rows(args.top):
-        print(f"{row['rank']:>4}  {row['case']:<14} {row['category']:<10} {row['cost']:12.3f}")
-    if args.csv:
-        with open(args.csv, "w", newline="") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(["rank", "case", "category", "cost"])
-            writer.writerows([r["rank"], r["case"], r["category"], repr(r["cost"])] for r in ranking.rows())
+    _write_csv(args.csv, ["set", "rank", "case", "category", "cost"], rows)
     return 0
 
 
+def _write_csv(path: str | None, header: list[str], rows: list[list]) -> None:
+    if path is None:
+        return
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def _verdict_row(name: str, verdict, categories: dict) -> list:
+    change = verdict.change or (float("nan"),) * 3
+    severity = verdict.severity or (float("nan"),) * 3
+    best = verdict.probabilities[0] if verdict.probabilities else ("", float("nan"))
+    return [name, verdict.state, verdict.label, verdict.group_label, categories.get(verdict.label, ""), best[0],
+            repr(best[1]), repr(change[0]), repr(change[1]), repr(change[2]), verdict.member or "",
+            repr(severity[0]), repr(severity[1]), repr(severity[2])]
+
+
+_VERDICT_HEADER = ["set", "state", "case", "group", "category", "most probable", "probability", "change statistic",
+                   "change threshold", "change p-value", "member", "severity", "severity low", "severity high"]
+
+
+def _print_verdict(name: str, verdict, detector, many: bool) -> None:
+    head = f"set {name}: " if many else ""
+    what = "" if not verdict.changed else f" — {verdict.group_label}"
+    print(f"{head}verdict: {verdict.state}{what}")
+    if verdict.change is not None:
+        t, tau, p = verdict.change
+        print(f"  change since the baseline: t = {t:.4g} against τ = {tau:.4g} (p-value of no change {p:.3g})")
+    if verdict.severity is not None:
+        s, low, high = verdict.severity
+        print(f"  severity of {verdict.member}: {100 * s:.0f} % [{100 * low:.0f}, {100 * high:.0f}] (±2σ)")
+    if verdict.probabilities:
+        print(f"  {'class':<24} {'category':<10} {'probability':>11}")
+        for label, probability in verdict.probabilities:
+            first = label.split(" or ")[0]
+            print(f"  {label:<24} {detector.categories.get(first, ''):<10} {probability:11.4f}")
+
+
 def _apply_detector(args: argparse.Namespace) -> int:
-    """``frfdd detect --detector FILE``: the verdict and class probabilities of one measured set."""
+    """``frfdd detect --detector FILE``: the verdict of every measured set (against ``--baseline`` if given)."""
+    import numpy as np
+
     from frfdd.detect import TrainedDetector
 
+    rows = []
     try:
         detector = TrainedDetector.load(args.detector)
-        measured, note = _measured_set(args, detector)
-        verdict = detector.verdicts(detector.measured_data(measured, resample_lines=args.resample), top=args.top)[0]
+        if args.baseline is not None and detector.change_test is None:
+            raise UsageExit(f"--baseline: {args.detector} has no change test (trained on catalogue FRFs); retrain it "
+                            f"on a spec with [variability], or leave --baseline out")
+        baseline = None
+        if args.baseline is not None:
+            measured, _ = _measured_set(args, detector, args.baseline)
+            baseline = detector.measured_data(measured, resample_lines=args.resample)
+        sets = [("time histories", None)] if args.measured_time is not None else _measured_sets(args)
+        data, notes = [], []
+        for name, paths in sets:
+            measured, note = _measured_set(args, detector, paths)
+            data.append(detector.measured_data(measured, resample_lines=args.resample)[0])
+            notes.append(note)
+        verdicts = detector.verdicts(np.stack(data), baseline, top=args.top)
     except FrfddError as error:
         print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
         return 2
-    if note:
+    for note in dict.fromkeys(n for n in notes if n):
         print(note)
-    print(f"{len(detector.pairs)} FRFs × {detector.freqs.size} lines, {len(detector.classes)} classes of {args.detector}")
-    print(f"verdict: {verdict.state}" + ("" if verdict.state == "healthy" else f" — {verdict.label}"))
-    print(f"{'class':<16} {'category':<10} {'probability':>11}")
-    for label, probability in verdict.probabilities:
-        print(f"{label:<16} {detector.categories.get(label, ''):<10} {probability:11.4f}")
+    mode = "against the baseline" if baseline is not None else "healthy-first (no baseline)"
+    print(f"{len(detector.pairs)} FRFs × {detector.freqs.size} lines, {len(detector.classes)} classes of "
+          f"{args.detector}; {mode}")
+    for (name, _), verdict in zip(sets, verdicts):
+        _print_verdict(name, verdict, detector, len(sets) > 1)
+        rows.append(_verdict_row(name, verdict, detector.categories))
+    _write_csv(args.csv, _VERDICT_HEADER, rows)
     return 0
 
 
 def train_detector_command(args: argparse.Namespace) -> int:
-    """``frfdd catalogue train-detector``: train on a catalogue's FRF variants and save."""
-    from frfdd.catalogue import Catalogue
-    from frfdd.detect import train_detector
-
+    """``frfdd catalogue train-detector``: physics variants of a spec's model (.toml), or a catalogue's FRFs (.h5)."""
     frfs = args.frfs
     if frfs not in ("all", "driving"):
         frfs = [tuple(part.strip().split("/")) for part in frfs.split(",") if part.strip()]
         if any(len(p) != 2 for p in frfs):
             raise UsageExit(f"--frfs {args.frfs!r}: 'all', 'driving' or 'OUT/IN,OUT/IN'")
-    if not 0.0 < args.false_alarm < 1.0:
+    if args.false_alarm is not None and not 0.0 < args.false_alarm < 1.0:
         raise UsageExit(f"--false-alarm must lie in (0, 1), got {args.false_alarm:g}")
-    if not args.noise >= 0.0:
+    if args.noise is not None and not args.noise >= 0.0:
         raise UsageExit(f"--noise must be >= 0, got {args.noise:g}")
-    catalogue = Catalogue.open(args.file)
-    detector = train_detector(catalogue, frfs=frfs, n_per_case=args.per_case, noise=args.noise,
-                              false_alarm=args.false_alarm, seed=args.seed)
-    path = detector.save(args.output)
-    print(f"detector of {len(detector.classes)} classes on {len(detector.pairs)} FRFs × {detector.freqs.size} lines "
-          f"written to {path}")
+    output = Path(args.output)
+    if output.is_dir() or not output.parent.exists():
+        raise UsageExit(f"--output {args.output!r}: must name a file in an existing folder")
+    if Path(args.file).suffix.lower() == ".toml":
+        detector = _train_on_spec(args, frfs)
+    else:
+        from frfdd.catalogue import Catalogue
+        from frfdd.detect import train_detector
+
+        if args.no_severity or args.n_jobs != 1:
+            raise UsageExit("--no-severity and --n-jobs are for a .toml specification (physics variants)")
+        catalogue = Catalogue.open(args.file)
+        detector = train_detector(catalogue, frfs=frfs, n_per_case=args.per_case, n_healthy=args.healthy,
+                                  noise=0.01 if args.noise is None else args.noise,
+                                  false_alarm=0.01 if args.false_alarm is None else args.false_alarm, seed=args.seed)
+    path = detector.save(output)
+    print(f"detector ({', '.join(detector.kinds)}) of {len(detector.classes)} classes on {len(detector.pairs)} FRFs × "
+          f"{detector.freqs.size} lines written to {path}")
+    if detector.groups:
+        print(f"cases the data cannot tell apart ({len(detector.groups)} groups): "
+              + "; ".join(" or ".join(g) for g in detector.groups[:6]) + (" …" if len(detector.groups) > 6 else ""))
     return 0
 
 
-def _measured_set(args: argparse.Namespace, grid) -> tuple:
-    """The measured FRFs of ``--measured`` (UFF FRFs) or ``--measured-time`` (H1 on ``grid.freqs``), and a note."""
-    if args.measured_time is not None:
+def _train_on_spec(args: argparse.Namespace, frfs):
+    from frfdd.detect.recipe import train_physics_detector
+    from frfdd.variants.spec import training_from_spec
+
+    if args.noise is not None:
+        raise UsageExit("--noise: a .toml specification states the noise in [variability] noise")
+    training = training_from_spec(args.file)
+    false_alarm = training.false_alarm if args.false_alarm is None else args.false_alarm
+    print(f"training on physics variants of {args.file}: {len(training.cases)} cases, {args.per_case} variants each "
+          f"({args.healthy} healthy), {args.pairs} remeasured pairs, {training.engine.n_basis} modes in each basis")
+    return train_physics_detector(training.engine, training.cases, frfs=frfs, n_per_case=args.per_case,
+                                  n_healthy=args.healthy, n_pairs=args.pairs, remeasure=training.remeasure,
+                                  severity=not args.no_severity, false_alarm=false_alarm, seed=args.seed,
+                                  n_jobs=args.n_jobs)
+
+
+def _measured_set(args: argparse.Namespace, grid, paths) -> tuple:
+    """The measured FRFs of ``paths`` (UFF FRFs) or ``--measured-time`` (H1 on ``grid.freqs``), and a note."""
+    if paths is None:
         return _h1_from_time_files(args, grid)
     from frfdd.io import read_uff
 
-    return read_uff(args.measured).frf, ""
+    return read_uff(paths).frf, ""
 
 
 def _h1_from_time_files(args: argparse.Namespace, catalogue) -> tuple:

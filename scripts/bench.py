@@ -190,7 +190,9 @@ def bench_study_parts(repeats: int) -> dict:
     """The truss study's unit costs: a rig configuration's set-up, one test set, one training variant."""
     from frfdd.detect import pair_indices
     from frfdd.structures.fte_rig import VirtualRig
-    from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
+    from frfdd.structures.fte_catalogue import case_of
+    from frfdd.structures.fte_variants import truss_engine
+    from frfdd.variants import variant_features
 
     rig = VirtualRig()
     states = fte.damage_states()
@@ -208,11 +210,10 @@ def bench_study_parts(repeats: int) -> dict:
     truth = rig.measure(state, 2, seed=3, return_truth=True)
     error = max(float(np.abs(m.meta["fast_truth"] - m.meta["truth"].data).max() / np.abs(m.meta["truth"].data).max())
                 for m in truth)
-    generator = TrainingGenerator(fte.INITIAL, fd.ModalDamping(0.01), rig.lines,
-                                  PhysicsVariability(0.12, 0.03, (2e7, 1e9), noise=0.01, n_avg=20))
+    engine = truss_engine(fte.INITIAL, fd.ModalDamping(0.01), rig.lines)
     pairs = {"16 FRFs": pair_indices(fte.OUTPUTS, fte.INPUTS, None)}
-    training_features(generator, states[:1], 2, 1, pairs)
-    t_variants = median_time(lambda: training_features(generator, [states[7]], 60, 1, pairs), repeats) / 60
+    variant_features(engine, [case_of(states[0])], 2, 1, pairs)
+    t_variants = median_time(lambda: variant_features(engine, [case_of(states[7])], 60, 1, pairs), repeats) / 60
     return {"rig_setup_s": t_setup, "rig_set_s": t_sets, "rig_set_data_s": t_data, "rig_max_rel_error": error,
             "training_variant_s": t_variants}
 

@@ -8,12 +8,13 @@ from scipy.stats import binom
 
 from frfdd.detect.baseline import BaselineChangeTest, BaselineCheckedClassifier
 from frfdd.detect.classifier import NearestRegionClassifier
-from frfdd.detect.features import pair_indices
+from frfdd.measure.features import pair_indices
 from frfdd.dynamics import ModalDamping
 from frfdd.errors import FrfddError
 from frfdd.structures import fte
-from frfdd.structures.fte_baseline import remeasured_differences
-from frfdd.structures.fte_training import TrainingGenerator
+from frfdd.structures.fte_catalogue import case_of
+from frfdd.structures.fte_variants import truss_engine
+from frfdd.variants import remeasured_differences
 
 
 def test_change_threshold_holds_its_false_alarm_rate_on_held_out_pairs():
@@ -36,7 +37,7 @@ def test_change_threshold_holds_its_false_alarm_rate_on_held_out_pairs():
 def test_change_test_on_the_truss_model_holds_its_rate_and_sees_a_half_area_diagonal():
     """Physics pairs (the same variant measured twice): held-out rate within range; a 50 % diagonal is a change."""
     lines = fte.frequency_lines(100)
-    gen = TrainingGenerator(fte.INITIAL, ModalDamping(0.01), lines)
+    gen = truss_engine(fte.INITIAL, ModalDamping(0.01), lines)
     p = {"16": pair_indices(fte.OUTPUTS, fte.INPUTS, None)}
     test = BaselineChangeTest(false_alarm=0.05).fit(remeasured_differences(gen, 400, seed=1, pairs=p)["16"])
     held_out = remeasured_differences(gen, 400, seed=2, pairs=p)["16"]
@@ -44,10 +45,10 @@ def test_change_test_on_the_truss_model_holds_its_rate_and_sees_a_half_area_diag
     low, high = binom.ppf([0.0005, 0.9995], 400, 0.05) / 400
     assert low - 0.02 <= rate <= high, rate
     # a half-area diagonal against the intact structure's nominal FRFs: changed, far beyond the threshold
-    from frfdd.detect.features import log_magnitude_features
+    from frfdd.measure.features import log_magnitude_features
 
-    intact = log_magnitude_features(gen.nominal_frf(fte.UNDAMAGED)[None], p["16"])
-    half = log_magnitude_features(gen.nominal_frf(fte.Damage(half_area=("D4F2",), label="D4F2-50"))[None], p["16"])
+    intact = log_magnitude_features(gen.nominal(case_of(fte.UNDAMAGED))[None], p["16"])
+    half = log_magnitude_features(gen.nominal(case_of(fte.Damage(half_area=("D4F2",), label="D4F2-50")))[None], p["16"])
     assert test.statistic(half - intact)[0] > 3 * test.threshold_
     # pair k does not depend on how many pairs are drawn
     fewer = remeasured_differences(gen, 250, seed=1, pairs=p, n_jobs=2)["16"]

@@ -185,15 +185,56 @@ def test_sets_and_realisations_options_reach_the_study(monkeypatch, tmp_path):
 
 
 def test_study_keeps_its_physics_trained_detectors_for_frfdd_detect(fte_study):
-    """The study's healthy-first classifiers are saved (.npz, no pickles) and give the study's labels back."""
-    import numpy as np
-
+    """The study's detectors are saved (sealed .npz, no pickles), each with its change test."""
     from frfdd.detect import TrainedDetector
-    from frfdd.structures.fte_rig import RigSettings, VirtualRig
 
     for name, n_pairs in (("detector_2dp.npz", 2), ("detector_16frfs.npz", 16)):
         detector = TrainedDetector.load(fte_study / name)
         assert len(detector.pairs) == n_pairs and len(detector.classes) == 113 and detector.novelty_threshold > 0
-    sets = VirtualRig(RigSettings()).measure(next(s for s in fte.damage_states() if s.label == "D7F0+D7F2"), 2, seed=4)
-    verdicts = detector.verdicts(np.stack([s.frf.data for s in sets]))
-    assert [v.label for v in verdicts] == ["D7F0+D7F2"] * 2 and all(v.state != "healthy" for v in verdicts)
+        assert detector.kinds[:2] == ("healthy-first", "baseline-checked")
+
+
+def _study_sets_through_the_cli(fte_study, tmp_path, capsys, every: int) -> None:
+    """Test sets of the quick study's realisations (every ``every``-th configuration) written as UFF, through
+    ``frfdd detect --detector detector_16frfs.npz --baseline --batch --csv``: the study's labels, set by set."""
+    import csv
+
+    from frfdd.dynamics import FRF
+    from frfdd.io import write_uff
+    from frfdd.structures.fte_rig import VirtualRig
+    from frfdd.studies.fte import FteStudySettings
+    from frfdd.studies.fte_detect import study_draws
+
+    settings = FteStudySettings.quick()
+    rows = list(csv.DictReader(open(fte_study / "test_set_labels.csv")))
+    n_sets = settings.detection.sets_per_configuration
+    states = fte.damage_states()[::every]
+    for draw in study_draws(settings.update.rig, settings.detection)[1:]:
+        rig = VirtualRig(draw.rig)
+        folder = tmp_path / draw.name
+        baseline = rig.measure(fte.UNDAMAGED, 1, seed=draw.baseline_seed)[0].frf
+        (folder / "baseline").mkdir(parents=True)
+        write_uff(baseline, folder / "baseline" / "set.uff", binary=True)
+        expected = {}
+        for state in states:
+            data = rig.measure_data(state, n_sets, seed=draw.test_seed)
+            for k in range(n_sets):
+                name = f"{fte.damage_states().index(state):03d}-{k}"
+                (folder / "sets" / name).mkdir(parents=True)
+                write_uff(FRF(rig.lines, data[k], fte.OUTPUTS, fte.INPUTS, "accelerance"),
+                          folder / "sets" / name / "set.uff", binary=True)
+                row = [r for r in rows if r["draw"] == draw.name and r["true"] == state.label][k]
+                expected[name] = row["baseline-checked classifier, 16 FRFs"]
+        assert main(["detect", "--detector", str(fte_study / "detector_16frfs.npz"), "--baseline",
+                     str(folder / "baseline"), "--batch", str(folder / "sets"), "--csv", str(folder / "v.csv")]) == 0
+        found = {r["set"]: r["case"] for r in csv.DictReader(open(folder / "v.csv"))}
+        assert found == expected, draw.name
+
+
+def test_the_saved_detector_gives_the_studys_labels_through_the_cli(fte_study, tmp_path, capsys):
+    _study_sets_through_the_cli(fte_study, tmp_path, capsys, every=16)
+
+
+@pytest.mark.slow
+def test_the_saved_detector_gives_the_studys_labels_for_every_set(fte_study, tmp_path, capsys):
+    _study_sets_through_the_cli(fte_study, tmp_path, capsys, every=1)

@@ -145,7 +145,7 @@ def _whole_array_logs(data, pairs, dtype=np.float64):
 @pytest.mark.parametrize("block", [None, 150])
 def test_blocked_features_are_the_whole_array_logs_bit_for_bit(block, monkeypatch):
     """Blocks of sets, FRFs read in place or gathered: the same numbers as one whole-array evaluation."""
-    from frfdd.detect import features
+    from frfdd.measure import features
 
     if block:
         monkeypatch.setattr(features, "BLOCK_VALUES", block)  # a few sets per block (and one set, over it)

@@ -168,3 +168,130 @@ def test_detect_from_raw_time_histories_ranks_the_true_case_first(folder, capsys
         with pytest.raises(SystemExit) as refused:
             main(["detect", "--catalogue", str(folder / "beam.h5"), "--measured-time", str(folder / "run"), *extra])
         assert refused.value.code == 2 and message in capsys.readouterr().err
+
+
+# ------------------------------------------------ each (a tag expanded to its elements) and combinations
+EACH_SPEC = SPEC.replace('targets = ["E3", "middle"]\npairs = [["E5", "E6", "E7"]]\nstiffness = [0.2, 0.6]',
+                         'each = ["middle", "E6"]\ncombinations = [["E1", "E5"], ["E0", "beam"]]\nstiffness = [0.5]')
+
+
+def braced_beam():
+    """The tagged beam with a point mass at the tip also tagged "middle" (it has no stiffness)."""
+    model = tagged_beam()
+    model.add_mass(8, 0.05, tags=("middle", "masses"))
+    return model
+
+
+@pytest.fixture()
+def braced(tmp_path: Path) -> Path:
+    save_matrices(matrix_model_from_fe(braced_beam()), tmp_path / "beam.npz")
+    return tmp_path
+
+
+def _spec_labels(folder: Path, text: str) -> list[tuple[str, str]]:
+    (folder / "each.toml").write_text(text)
+    spec, _, _ = load_spec(folder / "each.toml")
+    return [(c.label, c.category) for c in spec.cases]
+
+
+def test_each_expands_a_tag_to_its_elements_and_combinations_change_groups_together(braced):
+    """``each`` gives one case per element with stiffness (the tagged point mass E8 gets none), in the
+    model's order; ``combinations`` one case per listed group; with several levels the labels get ``@s``."""
+    assert EACH_SPEC != SPEC
+    assert _spec_labels(braced, EACH_SPEC) == [
+        ("undamaged", "undamaged"), ("E2", "50%"), ("E3", "50%"), ("E6", "50%"),
+        ("E1+E5", "combination"), ("E0+beam", "combination")]
+    two_levels = EACH_SPEC.replace("stiffness = [0.5]", "stiffness = [0.0, 0.5]\nundamaged = false")
+    assert _spec_labels(braced, two_levels) == [
+        ("E2@0", "100%"), ("E3@0", "100%"), ("E6@0", "100%"), ("E2@0.5", "50%"), ("E3@0.5", "50%"),
+        ("E6@0.5", "50%"), ("E1+E5@0", "combination 100%"), ("E0+beam@0", "combination 100%"),
+        ("E1+E5@0.5", "combination 50%"), ("E0+beam@0.5", "combination 50%")]
+    only_combinations = EACH_SPEC.replace('each = ["middle", "E6"]\n', "")
+    assert [label for label, _ in _spec_labels(braced, only_combinations)] == ["undamaged", "E1+E5", "E0+beam"]
+
+
+def test_an_each_case_changes_the_element_alone_and_a_combination_all_of_its_members(braced):
+    (braced / "each.toml").write_text(EACH_SPEC)
+    spec, _, _ = load_spec(braced / "each.toml")
+    by_label = {c.label: c for c in spec.cases}
+    assert by_label["E3"].changes == (fd.catalogue.Change("E3", 0.5, 1.0),)
+    assert [c.target for c in by_label["E0+beam"].changes] == ["E0", "beam"]
+    changed = spec.model.case_elements(by_label["E1+E5"])
+    assert sorted(changed) == [1, 5]
+
+
+EACH_CASES = [
+    ("each-unknown", ('each = ["middle", "E6"]', 'each = ["midle"]'),
+     ["[scenarios] scenario target 'midle' is neither an element name nor a tag of the model (element names: E0, ",
+      "tags: beam, masses, middle", "it is given in each"]),
+    ("each-empty", ('each = ["middle", "E6"]', "each = []"), ["[scenarios] each = []: must be a non-empty array"]),
+    ("each-only-masses", ('each = ["middle", "E6"]', 'each = ["masses"]'),
+     ["[scenarios] each: the tag 'masses' has no element with stiffness"]),
+    ("combination-of-one", ('combinations = [["E1", "E5"], ["E0", "beam"]]', 'combinations = [["E1", "E5"], ["E1"]]'),
+     ['[scenarios] combinations = [["E1", "E5"], ["E1"]]: combination 2 (["E1"]) needs at least two targets']),
+    ("combination-repeats-a-name", ('combinations = [["E1", "E5"], ["E0", "beam"]]', 'combinations = [["E1", "E1"]]'),
+     ['[scenarios] combinations = [["E1", "E1"]]: combination 1: item 2 ("E1") repeats']),
+    ("combination-unknown", ('combinations = [["E1", "E5"], ["E0", "beam"]]', 'combinations = [["E1", "E55"]]'),
+     ["scenario target 'E55' is neither", "it is given in combinations, combination 1"]),
+    ("pair-unknown", ('each = ["middle", "E6"]', 'pairs = [["E1", "E2"], ["E3", "E44"]]'),
+     ["scenario target 'E44' is neither", "it is given in pairs, group 2"]),
+    ("several-unknown", ('each = ["middle", "E6"]', 'targets = ["E33"]\neach = ["girder"]'),
+     ["[scenarios] scenario targets 'E33' (in targets), 'girder' (in each) are neither element names nor tags"]),
+    ("target-and-each", ('each = ["middle", "E6"]', 'targets = ["E3"]\neach = ["middle"]'),
+     ["[scenarios] cases repeat: 'E3' (from targets and each 'middle')"]),
+    ("overlapping-tags", ('each = ["middle", "E6"]', 'each = ["middle", "beam"]'),
+     ["[scenarios] cases repeat: 'E2' (from each 'middle' and each 'beam'); "
+      "'E3' (from each 'middle' and each 'beam')"]),
+    ("pair-and-combination", ('each = ["middle", "E6"]', 'pairs = [["E1", "E5", "E6"]]'),
+     ["[scenarios] cases repeat: 'E1+E5' (from pairs, group 1 and combinations, combination 1)"]),
+    ("nothing-to-change", ('each = ["middle", "E6"]\ncombinations = [["E1", "E5"], ["E0", "beam"]]\n', ""),
+     ["[scenarios] needs targets or pairs (or each, or combinations)"]),
+]
+
+
+@pytest.mark.parametrize("old_new, fragments", [c[1:] for c in EACH_CASES], ids=[c[0] for c in EACH_CASES])
+def test_malformed_each_and_combinations_are_refused(braced, old_new, fragments):
+    old, new = old_new
+    assert old in EACH_SPEC
+    path = braced / "bad.toml"
+    path.write_text(EACH_SPEC.replace(old, new))
+    with pytest.raises(SpecError) as refused:
+        load_spec(path)
+    for fragment in fragments:
+        assert fragment in str(refused.value)
+    assert sorted(p.name for p in braced.iterdir()) == ["bad.toml", "beam.npz"]
+
+
+def _bar_model(unnamed: bool = False) -> fd.io.MatrixModel:
+    """Springs B1, B2 tagged "braces" and a tip mass tagged "braces" (``unnamed``: B2 has no name)."""
+    k = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    parts = [("B1", ("braces",), ["1:ux", "2:ux"], k, np.zeros((2, 2))),
+             ("" if unnamed else "B2", ("braces",), ["2:ux", "3:ux"], k, np.zeros((2, 2))),
+             ("m3", ("braces",), ["3:ux"], np.zeros((1, 1)), np.ones((1, 1)))]
+    return fd.io.MatrixModel(np.eye(3), np.eye(3), ["1:ux", "2:ux", "3:ux"], elements=parts)
+
+
+def test_scenario_cases_expand_each_with_the_model_and_stay_backward_compatible():
+    from frfdd.io.matrix_catalogue import expand_tags
+
+    model = _bar_model()
+    assert expand_tags(model, ["braces", "m3"]) == ("B1", "B2", "m3")  # a name stands for itself, mass or not
+    cases = scenario_cases(["m3"], [["B1", "B2"]], stiffness=[0.5], mass=[0.9], each=["braces"],
+                           combinations=[["B1", "m3"]], model=model)
+    assert [(c.label, c.category) for c in cases] == [
+        ("undamaged", "undamaged"), ("m3", "50%"), ("B1", "50%"), ("B2", "50%"), ("B1+B2", "double"),
+        ("B1+m3", "combination")]
+    assert cases[-1].changes[1].mass == 0.9
+    assert [c.label for c in scenario_cases(["E1"], [["E1", "E2"]], [0.5], None, False)] == ["E1", "E1+E2"]
+
+
+def test_scenario_cases_refuse_each_without_a_model_unnamed_elements_and_short_combinations():
+    with pytest.raises(SpecError, match=r"\[scenarios\] each = \['braces'\] needs the model"):
+        scenario_cases(each=["braces"])
+    with pytest.raises(SpecError, match=r"each: 1 element\(s\) of the tag 'braces' have no name \(element ids 1\)"):
+        scenario_cases(each=["braces"], model=_bar_model(unnamed=True))
+    with pytest.raises(SpecError, match=r"combination 2 \(\['B2'\]\) needs at least two distinct targets"):
+        scenario_cases(combinations=[("B1", "B2"), ("B2",)])
+    with pytest.raises(SpecError, match=r"target 'B9' is neither .* \(element names: B1, B2, m3; tags: braces\); "
+                                        r"it is given in targets"):
+        scenario_cases(["B9"], model=_bar_model())

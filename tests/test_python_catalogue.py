@@ -182,3 +182,58 @@ def test_a_file_that_does_not_load_is_refused_with_one_line(folder, capsys):
     assert len(err.splitlines()) == 1
     assert "model = \"beam_model.py:frame\": loading beam_model.py raised RuntimeError: no licence" in err
     assert sorted(p.name for p in folder.iterdir()) == ["beam.toml", "beam_model.py"]
+
+
+BRACED = '''\
+"""A cantilever with two braces, their end masses tagged with them (and a variant with unnamed braces)."""
+from frfdd.fe import Material, Model, Section
+
+
+def frame(named=True):
+    steel = Material(E=210e9, rho=7850.0, nu=0.3)
+    bar = Section.rectangle(0.02, 0.01)
+    model = Model("braced")
+    for i in range(5):
+        model.add_node(i, (0.25 * i, 0.0, 0.0))
+    for i in range(4):
+        tags = ("braces",) if i in (1, 3) else ("girder",)
+        model.add_beam(i, i + 1, steel, bar, name=f"S1F0B{i}" if named or i not in (1, 3) else "", tags=tags)
+    for node in (2, 4):
+        model.add_mass(node, 0.1, tags=("braces",))  # unnamed, no stiffness: no case of its own
+    model.fix(0)
+    return model
+'''
+
+BRACED_SPEC = SPEC.replace("beam_model.py:frame", "braced.py:frame").replace(
+    'inputs = ["8:uy"]', 'inputs = ["4:uy"]').replace('outputs = ["4:uy", "8:uy"]', 'outputs = ["2:uy", "4:uy"]').replace(
+    "arguments = { n_elements = 8 }", "arguments = { named = true }").replace(
+    'targets = ["E3", "middle"]\npairs = [["E5", "E6", "E7"]]',
+    'targets = ["girder"]\neach = ["braces"]\ncombinations = [["S1F0B1", "S1F0B3"], ["S1F0B0", "S1F0B2", "braces"]]')
+
+
+def test_each_and_combinations_of_a_python_model(tmp_path):
+    """``each`` labels the braces' cases by their names (their point masses get none); combinations
+    are one case per group; unnamed braces and unknown targets are refused, naming the key."""
+    (tmp_path / "braced.py").write_text(BRACED)
+    (tmp_path / "braced.toml").write_text(BRACED_SPEC)
+    spec, _, _ = load_spec(tmp_path / "braced.toml")
+    assert [(c.label, c.category) for c in spec.cases] == [
+        ("undamaged", "undamaged"), ("girder@0.2", "80%"), ("S1F0B1@0.2", "80%"), ("S1F0B3@0.2", "80%"),
+        ("girder@0.6", "40%"), ("S1F0B1@0.6", "40%"), ("S1F0B3@0.6", "40%"),
+        ("S1F0B1+S1F0B3@0.2", "combination 80%"), ("S1F0B0+S1F0B2+braces@0.2", "combination 80%"),
+        ("S1F0B1+S1F0B3@0.6", "combination 40%"), ("S1F0B0+S1F0B2+braces@0.6", "combination 40%")]
+    unnamed = BRACED_SPEC.replace("named = true", "named = false").replace('"S1F0B1", "S1F0B3"', '"S1F0B0", "S1F0B2"')
+    refusals = [(unnamed, ["[scenarios] each: 2 element(s) of the tag 'braces' have no name (element ids 1, 3)",
+                  "so their cases cannot be labelled"]),
+                (BRACED_SPEC.replace('each = ["braces"]', 'each = ["brace"]'),
+                 ["scenario target 'brace' is neither an element name nor a tag of the model (element names: S1F0B0, ",
+                  "tags: braces, girder", "it is given in each"]),
+                (BRACED_SPEC.replace('targets = ["girder"]', 'targets = ["S1F0B1"]'),
+                 ["cases repeat: 'S1F0B1@0.2' (from targets and each 'braces'); 'S1F0B1@0.6' (from targets and each"])]
+    for text, fragments in refusals:
+        assert text != BRACED_SPEC
+        (tmp_path / "bad.toml").write_text(text)
+        with pytest.raises(SpecError) as refused:
+            load_spec(tmp_path / "bad.toml")
+        assert all(f in str(refused.value) for f in fragments), str(refused.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "braced.py", "braced.toml"]

@@ -38,7 +38,7 @@ def test_saved_detector_round_trips_with_the_same_predictions(built, tmp_path):
     folder, catalogue, detector = built
     path = detector.save(tmp_path / "det.npz")
     with np.load(path, allow_pickle=False) as archive:  # plain arrays: no pickle needed to read it
-        assert str(archive["format"]) == "frfdd-detector" and int(archive["version"]) == 1
+        assert str(archive["format"]) == "frfdd-detector" and int(archive["version"]) == 2
     loaded = TrainedDetector.load(path)
     data = np.asarray(catalogue.load())
     sets = np.stack([_measured(label, 7 + k).frf.data for k, label in enumerate(["undamaged", "D4F2", "D3F1-50"])])

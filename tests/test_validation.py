@@ -129,7 +129,7 @@ SPEC_CASES: list[tuple[str, str, str]] = [
     # sections
     ("section-typo", variant(("[lines]", "[line]")), "unknown section 'line' (did you mean 'lines'?)"),
     ("section-lists-valid", variant(("[lines]", "[frequencies]")),
-     "valid sections: catalogue, damping, lines, parameters"),
+     "valid sections: catalogue, damping, lines, variability, parameters"),
     ("top-level-key", "version = 1\n" + fte_text(), "unknown section 'version'"),
     ("catalogue-missing", variant(("[catalogue]\n", "[catalogue_]\n")), "the section [catalogue] is missing"),
     ("section-not-a-table", "lines = 3\n" + variant(("[lines]\nn = 400\nfmin = 2.0\nfmax = 56.0\n", "")),
@@ -193,11 +193,11 @@ def test_check_spec_rules_are_one_table():
     """Every key of every section has a field; the documented example keys are all in it."""
     from frfdd.catalogue.spec import structure_fields
 
-    assert set(SPEC_FIELDS) == {"catalogue", "damping", "lines"}
-    assert set(structure_fields("fte")) == {"catalogue", "damping", "lines", "parameters"}
-    assert set(structure_fields("matrices")) == {"catalogue", "damping", "lines", "scenarios"}
-    assert set(structure_fields("nbay")) == {"catalogue", "damping", "lines", "nbay", "parameters"}
-    assert set(structure_fields("python")) == {"catalogue", "damping", "lines", "python", "scenarios"}
+    assert set(SPEC_FIELDS) == {"catalogue", "damping", "lines", "variability"}
+    assert set(structure_fields("fte")) == {"catalogue", "damping", "lines", "variability", "parameters"}
+    assert set(structure_fields("matrices")) == {"catalogue", "damping", "lines", "variability", "scenarios"}
+    assert set(structure_fields("nbay")) == {"catalogue", "damping", "lines", "variability", "nbay", "parameters"}
+    assert set(structure_fields("python")) == {"catalogue", "damping", "lines", "variability", "python", "scenarios"}
     assert {"structure", "n_jobs", "batch_size", "quantity", "method", "backend"} <= set(SPEC_FIELDS["catalogue"])
     values = check_spec({"catalogue": {"structure": "fte"}})
     assert values["catalogue"]["n_jobs"] == 1 and values["catalogue"]["quantity"] == "accelerance"

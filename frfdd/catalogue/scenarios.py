@@ -17,6 +17,7 @@ import numpy as np
 
 from frfdd.errors import CatalogueError
 from frfdd.fe import Model
+from frfdd.fe.model import ElementMatrices
 from frfdd.system import System
 
 __all__ = ["Case", "Change", "CaseDelta", "CatalogueError", "TaggedModelCatalogue", "combine_blocks",
@@ -180,6 +181,32 @@ class TaggedModelCatalogue:
         k, m = self._factors(case)
         blocks = [(self.model.element_matrices(eid), k[eid] - 1.0, m[eid] - 1.0) for eid in k]
         return combine_blocks(blocks)
+
+    def case_elements(self, case: Case) -> dict[int, ElementMatrices | None]:
+        """The case's changed elements: element id → its contribution in the case (``None``: taken out).
+
+        The protocol of :class:`frfdd.variants.VariantEngine`: with the intact contributions
+        (``model.element_matrices``) it gives the case's matrices and each element group's
+        stiffness in the case.
+        """
+        k, m = self._factors(case)
+        out: dict[int, ElementMatrices | None] = {}
+        for eid in k:
+            em = self.model.element_matrices(eid)
+            out[eid] = None if k[eid] == 0.0 and m[eid] == 0.0 else \
+                ElementMatrices(dofs=em.dofs, K=k[eid] * np.asarray(em.K), M=m[eid] * np.asarray(em.M))
+        return out
+
+    def case_at(self, target: str, loss: float, category: str = "ladder") -> Case:
+        """The case of ``target`` with the stiffness fraction ``loss`` lost (mass kept), labelled ``target@1-loss``.
+
+        The steps of a severity ladder between the catalogue's levels (:mod:`frfdd.variants.ladders`).
+        """
+        if not 0.0 < float(loss) <= 1.0:
+            raise CatalogueError(f"loss = {loss!r} of {target!r}: a fraction in (0, 1]")
+        self._elements(target)
+        keep = 1.0 - float(loss)
+        return Case(f"{target}@{keep:g}", category, (Change(target, keep, 1.0),))
 
     def fingerprint(self) -> dict:
         """What identifies the model in a catalogue file: a hash of the baseline and one of the

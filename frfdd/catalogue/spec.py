@@ -61,11 +61,12 @@ from frfdd.catalogue.spec_fields import (
     type_name,
     workers,
 )
+from frfdd.catalogue.variability_fields import VARIABILITY_FIELDS
 from frfdd.dynamics import ModalDamping
 from frfdd.dynamics.response import QUANTITIES
 from frfdd.errors import FrfddError, SpecError
 
-__all__ = ["load_spec", "check_spec", "SpecError", "Field", "SPEC_FIELDS", "STRUCTURES", "structure_fields"]
+__all__ = ["load_spec", "spec_values", "check_spec", "SpecError", "Field", "SPEC_FIELDS", "STRUCTURES", "structure_fields"]
 
 #: ``structure = NAME`` → the module that turns a checked specification into a catalogue model.
 #: Each such module has ``SPEC_SECTIONS`` (its own sections, like :data:`SPEC_FIELDS`) and
@@ -104,6 +105,7 @@ SPEC_FIELDS: dict[str, dict[str, Field]] = {
         "fmin": Field(_POSITIVE),
         "fmax": Field(_POSITIVE),
     },
+    "variability": VARIABILITY_FIELDS,  # (frfdd.catalogue.variability_fields: for train-detector)
 }
 
 
@@ -223,6 +225,22 @@ def _read(path: Path) -> dict:
         raise SpecError(f"{path} is not valid TOML: it is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as error:
         raise SpecError(f"{path} is not valid TOML: {error}") from None
+
+
+def spec_values(path: str | Path) -> tuple[dict[str, dict[str, object]], frozenset[str]]:
+    """The checked values of a specification (:func:`check_spec`) and the sections the file gives.
+
+    Raises
+    ------
+    SpecError
+        As :func:`load_spec`.
+    """
+    path = Path(path)
+    data = _read(path)
+    try:
+        return check_spec(data), frozenset(data)
+    except SpecError as error:
+        raise SpecError(f"{path}: {error}") from None
 
 
 def load_spec(path: str | Path) -> tuple[CatalogueSpec, Path, dict]:

@@ -11,7 +11,7 @@ from frfdd.dofs import format_dof, parse_dof
 from frfdd.errors import FrfddError
 
 __all__ = ["Field", "SpecValueError", "integer", "number", "choice", "text", "ratios", "boolean", "strings",
-           "groups", "factors", "dof_labels", "workers", "toml_text", "type_name"]
+           "groups", "combination_groups", "factors", "dof_labels", "workers", "toml_text", "type_name"]
 
 
 class SpecValueError(Exception):
@@ -168,8 +168,8 @@ def strings(value: object) -> tuple[str, ...]:
     return tuple(out)
 
 
-def groups(value: object) -> tuple[tuple[str, ...], ...]:
-    """A non-empty array of groups, each an array of at least two distinct strings."""
+def _groups(value: object, noun: str, purpose: str) -> tuple[tuple[str, ...], ...]:
+    """A non-empty array of arrays of at least two distinct strings; a refusal names the ``noun`` and its number."""
     if not isinstance(value, list) or not value:
         raise SpecValueError("must be a non-empty array of arrays of strings (e.g. [[\"E1\", \"E2\", \"E3\"]])")
     out = []
@@ -177,11 +177,21 @@ def groups(value: object) -> tuple[tuple[str, ...], ...]:
         try:
             group = strings(item)
         except SpecValueError as error:
-            raise SpecValueError(f"group {k + 1}: {error}") from None
+            raise SpecValueError(f"{noun} {k + 1}: {error}") from None
         if len(group) < 2:
-            raise SpecValueError(f"group {k + 1} ({toml_text(item)}) needs at least two targets to pair")
+            raise SpecValueError(f"{noun} {k + 1} ({toml_text(item)}) needs at least two targets {purpose}")
         out.append(group)
     return tuple(out)
+
+
+def groups(value: object) -> tuple[tuple[str, ...], ...]:
+    """A non-empty array of groups, each an array of at least two distinct strings."""
+    return _groups(value, "group", "to pair")
+
+
+def combination_groups(value: object) -> tuple[tuple[str, ...], ...]:
+    """A non-empty array of combinations, each an array of at least two distinct strings (changed together)."""
+    return _groups(value, "combination", "to change together")
 
 
 _FACTOR = number(low=0.0, low_open=False)

@@ -7,9 +7,10 @@ from frfdd.detect.augment import augment_log_magnitudes
 from frfdd.detect.classifier import NearestRegionClassifier
 from frfdd.detect.curve_fit import CurveFitMatcher, Match
 from frfdd.detect.evaluation import Evaluation, evaluate
-from frfdd.detect.features import log_magnitude_features, pair_indices
+from frfdd.measure.features import log_magnitude_features, pair_indices
 from frfdd.detect.healthy_first import HealthyFirstClassifier, NearestOnly
-from frfdd.detect.trained import TrainedDetector, Verdict, train_detector
+from frfdd.detect.detector import TrainedDetector, Verdict
+from frfdd.detect.trained import train_detector
 
 __all__ = [
     "CurveFitMatcher",

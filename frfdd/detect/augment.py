@@ -12,7 +12,7 @@ Two effects of a real test are applied to each catalogue case, with their own se
 
 Member-by-member scatter (re-assembly), joint and base variability are not applied: they need the
 model, not the FRFs.  The truss study's default training data are variants of the updated model
-(:mod:`frfdd.structures.fte_training`); this augmentation stays as its ``training = "frf"`` option.
+(:mod:`frfdd.variants`); this augmentation stays as its ``training = "frf"`` option.
 """
 
 from __future__ import annotations

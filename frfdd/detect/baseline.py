@@ -55,6 +55,8 @@ class BaselineChangeTest(BaseEstimator):
         ``τ``.
     n_held_out_
         Calibration rows that set ``τ``.
+    held_out_statistics_
+        Their statistics, ascending (the reference of :meth:`p_value`).
 
     Examples
     --------
@@ -83,6 +85,7 @@ class BaselineChangeTest(BaseEstimator):
         self.scale_ = np.maximum(scale, floor)  # a feature that never varied still counts, but not infinitely
         held = D[n_scale:] if n > 1 else D
         statistics = np.sort(self._statistic(held))
+        self.held_out_statistics_ = statistics
         self.n_held_out_ = held.shape[0]
         rank = math.ceil((self.n_held_out_ + 1) * (1.0 - float(self.false_alarm)))
         self.threshold_ = float(statistics[min(rank, self.n_held_out_) - 1])
@@ -99,6 +102,16 @@ class BaselineChangeTest(BaseEstimator):
     def predict(self, D) -> np.ndarray:
         """``True`` where the structure changed since its baseline (``t > τ``)."""
         return self.statistic(D) > self.threshold_
+
+    def p_value(self, D) -> np.ndarray:
+        """The conformal p-value of "unchanged" per row: ``(1 + #{held-out t_i ≥ t}) / (n + 1)``.
+
+        For a pair exchangeable with the calibration pairs it is uniform (valid), so a small value
+        means the difference is unlike two measurements of one unchanged structure.
+        """
+        t = self.statistic(D)
+        above = self.held_out_statistics_.size - np.searchsorted(self.held_out_statistics_, t, side="left")
+        return (1.0 + above) / (self.held_out_statistics_.size + 1.0)
 
 
 class BaselineCheckedClassifier:

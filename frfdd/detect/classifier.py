@@ -24,7 +24,7 @@ from sklearn.utils.extmath import randomized_svd
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from frfdd.detect.features import scratch_array
+from frfdd.measure.features import scratch_array
 from frfdd.errors import OptionError
 from frfdd.ties import first_minimum
 

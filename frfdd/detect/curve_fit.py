@@ -52,7 +52,7 @@ class CurveFitMatcher:
     ----------
     catalogue
         Catalogue features ``(n_case, n_features)`` (see
-        :func:`~frfdd.detect.features.log_magnitude_features`).
+        :func:`~frfdd.measure.features.log_magnitude_features`).
     labels
         Case labels.
     reference

@@ -2,7 +2,7 @@
 
 The class regions are those of :class:`~frfdd.detect.classifier.NearestRegionClassifier`: a
 principal-component space, class centroids, and one pooled, shrunk within-class covariance.
-Trained on physics-based variants (:mod:`frfdd.structures.fte_training`), that covariance *is*
+Trained on physics-based variants (:mod:`frfdd.variants`), that covariance *is*
 the nuisance covariance (member scatter, base, temperature, damping, noise), and the
 Mahalanobis distance whitens by it.
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfdd.detect.curve_fit import CurveFitMatcher
-from frfdd.detect.features import log_magnitude_features, pair_indices
+from frfdd.measure.features import log_magnitude_features, pair_indices
 from frfdd.dofs import format_dof
 from frfdd.dynamics.response import FRF, resample, same_lines
 from frfdd.errors import FrequencyGridError, OptionError

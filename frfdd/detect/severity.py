@@ -177,6 +177,33 @@ class SeverityInterpolator:
             out[str(member)] = 0.5 * (precision + precision.T)
         return out
 
+    def state(self) -> dict:
+        """The fitted reading as plain values (for a detector file): member → severities, class rows
+        (``-1`` for feature steps), projected points and the severity metric's precision; and ``k``,
+        ``local_weight``, ``sigma``."""
+        members = {m: {"severities": s, "rows": r, "points": c, "precision": self._precisions[m]}
+                   for m, (s, r, c) in self._ladders.items()}
+        return {"members": members, "k": self.k, "local_weight": self.local_weight, "sigma": self.sigma_,
+                "healthy": self.healthy_label}
+
+    @classmethod
+    def from_state(cls, classifier: NearestRegionClassifier, state: Mapping) -> "SeverityInterpolator":
+        """The reading :meth:`state` describes, on the same fitted ``classifier``."""
+        out = cls.__new__(cls)
+        out.classifier, out.k, out.local_weight = classifier, float(state["k"]), float(state["local_weight"])
+        out.sigma_ = None if state["sigma"] is None else float(state["sigma"])
+        out._ladders = {str(m): (np.asarray(v["severities"], float), np.asarray(v["rows"], int),
+                                 np.asarray(v["points"], float)) for m, v in state["members"].items()}
+        out._precisions = {str(m): np.asarray(v["precision"], float) for m, v in state["members"].items()}
+        out.healthy_label = str(state["healthy"])
+        out._healthy_index = [str(c) for c in classifier.classes_].index(out.healthy_label)
+        return out
+
+    @property
+    def members(self) -> list[str]:
+        """The members with a ladder."""
+        return list(self._ladders)
+
     @staticmethod
     def _project_with(classifier: NearestRegionClassifier, X: np.ndarray) -> np.ndarray:
         return (np.asarray(X, dtype=float) - classifier.mean_) @ classifier.components_.T
@@ -204,6 +231,12 @@ class SeverityInterpolator:
     def _along(self, z: np.ndarray, member: str) -> float:
         """Severity of the nearest point of ``member``'s polyline to ``z`` (projected coordinates, its severity metric)."""
         return self._nearest(z, member, local=True)[0]
+
+    def ladder_distances(self, X) -> np.ndarray:
+        """Squared pooled Mahalanobis distance of each row of ``X`` to each member's ladder beyond its first step,
+        ``(n_rows, n_members)`` in the order of :attr:`members` (a set on a ladder between its classes is near it)."""
+        Z = self._project(np.atleast_2d(np.asarray(X, dtype=float)))
+        return np.array([[self._nearest(z, member, first=1)[1] for member in self._ladders] for z in Z])
 
     def _members(self, Z: np.ndarray, changed: np.ndarray) -> list[str | None]:
         """The member whose ladder beyond its first step passes nearest (``None``: the healthy centroid is

@@ -16,6 +16,7 @@ importable module::
 
     [scenarios]                      # as for structure = "matrices"
     targets = ["girder"]
+    each = ["braces"]                # one case per (named) brace
     stiffness = [0.5]
     mass = [1.0]
 
@@ -53,7 +54,7 @@ from frfdd.catalogue.scenarios import TaggedModelCatalogue
 from frfdd.catalogue.spec_fields import Field, SpecValueError, toml_text, type_name
 from frfdd.errors import CatalogueError, FrfddError, SpecError
 from frfdd.io.matrix_catalogue import SPEC_SECTIONS as _MATRIX_SECTIONS
-from frfdd.io.matrix_catalogue import check_required, scenario_cases
+from frfdd.io.matrix_catalogue import check_required, describe_targets, spec_cases
 from frfdd.system import System
 
 __all__ = ["SPEC_SECTIONS", "from_spec", "load_model"]
@@ -221,13 +222,6 @@ def load_model(target: str, folder: Path, arguments: Mapping[str, object] | None
     return model, system
 
 
-def _targets(model) -> str:
-    names = [str(e.name) if hasattr(e, "name") else str(e) for e in model.elements.values()]
-    tags = sorted({t for e in model.elements.values() for t in getattr(e, "tags", ())})
-    shown = ", ".join(n for n in names[:20] if n and n != "None") + (" …" if len(names) > 20 else "")
-    return f"element names: {shown or 'none'}" + (f"; tags: {', '.join(tags)}" if tags else "")
-
-
 def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
     """The model, sensors and lines of a ``structure = "python"`` specification (see the module notes).
 
@@ -249,14 +243,13 @@ def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
     SpecError
         For missing keys (``model``, ``inputs``, ``outputs``, ``[lines] fmin``/``fmax``, scenario
         targets), a function that cannot be loaded or called or returns another type (see
-        :func:`load_model`), sensors that are not DOFs of the model and scenario targets that
-        are neither element names nor tags.
+        :func:`load_model`), sensors that are not DOFs of the model, scenario targets that
+        are neither element names nor tags, ``each`` tags with unnamed elements and case labels
+        that repeat (see :func:`~frfdd.io.matrix_catalogue.scenario_cases`).
     """
     head, lines, scenarios = values["catalogue"], values["lines"], values["scenarios"]
     check_required(values, "python", "the function that builds the structure, \"file.py:function\" (relative to "
                                      "the specification) or \"module:function\"")
-    cases = scenario_cases(scenarios["targets"] or (), scenarios["pairs"] or (), scenarios["stiffness"],
-                           scenarios["mass"], scenarios["undamaged"])
     model, system = load_model(head["model"], path.parent, values["python"]["arguments"])
     known = set(system.labels)
     for key in ("inputs", "outputs"):
@@ -265,9 +258,10 @@ def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
             nodes = sorted({int(label.split(":")[0]) for label in known})
             raise SpecError(f"[catalogue] {key}: {unknown} are not DOFs of the model "
                             f"(its nodes: {nodes[:20]}{' …' if len(nodes) > 20 else ''})")
+    cases = spec_cases(scenarios, model)  # (every target is checked against the model first)
     try:
         catalogue_model = TaggedModelCatalogue(model, cases)
     except CatalogueError as error:
-        raise SpecError(f"[scenarios] {error} ({_targets(model)})") from None
+        raise SpecError(f"[scenarios] {error} ({describe_targets(model)})") from None
     return {"model": catalogue_model, "freqs": np.linspace(lines["fmin"], lines["fmax"], lines["n"]),
             "inputs": list(head["inputs"]), "outputs": list(head["outputs"])}

@@ -129,30 +129,35 @@ def h1_draws(rng: np.random.Generator, n_freq: int, n_out: int, n_in: int, n_avg
 def h1_from_draws(H: np.ndarray, draws: H1Draws, noise_std: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """H1 estimates and multiple coherences of true FRFs ``H`` ``(..., n_freq, n_out, n_in)`` from ``draws``.
 
-    ``H1 = B L⁻¹`` with ``B = H L + σ A``, ``S_yy = ‖B‖² + σ² rest``, coherence ``‖B‖² / S_yy``;
-    everything elementwise over the (few) inputs, so a batch of sets gives each set exactly what it
-    gives alone.  Coherence ``None`` for draws without ``rest`` (``h1_draws(..., coherence=False)``).
+    ``H1 = H + X`` with ``X L = σ A`` (the noise in the span of the forces, back-substituted over
+    the inputs; ``L`` lower triangular with a real diagonal); with ``B = H L + σ A`` the output's
+    spectrum is ``S_yy = ‖B‖² + σ² rest`` and the coherence ``‖B‖² / S_yy``.  Everything is
+    elementwise over the (few) inputs, so a batch of sets gives each set exactly what it gives
+    alone.  Coherence ``None`` for draws without ``rest`` (``h1_draws(..., coherence=False)``).
+    The one H1 sampler of frfdd: the virtual rig's sets and the variants' are drawn through it.
     """
     sigma = np.asarray(noise_std, dtype=float)
     L, n_in = draws.L, H.shape[-1]
-    B = np.empty_like(draws.A)
-    for j in range(n_in):  # B = H L + σ A, L lower triangular: B_j = Σ_{k ≥ j} H_k L_kj
+    X = np.empty(np.broadcast_shapes(H.shape, draws.A.shape), dtype=complex)
+    for j in range(n_in - 1, -1, -1):  # back substitution X L = σ A over the inputs
         column = draws.A[..., j] * sigma
-        for k in range(n_in - 1, j - 1, -1):
-            column = column + H[..., k] * L[..., None, k, j]
-        B[..., j] = column
+        for k in range(j + 1, n_in):
+            column -= X[..., k] * L[..., None, k, j]
+        column *= 1.0 / L[..., None, j, j].real
+        X[..., j] = column
     coherence = None
     if draws.rest is not None:
+        B = np.empty_like(X)
+        for j in range(n_in):  # B = H L + σ A, L lower triangular: B_j = Σ_{k ≥ j} H_k L_kj
+            column = draws.A[..., j] * sigma
+            for k in range(n_in - 1, j - 1, -1):
+                column = column + H[..., k] * L[..., None, k, j]
+            B[..., j] = column
         explained = np.sum(B.real**2 + B.imag**2, axis=-1)
         s_yy = explained + sigma**2 * draws.rest
         coherence = np.where(s_yy > 0, explained / np.where(s_yy > 0, s_yy, 1.0), 0.0)
-    H1 = np.empty_like(B)  # back substitution X L = B over the inputs
-    for j in range(n_in - 1, -1, -1):
-        column = B[..., j]
-        for k in range(j + 1, n_in):
-            column = column - H1[..., k] * L[..., None, k, j]
-        H1[..., j] = column / L[..., None, j, j]
-    return H1, coherence
+    X += H
+    return X, coherence
 
 
 def h1_estimate_sampled(H: np.ndarray, n_avg: int, noise_std: np.ndarray, rng: np.random.Generator

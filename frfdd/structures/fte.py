@@ -338,12 +338,12 @@ def members(params: Parameters | Mapping[str, float] | None = None, damage: Dama
         for c in range(4):
             name = f"L{level}C{c}"
             out.append(Member(name, "longeron", node_id(level - 1, c), node_id(level, c), aluminium, longeron,
-                              arm_parameters(name, n_bays), ("longeron", f"bay{level}")))
+                              arm_parameters(name, n_bays), ("longeron", f"bay{level}", f"L{level}")))
     for level in range(1, n_bays + 1):
         for c in range(4):
             name = f"B{level}C{c}"
             out.append(Member(name, "batten", node_id(level, c), node_id(level, (c + 1) % 4), batten_material,
-                              batten, arm_parameters(name, n_bays), ("batten", f"level{level}")))
+                              batten, arm_parameters(name, n_bays), ("batten", f"level{level}", f"B{level}")))
     materials: dict[float, Material] = {}  # one per modulus factor
     for name in names:
         if name in damage.removed:
@@ -394,7 +394,8 @@ def build(params: Parameters | Mapping[str, float] | None = None, damage: Damage
     Model
         Elements are named (``L{level}C{corner}`` longerons, ``B{level}C{corner}`` battens,
         diagonals by their ``D{b}F{f}`` name) and tagged ``longeron``/``batten``/``diagonal``
-        and ``bay{b}``; end masses are tagged with their diagonal's name.
+        and ``bay{b}`` (longerons also ``L{b}``, battens ``B{level}``: the joint groups of the variants); end
+        masses are tagged with their diagonal's name.
     """
     p = _parameters(params)
     damage = UNDAMAGED if damage is None else damage

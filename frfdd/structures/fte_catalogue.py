@@ -9,42 +9,43 @@ following the area; the end masses stay).  Nothing is looked up by label.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 from frfdd.catalogue.scenarios import Case, CaseDelta, Change, combine_blocks, system_hash
 from frfdd.catalogue.spec_fields import _POSITIVE, Field
-from frfdd.errors import CatalogueError, FrfddError, ModelError, SpecError
+from frfdd.errors import CatalogueError, FrfddError, SpecError
 from frfdd.structures import fte
 from frfdd.system import System
 
 __all__ = ["FteCatalogue", "REMOVED", "HALF_AREA", "case_of", "damage_of", "from_spec", "SPEC_SECTIONS"]
 
 #: Change kinds of truss cases.
-REMOVED, HALF_AREA = "removed", "half-area"
+REMOVED, HALF_AREA, AREA = "removed", "half-area", "area"
 
 
 def case_of(damage: fte.Damage) -> Case:
-    """The catalogue case of a truss damage configuration (removed and half-area members)."""
-    if damage.area_loss:
-        raise ModelError(f"damage {damage.label!r}: a truss catalogue holds removed and half-area diagonals; "
-                         f"area losses {damage.area_loss} are for test structures (fte_rig), not catalogue cases")
+    """The case of a truss damage configuration (removed, half-area and thinner diagonals)."""
     return Case(damage.label, damage.category, tuple([Change(n, 0.0, 0.0, REMOVED) for n in damage.removed]
-                                                     + [Change(n, 1.0, 1.0, HALF_AREA) for n in damage.half_area]))
+                                                     + [Change(n, 1.0, 1.0, HALF_AREA) for n in damage.half_area]
+                                                     + [Change(n, 1.0 - loss, 1.0 - loss, AREA)
+                                                        for n, loss in damage.area_loss]))
 
 
 def damage_of(case: Case) -> fte.Damage:
     """The truss damage configuration a case describes (its changes must be truss kinds)."""
-    removed, half = [], []
+    removed, half, area = [], [], []
     for change in case.changes:
         if change.kind == REMOVED:
             removed.append(change.target)
         elif change.kind == HALF_AREA:
             half.append(change.target)
+        elif change.kind == AREA:
+            area.append((change.target, 1.0 - float(change.stiffness)))
         else:
             raise CatalogueError(f"case {case.label!r}: change kind {change.kind!r} is not a truss change "
-                                 f"(valid: {REMOVED!r}, {HALF_AREA!r})")
-    return fte.Damage(tuple(removed), tuple(half), case.label, case.category)
+                                 f"(valid: {REMOVED!r}, {HALF_AREA!r}, {AREA!r})")
+    return fte.Damage(tuple(removed), tuple(half), case.label, case.category, tuple(area))
 
 
 @dataclass
@@ -59,18 +60,21 @@ class FteCatalogue:
         Damage configurations (default :func:`frfdd.structures.fte.damage_states`).
     n_bays
         Bays of the truss (8 is the FTE truss; others for the scale benchmarks).
+    base
+        ``None``: the clamped base of the spec; a :class:`~frfdd.structures.fte.FlexibleBase`: springs
+        and plates at the four corners (the variants' model, whose base varies).
     """
 
     params: fte.Parameters = fte.INITIAL
     states: list | None = None
     n_bays: int = fte.N_BAYS
+    base: fte.FlexibleBase | None = None
 
     def __post_init__(self) -> None:
         if self.states is None:
             self.states = fte.damage_states(self.n_bays)
-        self._base = fte.build(self.params, n_bays=self.n_bays)
+        self._base = fte.build(self.params, n_bays=self.n_bays, base=self.base)
         self.cases = [case_of(s) for s in self.states]
-        self._half_section = fte.diagonal_section(half_area=True)
         self._system: System | None = None
         self._fingerprint: dict | None = None
 
@@ -80,27 +84,48 @@ class FteCatalogue:
             self._system = self._base.assemble()
         return self._system
 
+    @property
+    def model(self):
+        """The undamaged truss model (elements named and tagged as :func:`frfdd.structures.fte.build` makes them)."""
+        return self._base
+
     def case_system(self, case: Case) -> System:
         """The damaged truss of a case, rebuilt and assembled (the re-solve path)."""
-        return fte.build(self.params, damage_of(case), n_bays=self.n_bays).assemble(name=case.label)
+        return fte.build(self.params, damage_of(case), n_bays=self.n_bays, base=self.base).assemble(name=case.label)
 
-    def delta(self, case: Case) -> CaseDelta:
-        """The case's change of K and M: removed diagonals and end masses, or half-area sections."""
+    def case_elements(self, case: Case) -> dict:
+        """The case's changed elements, element id → contribution (``None``: out), as
+        :class:`frfdd.variants.VariantEngine` reads them: a removed diagonal's tube and end masses out, a
+        thinner one's tube swapped (half area or any area fraction)."""
         damage = damage_of(case)
-        base = self._base
-        blocks = []
+        base, out = self._base, {}
         for name in damage.removed:
             for element in (name, f"{name}:m1", f"{name}:m2"):
                 try:
-                    eid = base.element_id(element)
+                    out[base.element_id(element)] = None
                 except ValueError:
                     continue  # base ends of level-1 diagonals carry no mass
-                blocks.append((base.element_matrices(eid), -1.0, -1.0))
-        for name in damage.half_area:  # the same member with the half-area tube: no rebuild of the truss
+        for name in (*damage.half_area, *(n for n, _ in damage.area_loss)):
             eid = base.element_id(name)
-            thinner = replace(base.elements[eid], section=self._half_section)
-            blocks.append((base.element_matrices(eid), -1.0, -1.0))
-            blocks.append((base.element_part(eid, *thinner.matrices(base.coordinates)), 1.0, 1.0))
+            out[eid] = fte.thinner_tube_part(base, eid, damage.area_fraction(name))
+        return out
+
+    def case_at(self, target: str, loss: float, category: str = "ladder") -> Case:
+        """Diagonal ``target`` keeping the area fraction ``1 − loss`` (labelled ``target-{100 loss}``), a
+        severity ladder's step."""
+        damage = fte.Damage(area_loss=((target, float(loss)),), label=f"{target}-{round(100 * float(loss))}",
+                            category=category) if float(loss) < 1.0 else fte.Damage(removed=(target,), label=target,
+                                                                                 category=category)
+        return case_of(damage)
+
+    def delta(self, case: Case) -> CaseDelta:
+        """The case's change of K and M (:meth:`case_elements` as blocks): removed diagonals and end masses, or
+        thinner sections."""
+        blocks = []
+        for eid, new in self.case_elements(case).items():
+            blocks.append((self._base.element_matrices(eid), -1.0, -1.0))
+            if new is not None:
+                blocks.append((new, 1.0, 1.0))
         return combine_blocks(blocks)
 
     def fingerprint(self) -> dict:
@@ -108,6 +133,8 @@ class FteCatalogue:
         if self._fingerprint is None:
             self._fingerprint = {"kind": "fte", "params": self.params.as_dict(), "n_bays": self.n_bays,
                                  "model": system_hash(self.baseline())}
+            if self.base is not None:
+                self._fingerprint["base"] = repr(self.base)
         return dict(self._fingerprint)
 
 

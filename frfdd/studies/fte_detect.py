@@ -4,7 +4,7 @@ Catalogue of the updated model (113 configurations, identified damping) → test
 from the virtual rig (independent seeds) → detectors on the two driving-point FRFs and
 on all 16: the curve-fit matcher (eq 11), the shift method (test minus a measured
 undamaged baseline against catalogue minus undamaged model), the pattern classifier (nearest
-region, trained on physics variants of the updated model, :mod:`frfdd.structures.fte_training`)
+region, trained on physics variants of the updated model, :mod:`frfdd.structures.fte_variants`)
 and the same regions with a healthy test first at a stated false-alarm rate
 (:class:`~frfdd.detect.HealthyFirstClassifier`) → Table 3, confusions and plots.
 

@@ -35,6 +35,9 @@ if TYPE_CHECKING:
     from frfdd.plot.queue import FigureQueue
     from frfdd.studies.fte_detect import DetectionStudyResult
 
+#: Every test set's label by every detector (draw, configuration, set, true label, detectors' labels).
+LABELS_FILE = "test_set_labels.csv"
+
 #: The files of the kept detectors (``frfdd detect --detector FILE``), by sensor set.
 DETECTOR_FILES = {"2 driving points": "detector_2dp.npz", "16 FRFs": "detector_16frfs.npz"}
 
@@ -75,6 +78,20 @@ def detection_study_summary(result: DetectionStudyResult, catalogue_file: str | 
         "times_s": dict(result.times_s),
     })
     return summary
+
+
+def _write_labels(path: Path, tests) -> Path:
+    """Every test set's true label and each detector's label, one row per set (draw-major, in the sets' order)."""
+    import csv
+
+    names = list(tests.predicted[0])
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["draw", "set", "true", *names])
+        for d, draw in enumerate(tests.draws):
+            for k, true in enumerate(tests.true):
+                writer.writerow([draw.name, k % tests.n_sets, true, *(tests.predicted[d][name][k] for name in names)])
+    return path
 
 
 def write_detection_report(out_dir: str | Path, result: DetectionStudyResult, *,
@@ -126,8 +143,9 @@ def write_detection_report(out_dir: str | Path, result: DetectionStudyResult, *,
     paths += _plots(out, result, queue)
     if figures is None:
         queue.draw(settings.n_jobs)
-    for sensors, kept in result.trained.kept.items():  # the physics-trained healthy-first classifiers, for frfdd detect
+    for sensors, kept in result.trained.kept.items():  # the study's detectors as files, for frfdd detect
         paths.append(kept.save(out / DETECTOR_FILES.get(sensors, f"detector_{sensors.replace(' ', '_')}.npz")))
+    paths.append(_write_labels(out / LABELS_FILE, result.tests))
 
     summary = detection_study_summary(result, paths[0])
     summary_path = out / "detection_summary.json"

@@ -81,7 +81,7 @@ class DetectionSettings:
         the classifier's training variability (independent).
     training
         ``"physics"``: the classifiers learn from variants of the updated model
-        (:mod:`frfdd.structures.fte_training`: member, joint, base, modulus, damping and noise
+        (:mod:`frfdd.structures.fte_variants`: member, joint, base, modulus, damping and noise
         variability, ranges below); ``"frf"``: from the catalogue's FRFs stretched for
         temperature and given noise (:func:`frfdd.detect.augment_log_magnitudes`).
     training_per_case

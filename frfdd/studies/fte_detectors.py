@@ -38,22 +38,21 @@ import numpy as np
 from frfdd.catalogue import CatalogueSpec
 from frfdd.detect import (
     CurveFitMatcher,
-    HealthyFirstClassifier,
     NearestOnly,
     augment_log_magnitudes,
     log_magnitude_features,
     pair_indices,
 )
-from frfdd.detect.baseline import BaselineChangeTest, BaselineCheckedClassifier
-from frfdd.detect.trained import TrainedDetector, novelty_threshold
+from frfdd.detect.baseline import BaselineCheckedClassifier
+from frfdd.detect.recipe import fit_detector
 from frfdd.dynamics import ModalDamping
 from frfdd.errors import OptionError
 from frfdd.parallel import one_blas_thread
+from frfdd.variants import VariantEngine, remeasured_differences, variant_features
 from frfdd.structures import fte
-from frfdd.structures.fte_baseline import remeasured_differences
-from frfdd.structures.fte_catalogue import FteCatalogue
+from frfdd.structures.fte_catalogue import FteCatalogue, case_of
 from frfdd.structures.fte_rig import RigSettings
-from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
+from frfdd.structures.fte_variants import truss_engine, truss_variability
 from frfdd.studies.fte_detect_catalogue import (
     CALIBRATION_FILE,
     CATALOGUE_FILE,
@@ -63,7 +62,7 @@ from frfdd.studies.fte_detect_catalogue import (
 from frfdd.studies.fte_detect_settings import SENSOR_SETS, DetectionSettings
 
 __all__ = ["BuiltCatalogue", "Detector", "TrainedDetectors", "CATALOGUE_FILE", "CALIBRATION_FILE",
-           "build_detection_catalogue", "sensor_features", "train_detectors"]
+           "build_detection_catalogue", "sensor_features", "train_detectors", "training_engine"]
 
 @dataclass(frozen=True, eq=False)
 class Detector:
@@ -125,8 +124,9 @@ class TrainedDetectors:
     catalogue_s, training_s
         Wall times of the catalogue, and of the training (with the calibration catalogue), s.
     kept
-        Sensor set → the healthy-first classifier as a :class:`~frfdd.detect.TrainedDetector` a user
-        keeps (``save``/``load``, ``frfdd detect --detector``), with its novelty threshold.
+        Sensor set → the detector a user keeps (:class:`~frfdd.detect.TrainedDetector`: the healthy-first
+        classifier, its change test and novelty threshold; ``save``/``load``, ``frfdd detect --detector
+        [--baseline]``), the one the table's classifiers on that sensor set are.
     """
 
     detectors: dict[str, Detector]
@@ -151,6 +151,15 @@ def sensor_features(data: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
+def training_engine(settings: DetectionSettings, rig: RigSettings, params: fte.Parameters, damping: ModalDamping,
+                    lines: np.ndarray) -> VariantEngine:
+    """The variant engine of the detectors' training: the (updated) truss with the settings' nuisance ranges."""
+    variability = truss_variability(settings.training_diagonal_std, settings.training_joint_std,
+                                    settings.training_base_stiffness, modulus_std=settings.training_modulus_std,
+                                    damping_std=settings.training_damping_std, noise=rig.noise, n_avg=rig.n_avg)
+    return truss_engine(params, damping, lines, variability)
+
+
 def _training_data(settings: DetectionSettings, rig: RigSettings, params: fte.Parameters, damping: ModalDamping,
                    lines: np.ndarray, data: np.ndarray, labels: list[str]) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The classifiers' training features (sensor set → rows, float32) and labels, case-major."""
@@ -159,12 +168,9 @@ def _training_data(settings: DetectionSettings, rig: RigSettings, params: fte.Pa
     y = np.repeat(np.array([s.label for s in states], dtype=object), counts)
     pairs = {name: pair_indices(fte.OUTPUTS, fte.INPUTS, p) for name, p in SENSOR_SETS.items()}
     if settings.training == "physics":
-        variability = PhysicsVariability(settings.training_diagonal_std, settings.training_joint_std,
-                                         settings.training_base_stiffness, modulus_std=settings.training_modulus_std,
-                                         damping_std=settings.training_damping_std, noise=rig.noise, n_avg=rig.n_avg)
-        generator = TrainingGenerator(params, damping, lines, variability)
-        features = training_features(generator, states, counts, settings.training_seed, pairs,
-                                     n_jobs=settings.n_jobs, configurations_per_task=settings.configurations_per_task)
+        engine = training_engine(settings, rig, params, damping, lines)
+        features = variant_features(engine, [case_of(s) for s in states], counts, settings.training_seed, pairs,
+                                    n_jobs=settings.n_jobs, cases_per_task=settings.configurations_per_task)
         return features, y
     rng = np.random.default_rng(settings.training_seed)
     undamaged = labels.index("undamaged")
@@ -183,13 +189,10 @@ def _training_data(settings: DetectionSettings, rig: RigSettings, params: fte.Pa
 def _baseline_differences(settings: DetectionSettings, rig: RigSettings, params: fte.Parameters,
                           damping: ModalDamping, lines: np.ndarray) -> dict[str, np.ndarray]:
     """Calibration of the change test: healthy physics variants measured twice (sensor set → differences)."""
-    variability = PhysicsVariability(settings.training_diagonal_std, settings.training_joint_std,
-                                     settings.training_base_stiffness, modulus_std=settings.training_modulus_std,
-                                     damping_std=settings.training_damping_std, noise=rig.noise, n_avg=rig.n_avg)
-    generator = TrainingGenerator(params, damping, lines, variability)
+    engine = training_engine(settings, rig, params, damping, lines)
     pairs = {name: pair_indices(fte.OUTPUTS, fte.INPUTS, p) for name, p in SENSOR_SETS.items()}
     with one_blas_thread():
-        return remeasured_differences(generator, settings.baseline_pairs, settings.training_seed, pairs,
+        return remeasured_differences(engine, settings.baseline_pairs, settings.training_seed, pairs,
                                       n_jobs=settings.n_jobs)
 
 
@@ -249,20 +252,15 @@ def train_detectors(settings: DetectionSettings, rig_settings: RigSettings, para
         detectors[f"curve-fit, {sensors}"] = Detector("direct", sensors, CurveFitMatcher(feats, labels))
         detectors[f"shift, {sensors}"] = Detector("shift", sensors,
                                                   CurveFitMatcher(feats, labels, reference=feats[undamaged]))
-        with one_blas_thread():  # the same fit whatever the threads
-            rows = training.pop(sensors)
-            classifier = HealthyFirstClassifier(n_components=settings.n_components, healthy_class="undamaged",
-                                                false_alarm=settings.false_alarm).fit(rows, y)
-            novelty = novelty_threshold(classifier, rows, y, settings.false_alarm)
-            del rows
         pairs = pair_indices(fte.OUTPUTS, fte.INPUTS, SENSOR_SETS[sensors])
-        kept[sensors] = TrainedDetector(classifier, lines, tuple(fte.OUTPUTS), tuple(fte.INPUTS),
-                                        tuple((fte.OUTPUTS[o], fte.INPUTS[i]) for o, i in pairs), "accelerance",
-                                        dict(catalogue.categories), novelty, {"training": settings.training,
-                                                                              "seed": settings.training_seed})
+        kept[sensors] = fit_detector(training.pop(sensors), y, differences[sensors], freqs=lines, outputs=fte.OUTPUTS,
+                                     inputs=fte.INPUTS, pairs=[(fte.OUTPUTS[o], fte.INPUTS[i]) for o, i in pairs],
+                                     categories=catalogue.categories, n_components=settings.n_components,
+                                     false_alarm=settings.false_alarm,
+                                     training={"training": settings.training, "seed": settings.training_seed})
+        classifier, change = kept[sensors].classifier, kept[sensors].change_test
         detectors[f"classifier, {sensors}"] = Detector("direct", sensors, NearestOnly(classifier))
         detectors[f"healthy-first classifier, {sensors}"] = Detector("direct", sensors, classifier)
-        change = BaselineChangeTest(false_alarm=settings.false_alarm).fit(differences[sensors])
         detectors[f"baseline-checked classifier, {sensors}"] = Detector(
             "baseline", sensors, BaselineCheckedClassifier(change, classifier, "undamaged"))
     calibration = None

@@ -39,16 +39,18 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from frfdd.detect.features import log_magnitude_features, pair_indices
 from frfdd.detect.severity import SeverityInterpolator, known_factor_bound, ladder_scatter
 from frfdd.dynamics import ModalDamping
+from frfdd.measure.features import log_magnitude_features, pair_indices
 from frfdd.parallel import map_tasks
 from frfdd.settings_checks import SettingCheck, check_settings, integer_at_least, is_sequence, number_in
 from frfdd.structures import fte
+from frfdd.structures.fte_catalogue import case_of
 from frfdd.structures.fte_rig import RigSettings, VirtualRig
-from frfdd.structures.fte_training import PhysicsVariability, TrainingGenerator, training_features
 from frfdd.studies.fte_detect_settings import DetectionSettings
-from frfdd.studies.fte_detectors import TrainedDetectors
+from frfdd.studies.fte_detectors import TrainedDetectors, training_engine
+from frfdd.variants import VariantEngine, variant_features
+from frfdd.variants.ladders import ladder_variants
 from frfdd.studies.fte_realisations import Draw, realisation_draws
 from frfdd.studies.fte_test_sets import baseline_features, run_test_sets
 
@@ -194,37 +196,23 @@ def test_nuisances(trained: TrainedDetectors, levels: Sequence[NuisanceLevel], n
 
 
 # --- unseen severities ------------------------------------------------------------------------------------
-def severity_ladders(generator: TrainingGenerator, n_variants: int, seed: int, classifier, *,
+def severity_ladders(engine: VariantEngine, n_variants: int, seed: int, classifier, *,
                      n_jobs: int = 1) -> tuple[dict[str, list], dict[str, np.ndarray]]:
     """Each diagonal's ladder (intact, the mean of physics variants at each :data:`LADDER_GRID` loss, half area,
     removed) and the scatter of its variants (:func:`~frfdd.detect.severity.ladder_scatter`, ``classifier``'s coordinates).
 
     The steps between the catalogue's classes are the mean features of ``n_variants`` variants
-    of the analyst's model (:class:`~frfdd.structures.fte_training.TrainingGenerator`, the
-    training's nuisances) with the diagonal at that area loss, so that they lie where the
-    classes' centroids lie (the classes are means of the same kind of variants).  The variants
-    are made four diagonals at a time (bounded memory); their rows depend on ``seed`` and each
-    state's label only.  Measured by the robustness study on the five realisations (320 sets per
-    loss), severity read in the pooled metric: within ±10 points at 65 % loss in 93.1 % of sets
-    with 20 variants, 95.0 % with 50, 95.6 % with 100; the member located at 25 / 35 % loss in
-    40 / 69 %, 47 / 75 %, 49 / 76 %.  Read in the member's metric (``local_weight`` 0.75): 97.2,
-    97.5, 99.4 % at 65 % loss with 20, 50, 100 variants.  Earlier: the nominal model's FRFs
-    shifted onto the centroids, 91.6 % and 46 / 73 %.
+    of the analyst's model (:func:`frfdd.variants.ladders.ladder_variants`, the training's
+    nuisances) with the diagonal at that area loss, so that they lie where the classes'
+    centroids lie (the classes are means of the same kind of variants).
     """
     names = fte.diagonal_names()
-    pairs = {"16 FRFs": pair_indices(fte.OUTPUTS, fte.INPUTS, None)}
+    pairs = pair_indices(fte.OUTPUTS, fte.INPUTS, None)
     by_label, scatter = {}, {}
-    for k in range(0, len(names), 4):
-        group = names[k:k + 4]
-        states = [fte.Damage(area_loss=((name, s),), label=f"{name}-{round(100 * s)}") for name in group
-                  for s in LADDER_GRID]
-        X = training_features(generator, states, int(n_variants), seed, pairs, n_jobs=n_jobs)["16 FRFs"]
-        X = X.reshape(len(group), len(LADDER_GRID), int(n_variants), -1)  # float32; each step in float64 below
-        for name, variants in zip(group, X):
-            by_label.update({f"{name}-{round(100 * s)}": v.mean(axis=0, dtype=float) for s, v in zip(LADDER_GRID, variants)})
-            if int(n_variants) > 1:
-                scatter[name] = ladder_scatter(classifier, list(variants))
-        del X
+    for name, variants in ladder_variants(engine, names, LADDER_GRID, int(n_variants), seed, pairs, n_jobs=n_jobs):
+        by_label.update({f"{name}-{round(100 * s)}": v.mean(axis=0, dtype=float) for s, v in zip(LADDER_GRID, variants)})
+        if int(n_variants) > 1:
+            scatter[name] = ladder_scatter(classifier, list(variants))
     ladders = {}
     for name in names:
         steps: list = [(0.0, "undamaged")]
@@ -274,15 +262,13 @@ def test_unseen_severities(classifier, params: fte.Parameters, damping: ModalDam
     the nearest damaged member (the baseline-checked rule); rows for both rules are reported.
     """
     # the ladders' steps and σ of the interval from physics variants, seeds the training did not use
-    variability = PhysicsVariability(training.training_diagonal_std, training.training_joint_std,
-                                     training.training_base_stiffness, modulus_std=training.training_modulus_std,
-                                     damping_std=training.training_damping_std, noise=rig.noise, n_avg=rig.n_avg)
-    generator = TrainingGenerator(params, damping, lines, variability)
-    ladders, scatter = severity_ladders(generator, settings.ladder_variants, settings.seed + 2, classifier,
+    engine = training_engine(training, rig, params, damping, lines)
+    ladders, scatter = severity_ladders(engine, settings.ladder_variants, settings.seed + 2, classifier,
                                         n_jobs=n_jobs)
     calibration_states = [s for s in fte.damage_states() if s.category in ("50%", "100%")]
     pairs = {"16 FRFs": pair_indices(fte.OUTPUTS, fte.INPUTS, None)}
-    X = training_features(generator, calibration_states, 10, settings.seed + 1, pairs, n_jobs=n_jobs)["16 FRFs"]
+    X = variant_features(engine, [case_of(s) for s in calibration_states], 10, settings.seed + 1, pairs,
+                         n_jobs=n_jobs)["16 FRFs"]
     y = np.repeat([s.label for s in calibration_states], 10)
     interpolator = SeverityInterpolator(classifier, ladders, scatter=scatter,
                                         local_weight=settings.severity_local_weight).fit(X, y)

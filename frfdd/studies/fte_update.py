@@ -39,7 +39,7 @@ from frfdd.updating import (
     FrequencyTarget,
     Parameter,
     UpdateResult,
-    pair_frequency_targets,
+    paired_damping,
     penalty_update,
 )
 
@@ -152,15 +152,8 @@ def model_frf(params: fte.Parameters, lines: np.ndarray, damping_by_mode: np.nda
 
 
 def _damping_for(params: fte.Parameters, naturals: Sequence[FrequencyTarget], identified) -> tuple[np.ndarray, float]:
-    """Identified ζ placed on the model's modes by MAC pairing; unpaired modes get the mean ζ."""
-    system = fte.build(params).assemble()
-    model_modes = modes(system)
-    pairs, _ = pair_frequency_targets(naturals, model_modes)
-    mean = float(np.mean([m.zeta for m in identified])) if identified else 0.01
-    zeta = np.full(max((p.model for p in pairs), default=-1) + 1, mean)
-    for p in pairs:
-        zeta[p.model] = identified[p.target].zeta
-    return (zeta if zeta.size else np.array([mean])), mean
+    """Identified ζ placed on the model's modes (:func:`frfdd.updating.pairing.paired_damping`)."""
+    return paired_damping(naturals, modes(fte.build(params).assemble()), [m.zeta for m in identified])
 
 
 @dataclass(frozen=True, eq=False)

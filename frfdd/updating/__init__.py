@@ -5,7 +5,7 @@ Knows nothing of element types: a model is any callable ``{name: value} → Syst
 
 from frfdd.updating.damage_functions import DamageFunctions, UniformFunction
 from frfdd.updating.modal_fit import MeasuredMode, ModalFitProblem, ProductCorrectionModel, correction_model
-from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets, track_pairs
+from frfdd.updating.pairing import Pair, pair_antiresonance_targets, pair_frequency_targets, paired_damping, track_pairs
 from frfdd.updating.parameters import (  # noqa: F401  (UpdateError: documented in frfdd.errors)
     LinearMatrixModel,
     Parameter,
@@ -28,6 +28,7 @@ __all__ = [
     "antiresonance_targets",
     "Pair",
     "pair_frequency_targets",
+    "paired_damping",
     "pair_antiresonance_targets",
     "track_pairs",
     "penalty_update",

@@ -13,7 +13,7 @@ from frfdd.errors import PairingError
 from frfdd.ties import best_assignment, order_preserving_pairs
 from frfdd.updating.targets import AntiresonanceTarget, FrequencyTarget
 
-__all__ = ["Pair", "pair_frequency_targets", "pair_antiresonance_targets", "track_pairs"]
+__all__ = ["Pair", "pair_frequency_targets", "pair_antiresonance_targets", "track_pairs", "paired_damping"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,36 @@ class Pair:
     def error_pct(self) -> float:
         """Model minus target, % of target."""
         return 100.0 * (self.model_hz / self.target_hz - 1.0)
+
+
+def paired_damping(targets: Sequence[FrequencyTarget], modes: Modes, zetas: Sequence[float], *,
+                   rel_tol: float = 0.15, mac_threshold: float = 0.8) -> tuple[np.ndarray, float]:
+    """Identified damping ratios placed on the model's modes: ``(ζ by elastic model mode, ζ of the others)``.
+
+    Each measured mode (``targets[k]`` with its ratio ``zetas[k]``) is paired with a model mode as
+    :func:`pair_frequency_targets` pairs them (MAC on the shapes, else order and frequency); the
+    model's modes that no measured mode pairs with take the mean identified ratio, which is also
+    the ratio of every mode beyond.  ``ModalDamping(*paired_damping(...))`` is the damping of a
+    catalogue or of variants of the model (``[damping] zeta``/``default`` of a specification).
+
+    Examples
+    --------
+    >>> from frfdd.dofs import DofIndex
+    >>> from frfdd.dynamics import Modes
+    >>> m = Modes((2 * np.pi * np.array([2.0, 5.0, 9.0])) ** 2, np.eye(3), DofIndex(["1:ux", "2:ux", "3:ux"]), np.zeros(3, bool))
+    >>> targets = [FrequencyTarget(5.1, 0.01, mode=2), FrequencyTarget(9.2, 0.01, mode=3)]  # (or paired by MAC)
+    >>> zeta, rest = paired_damping(targets, m, [0.02, 0.01])
+    >>> zeta.tolist(), rest
+    ([0.015, 0.02, 0.01], 0.015)
+    """
+    if len(zetas) != len(targets):
+        raise PairingError(f"zetas: one ratio per target ({len(targets)}), got {len(zetas)}")
+    pairs, _ = pair_frequency_targets(targets, modes, rel_tol=rel_tol, mac_threshold=mac_threshold)
+    mean = float(np.mean(zetas)) if len(zetas) else 0.01
+    zeta = np.full(max((p.model for p in pairs), default=-1) + 1, mean)
+    for p in pairs:
+        zeta[p.model] = float(zetas[p.target])
+    return (zeta if zeta.size else np.array([mean])), mean
 
 
 def pair_frequency_targets(targets: Sequence[FrequencyTarget], modes: Modes, *, rel_tol: float = 0.15,

@@ -1,4 +1,4 @@
-"""Log-magnitude features of FRF sets."""
+"""Log-magnitude features of FRF sets: what detectors and variants read of measured or simulated FRFs."""
 
 from __future__ import annotations
 
@@ -85,6 +85,8 @@ def log_magnitude_features(data: np.ndarray, pairs: Sequence[tuple[int, int]], d
     index = np.array([p[0] for p in pairs], dtype=int) * data.shape[3] + np.array([p[1] for p in pairs], dtype=int)
     if index.size and (index.min() < 0 or index.max() >= data.shape[2] * data.shape[3]):
         raise IndexError(f"FRF pairs {list(pairs)} out of range for {data.shape[2]} outputs × {data.shape[3]} inputs")
+    if n == 0:
+        return np.empty((0, index.size * n_freq), dtype=dtype)
     flat = data.reshape(n, n_freq, -1)
     everything = index.size == flat.shape[2] and bool(np.all(index == np.arange(index.size)))
     out = np.empty((n, index.size, n_freq), dtype=dtype)

@@ -1,0 +1,310 @@
+"""The detector a user keeps: a trained classifier with the meaning of its features, its change test, its
+severity reading and the groups of cases its data cannot tell apart.
+
+A :class:`TrainedDetector` reads FRF arrays ``(n_sets, n_freq, n_out, n_in)`` on its lines and
+gives, per measured set, a :class:`Verdict`:
+
+* **with a baseline** (the structure's own healthy measurement, and a detector with a change
+  test): "unchanged" when the change statistic is within its threshold (the calibrated
+  false-alarm rate), else the nearest damaged case, or "changed, not in the catalogue" when even
+  that case — and, with a severity reading, every member's ladder between its cases — is farther
+  than the novelty threshold;
+* **without one**: the healthy-first rule ("healthy" when the set lies within the healthy class's
+  region at its false-alarm rate), else the nearest damaged case or "damaged, not in the
+  catalogue".
+
+Each verdict carries the decided case, its group of indistinguishable cases, the change statistic
+with its threshold and p-value, class probabilities calibrated on held-out variants, and the
+severity with its interval where the detector has a severity reading.  One protocol:
+``verdicts(X, baseline=None)``, ``predict(X, baseline=None)``.  :meth:`TrainedDetector.save` and
+:meth:`TrainedDetector.load` (:mod:`frfdd.detect.detector_file`) keep it in a sealed file.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from frfdd.detect.baseline import BaselineChangeTest
+from frfdd.detect.healthy_first import HealthyFirstClassifier
+from frfdd.detect.severity import SeverityInterpolator
+from frfdd.dofs import format_dof
+from frfdd.dynamics.response import FRF, resample, same_lines
+from frfdd.errors import FrequencyGridError, OptionError
+from frfdd.measure.features import log_magnitude_features, pair_indices
+from frfdd.ties import first_minimum
+
+__all__ = ["TrainedDetector", "Verdict", "STATES"]
+
+#: The states of a verdict.
+STATES = ("unchanged", "healthy", "damaged", "changed, not in the catalogue", "damaged, not in the catalogue")
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What a detector says of one measured set.
+
+    Attributes
+    ----------
+    state
+        One of :data:`STATES`.
+    label
+        The decided class: the healthy label, or the nearest damaged case.
+    group
+        The decided class's group of cases the data cannot tell apart (``(label,)`` when alone).
+    probabilities
+        The most probable classes (groups summed, named ``"A or B"``) and their probabilities, best
+        first; conditional on a change in the baseline mode (empty when unchanged).
+    change
+        ``(statistic, threshold, p-value)`` of the change test (baseline mode), else ``None``.
+    severity
+        ``(estimate, low, high)`` of the damaged member's severity (a fraction), else ``None``.
+    member
+        The member the severity is read along (``None`` without a reading).
+    """
+
+    state: str
+    label: str
+    group: tuple[str, ...]
+    probabilities: tuple[tuple[str, float], ...]
+    change: tuple[float, float, float] | None = None
+    severity: tuple[float, float, float] | None = None
+    member: str | None = None
+
+    @property
+    def group_label(self) -> str:
+        """The group as text, ``"S1F0a or S1F0b"``."""
+        return " or ".join(self.group)
+
+    @property
+    def changed(self) -> bool:
+        """Whether the set is called damaged or changed."""
+        return self.state not in ("unchanged", "healthy")
+
+
+@dataclass(frozen=True, eq=False)
+class TrainedDetector:
+    """A fitted detector and the meaning of its features.
+
+    Attributes
+    ----------
+    classifier
+        The fitted :class:`~frfdd.detect.healthy_first.HealthyFirstClassifier`.
+    freqs
+        Spectral lines of the features, Hz.
+    outputs, inputs
+        DOF labels of the FRF arrays it reads (their axes 2 and 3).
+    pairs
+        ``(output, input)`` of the FRFs its features are made of, in feature order.
+    quantity
+        ``"receptance"``, ``"mobility"`` or ``"accelerance"``.
+    categories
+        Class label → category (``undamaged``, …).
+    novelty_threshold
+        Squared distance beyond which the nearest damaged case is "not in the catalogue".
+    change_test
+        The fitted :class:`~frfdd.detect.baseline.BaselineChangeTest` (``None``: no baseline mode).
+    severity
+        The fitted :class:`~frfdd.detect.severity.SeverityInterpolator` (``None``: no severity reading).
+    groups
+        Groups of classes the data cannot tell apart (:func:`~frfdd.detect.calibration.indistinguishable_groups`).
+    temperature
+        The probabilities' temperature (:func:`~frfdd.detect.calibration.fit_temperature`; 1: none fitted).
+    training
+        The training settings (for the record).
+    """
+
+    classifier: HealthyFirstClassifier
+    freqs: np.ndarray
+    outputs: tuple[str, ...]
+    inputs: tuple[str, ...]
+    pairs: tuple[tuple[str, str], ...]
+    quantity: str
+    categories: dict[str, str]
+    novelty_threshold: float
+    change_test: BaselineChangeTest | None = None
+    severity: SeverityInterpolator | None = None
+    groups: tuple[tuple[str, ...], ...] = ()
+    temperature: float = 1.0
+    training: dict = field(default_factory=dict)
+
+    # --- what it reads ---------------------------------------------------------------------------------------------
+    @property
+    def classes(self) -> list[str]:
+        """The class labels."""
+        return [str(c) for c in self.classifier.classes_]
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        """What the detector can do: ``healthy-first``, ``baseline-checked``, ``severity``."""
+        return ("healthy-first", *(("baseline-checked",) if self.change_test is not None else ()),
+                *(("severity",) if self.severity is not None else ()))
+
+    @property
+    def healthy_label(self) -> str | None:
+        h = getattr(self.classifier, "healthy_index_", None)
+        return None if h is None else self.classes[h]
+
+    def features(self, data) -> np.ndarray:
+        """Log-magnitude features of FRF arrays ``(n_sets, n_freq, n_out, n_in)`` (or one set) on :attr:`freqs`."""
+        data = np.asarray(data)
+        if data.ndim == 3:
+            data = data[None]
+        expected = (self.freqs.size, len(self.outputs), len(self.inputs))
+        if data.ndim != 4 or data.shape[1:] != expected:
+            raise OptionError(f"data: FRF arrays (n_sets, n_freq, n_out, n_in) with (n_freq, n_out, n_in) = {expected} "
+                              f"(the detector's lines, outputs {list(self.outputs)} and inputs {list(self.inputs)}), "
+                              f"got shape {data.shape}")
+        if not np.all(np.isfinite(data)) or np.any(np.abs(data) == 0):
+            raise OptionError("data: FRFs must be finite and non-zero (their log-magnitudes are the features)")
+        return log_magnitude_features(data, pair_indices(list(self.outputs), list(self.inputs), list(self.pairs)))
+
+    def measured_data(self, measured: FRF, *, resample_lines: bool = False) -> np.ndarray:
+        """A measured set as the array ``(1, n_freq, n_out, n_in)`` this detector reads.
+
+        The quantity is converted; the lines must be the detector's (or, with ``resample_lines``,
+        are interpolated onto them); the outputs and inputs are taken in the detector's order.
+
+        Raises
+        ------
+        FrequencyGridError
+            Other lines without ``resample_lines``.
+        OptionError
+            A DOF of the detector that the measured set does not hold.
+        """
+        if measured.quantity != self.quantity:
+            measured = measured.to(self.quantity)
+        if same_lines(measured.freqs, self.freqs):
+            pass
+        elif resample_lines:
+            measured = resample(measured, self.freqs)
+        else:
+            raise FrequencyGridError(
+                f"measured lines ({measured.freqs.size}, {measured.freqs[0]:g}–{measured.freqs[-1]:g} Hz) differ from "
+                f"the detector's ({self.freqs.size}, {self.freqs[0]:g}–{self.freqs[-1]:g} Hz); pass --resample "
+                "(resample_lines=True) to interpolate onto the detector's lines explicitly")
+        have_out = {format_dof(d) for d in measured.outputs}
+        have_in = {format_dof(d) for d in measured.inputs}
+        missing = [o for o in self.outputs if o not in have_out] + [i for i in self.inputs if i not in have_in]
+        if missing:
+            raise OptionError(f"the measured set lacks {missing} (the detector reads outputs {list(self.outputs)} and "
+                              f"inputs {list(self.inputs)})")
+        return measured.select(outputs=list(self.outputs), inputs=list(self.inputs)).data[None]
+
+    # --- what it says ----------------------------------------------------------------------------------------------
+    def _group_of(self) -> dict[str, tuple[str, ...]]:
+        out = {label: (label,) for label in self.classes}
+        for group in self.groups:
+            for label in group:
+                out[label] = tuple(group)
+        return out
+
+    def _probabilities(self, scores: np.ndarray, keep: np.ndarray, top: int) -> tuple[tuple[str, float], ...]:
+        """Softmax of ``scores / T`` over the classes ``keep``, groups summed, the ``top`` best."""
+        s = scores[keep] / self.temperature
+        p = np.exp(s - s.max())
+        p /= p.sum()
+        groups = self._group_of()
+        summed: dict[str, float] = {}
+        for k, prob in zip(np.flatnonzero(keep), p):
+            name = " or ".join(groups[self.classes[k]])
+            summed[name] = summed.get(name, 0.0) + float(prob)
+        order = sorted(summed.items(), key=lambda item: -item[1])  # stable: ties keep the classes' order
+        return tuple(order[:top])
+
+    def _check_baseline(self, X: np.ndarray, baseline) -> np.ndarray:
+        if self.change_test is None:
+            raise OptionError("this detector has no change test (trained without remeasured pairs): use it without "
+                              "a baseline, or retrain it with frfdd catalogue train-detector on a [variability] spec")
+        B = self.features(baseline)
+        if B.shape[0] not in (1, X.shape[0]):
+            raise OptionError(f"baseline: give one baseline set for all, or one per measured set ({X.shape[0]}), "
+                              f"got {B.shape[0]}")
+        return B
+
+    def verdicts(self, data, baseline=None, *, top: int = 3) -> list[Verdict]:
+        """Per measured set, the :class:`Verdict` (see the module notes).
+
+        Parameters
+        ----------
+        data
+            FRF arrays ``(n_sets, n_freq, n_out, n_in)`` (or one set) on the detector's lines.
+        baseline
+            The structure's healthy baseline: one set for all, or one per set (``None``: the
+            healthy-first rule).
+        top
+            How many probabilities to keep.
+        """
+        X = self.features(data)
+        if X.shape[0] == 0:
+            return []
+        d = self.classifier._distances(X)
+        h = getattr(self.classifier, "healthy_index_", None)
+        damaged = np.ones(len(self.classes), bool)
+        if h is not None:
+            damaged[h] = False
+        groups = self._group_of()
+        healthy = self.healthy_label
+        ladder = None if self.severity is None else self.severity.ladder_distances(X).min(axis=1)
+        if baseline is not None:
+            B = self._check_baseline(X, baseline)
+            D = X - B
+            statistic, p_value = self.change_test.statistic(D), self.change_test.p_value(D)
+            changed = statistic > self.change_test.threshold_
+        else:
+            scores = self.classifier._scores(X, d)
+            decided = first_minimum(-scores, axis=1)
+            changed = np.array([h is None or k != h for k in decided])
+        out = []
+        for row in range(X.shape[0]):
+            change = None if baseline is None else (float(statistic[row]), float(self.change_test.threshold_),
+                                                    float(p_value[row]))
+            if not changed[row]:
+                state = "unchanged" if baseline is not None else "healthy"
+                probabilities = () if baseline is not None else self._probabilities(scores[row], np.ones_like(damaged),
+                                                                                    top)
+                out.append(Verdict(state, healthy, (healthy,), probabilities, change))
+                continue
+            nearest = int(np.flatnonzero(damaged)[first_minimum(d[row, damaged][None], axis=1)[0]])
+            label = self.classes[nearest]
+            nearest_distance = d[row, nearest] if ladder is None else min(d[row, nearest], ladder[row])
+            novel = nearest_distance > self.novelty_threshold
+            if baseline is not None:
+                state = "changed, not in the catalogue" if novel else "damaged"
+            else:
+                state = "damaged, not in the catalogue" if novel else "damaged"
+            probabilities = self._probabilities(-0.5 * d[row], damaged, top)
+            severity = member = None
+            if self.severity is not None and not novel:
+                estimate = self.severity.estimate(X[row:row + 1], changed=[True])
+                member = estimate.member[0]
+                if member is not None:
+                    severity = (float(estimate.severity[0]), float(estimate.low[0]), float(estimate.high[0]))
+            out.append(Verdict(state, label, groups[label], probabilities, change, severity, member))
+        return out
+
+    def predict(self, data, baseline=None) -> list[str]:
+        """The decided class of each set (the healthy label, or the nearest damaged case)."""
+        return [v.label for v in self.verdicts(data, baseline, top=1)]
+
+    def predict_proba(self, data) -> np.ndarray:
+        """Class probabilities ``(n_sets, n_classes)`` of the healthy-first rule, in the order of :attr:`classes`."""
+        scores = self.classifier._scores(self.features(data)) / self.temperature
+        scores -= scores.max(axis=1, keepdims=True)
+        p = np.exp(scores)
+        return p / p.sum(axis=1, keepdims=True)
+
+    # --- the file --------------------------------------------------------------------------------------------------
+    def save(self, path) -> object:
+        """Write the detector to a sealed ``.npz`` file (:func:`frfdd.detect.detector_file.save_detector`)."""
+        from frfdd.detect.detector_file import save_detector
+
+        return save_detector(self, path)
+
+    @classmethod
+    def load(cls, path) -> "TrainedDetector":
+        """Read a detector file, checking its seal (:func:`frfdd.detect.detector_file.load_detector`)."""
+        from frfdd.detect.detector_file import load_detector
+
+        return load_detector(path)
