@@ -54,11 +54,14 @@ def trained():
 
 def test_the_recipe_makes_every_kind_and_the_levels_become_ladders(trained):
     catalogue, _, detector = trained
-    assert detector.kinds == ("healthy-first", "baseline-checked", "severity")
-    assert sorted(detector.severity.members) == sorted(BRACES)
+    assert detector.kinds == ("healthy-first", "baseline-checked", "change-reader", "severity")
+    assert sorted(detector.severity.members) == sorted(BRACES) == sorted(detector.change_reader.severity.members)
+    assert [str(c) for c in detector.change_reader.classifier.classes_] == detector.classes
     assert case_levels(catalogue, catalogue.cases)["S1F0a"] == [(0.5, "S1F0a@0.5"), (1.0, "S1F0a@0")]
     assert detector.temperature > 0 and detector.training["variability"]["groups"][0]["target"] == "brace"
     assert detector.groups == indistinguishable_groups(detector.classifier, exclude=["undamaged"])
+    assert detector.change_reader.groups == indistinguishable_groups(detector.change_reader.classifier,
+                                                                     exclude=["undamaged"])
 
 
 def test_verdicts_against_a_baseline(trained):
@@ -168,7 +171,7 @@ per_element = true
 """)
     assert main(["catalogue", "train-detector", str(tmp_path / "frame.toml"), "-o", str(tmp_path / "d.npz"),
                  "--per-case", "8", "--healthy", "40", "--pairs", "120", "--seed", "2"]) == 0
-    assert "baseline-checked, severity" in capsys.readouterr().out
+    assert "baseline-checked, change-reader, severity" in capsys.readouterr().out
     detector = TrainedDetector.load(tmp_path / "d.npz")
     engine = VariantEngine(TaggedModelCatalogue(model, _cases()), VARIABILITY, ModalDamping(0.02), LINES, OUTPUTS,
                            INPUTS)

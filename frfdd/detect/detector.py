@@ -35,7 +35,7 @@ from frfdd.errors import FrequencyGridError, OptionError
 from frfdd.measure.features import log_magnitude_features, pair_indices
 from frfdd.ties import first_minimum
 
-__all__ = ["TrainedDetector", "Verdict", "STATES"]
+__all__ = ["TrainedDetector", "Verdict", "Reader", "STATES"]
 
 #: The states of a verdict.
 STATES = ("unchanged", "healthy", "damaged", "changed, not in the catalogue", "damaged, not in the catalogue")
@@ -84,6 +84,32 @@ class Verdict:
 
 
 @dataclass(frozen=True, eq=False)
+class Reader:
+    """What names the case of a set that is called damaged: the classes, and what the classes mean.
+
+    Attributes
+    ----------
+    classifier
+        A fitted :class:`~frfdd.detect.healthy_first.HealthyFirstClassifier` on the reader's features
+        (absolute log-magnitudes, or their change since a baseline).
+    novelty_threshold
+        Squared distance beyond which the nearest damaged case is "not in the catalogue".
+    severity
+        A severity reading on the same classifier (``None``: none).
+    groups
+        Groups of classes the features cannot tell apart.
+    temperature
+        The probabilities' temperature.
+    """
+
+    classifier: HealthyFirstClassifier
+    novelty_threshold: float
+    severity: SeverityInterpolator | None = None
+    groups: tuple[tuple[str, ...], ...] = ()
+    temperature: float = 1.0
+
+
+@dataclass(frozen=True, eq=False)
 class TrainedDetector:
     """A fitted detector and the meaning of its features.
 
@@ -113,6 +139,10 @@ class TrainedDetector:
         The probabilities' temperature (:func:`~frfdd.detect.calibration.fit_temperature`; 1: none fitted).
     training
         The training settings (for the record).
+    change_reader
+        A :class:`Reader` of the change since the baseline (classes of ``later − baseline`` features
+        of variants of one assembly); with a baseline it names the case instead of the absolute
+        classifier.  ``None``: the absolute classifier names it.
     """
 
     classifier: HealthyFirstClassifier
@@ -128,6 +158,7 @@ class TrainedDetector:
     groups: tuple[tuple[str, ...], ...] = ()
     temperature: float = 1.0
     training: dict = field(default_factory=dict)
+    change_reader: Reader | None = None
 
     # --- what it reads ---------------------------------------------------------------------------------------------
     @property
@@ -138,8 +169,14 @@ class TrainedDetector:
     @property
     def kinds(self) -> tuple[str, ...]:
         """What the detector can do: ``healthy-first``, ``baseline-checked``, ``severity``."""
+        severity = self.severity is not None or (self.change_reader is not None and self.change_reader.severity)
         return ("healthy-first", *(("baseline-checked",) if self.change_test is not None else ()),
-                *(("severity",) if self.severity is not None else ()))
+                *(("change-reader",) if self.change_reader is not None else ()), *(("severity",) if severity else ()))
+
+    @property
+    def absolute_reader(self) -> Reader:
+        """The :class:`Reader` of the absolute features (the healthy-first rule's classes)."""
+        return Reader(self.classifier, self.novelty_threshold, self.severity, self.groups, self.temperature)
 
     @property
     def healthy_label(self) -> str | None:
@@ -193,19 +230,20 @@ class TrainedDetector:
         return measured.select(outputs=list(self.outputs), inputs=list(self.inputs)).data[None]
 
     # --- what it says ----------------------------------------------------------------------------------------------
-    def _group_of(self) -> dict[str, tuple[str, ...]]:
+    def _group_of(self, reader: Reader) -> dict[str, tuple[str, ...]]:
         out = {label: (label,) for label in self.classes}
-        for group in self.groups:
+        for group in reader.groups:
             for label in group:
                 out[label] = tuple(group)
         return out
 
-    def _probabilities(self, scores: np.ndarray, keep: np.ndarray, top: int) -> tuple[tuple[str, float], ...]:
+    def _probabilities(self, reader: Reader, scores: np.ndarray, keep: np.ndarray, top: int
+                       ) -> tuple[tuple[str, float], ...]:
         """Softmax of ``scores / T`` over the classes ``keep``, groups summed, the ``top`` best."""
-        s = scores[keep] / self.temperature
+        s = scores[keep] / reader.temperature
         p = np.exp(s - s.max())
         p /= p.sum()
-        groups = self._group_of()
+        groups = self._group_of(reader)
         summed: dict[str, float] = {}
         for k, prob in zip(np.flatnonzero(keep), p):
             name = " or ".join(groups[self.classes[k]])
@@ -239,45 +277,49 @@ class TrainedDetector:
         X = self.features(data)
         if X.shape[0] == 0:
             return []
-        d = self.classifier._distances(X)
         h = getattr(self.classifier, "healthy_index_", None)
-        damaged = np.ones(len(self.classes), bool)
-        if h is not None:
-            damaged[h] = False
-        groups = self._group_of()
         healthy = self.healthy_label
-        ladder = None if self.severity is None else self.severity.ladder_distances(X).min(axis=1)
         if baseline is not None:
             B = self._check_baseline(X, baseline)
             D = X - B
             statistic, p_value = self.change_test.statistic(D), self.change_test.p_value(D)
             changed = statistic > self.change_test.threshold_
+            reader = self.change_reader or self.absolute_reader
+            Z = D if self.change_reader is not None else X
         else:
+            reader, Z = self.absolute_reader, X
+        d = reader.classifier._distances(Z)
+        if baseline is None:
             scores = self.classifier._scores(X, d)
             decided = first_minimum(-scores, axis=1)
             changed = np.array([h is None or k != h for k in decided])
+        damaged = np.ones(len(self.classes), bool)
+        if h is not None:
+            damaged[h] = False
+        groups = self._group_of(reader)
+        ladder = None if reader.severity is None else reader.severity.ladder_distances(Z).min(axis=1)
         out = []
         for row in range(X.shape[0]):
             change = None if baseline is None else (float(statistic[row]), float(self.change_test.threshold_),
                                                     float(p_value[row]))
             if not changed[row]:
                 state = "unchanged" if baseline is not None else "healthy"
-                probabilities = () if baseline is not None else self._probabilities(scores[row], np.ones_like(damaged),
-                                                                                    top)
+                probabilities = () if baseline is not None else \
+                    self._probabilities(reader, scores[row], np.ones_like(damaged), top)
                 out.append(Verdict(state, healthy, (healthy,), probabilities, change))
                 continue
             nearest = int(np.flatnonzero(damaged)[first_minimum(d[row, damaged][None], axis=1)[0]])
             label = self.classes[nearest]
             nearest_distance = d[row, nearest] if ladder is None else min(d[row, nearest], ladder[row])
-            novel = nearest_distance > self.novelty_threshold
+            novel = nearest_distance > reader.novelty_threshold
             if baseline is not None:
                 state = "changed, not in the catalogue" if novel else "damaged"
             else:
                 state = "damaged, not in the catalogue" if novel else "damaged"
-            probabilities = self._probabilities(-0.5 * d[row], damaged, top)
+            probabilities = self._probabilities(reader, -0.5 * d[row], damaged, top)
             severity = member = None
-            if self.severity is not None and not novel:
-                estimate = self.severity.estimate(X[row:row + 1], changed=[True])
+            if reader.severity is not None and not novel:
+                estimate = reader.severity.estimate(Z[row:row + 1], changed=[True])
                 member = estimate.member[0]
                 if member is not None:
                     severity = (float(estimate.severity[0]), float(estimate.low[0]), float(estimate.high[0]))

@@ -12,6 +12,8 @@ entry                      content
 ``classifier.<name>``      every array fitted attribute of the classifier
 ``change.<name>``          the change test's (baseline-checked detectors)
 ``severity.<k>.<name>``    member ``k``'s ladder: severities, class rows, points, precision
+``changeclf.<name>``       the change reader's classifier (detectors with a change reader)
+``changesev.<k>.<name>``   its severity ladders
 ``manifest``               JSON: per entry its dtype, shape and SHA-256
 ``seal``                   SHA-256 of the manifest and ``meta``
 =========================  ==============================================================
@@ -32,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from frfdd.detect.baseline import BaselineChangeTest
-from frfdd.detect.detector import TrainedDetector
+from frfdd.detect.detector import Reader, TrainedDetector
 from frfdd.detect.healthy_first import HealthyFirstClassifier
 from frfdd.detect.severity import SeverityInterpolator
 from frfdd.errors import DetectorFileError
@@ -72,6 +74,32 @@ def _seal(manifest: dict, meta: str) -> str:
     return digest.hexdigest()
 
 
+def _severity_arrays(reading: SeverityInterpolator, prefix: str, arrays: dict) -> dict:
+    """A severity reading's ladders into ``arrays`` (``prefix.k.field``); its scalars returned."""
+    state = reading.state()
+    members = list(state["members"])
+    for k, member in enumerate(members):
+        for name in _LADDER_FIELDS:
+            arrays[f"{prefix}.{k}.{name}"] = np.asarray(state["members"][member][name])
+    return {"members": members, "k": state["k"], "local_weight": state["local_weight"], "sigma": state["sigma"],
+            "healthy": state["healthy"]}
+
+
+def _severity_from(meta: dict, prefix: str, entries: dict, classifier) -> SeverityInterpolator:
+    members = {m: {f: entries[f"{prefix}.{k}.{f}"] for f in _LADDER_FIELDS} for k, m in enumerate(meta["members"])}
+    return SeverityInterpolator.from_state(classifier, {**meta, "members": members})
+
+
+def _classifier_from(meta: dict, prefix: str, entries: dict) -> HealthyFirstClassifier:
+    classifier = HealthyFirstClassifier(**{k: meta["params"][k] for k in _PARAMS})
+    for key, value in entries.items():
+        if key.startswith(prefix + "."):
+            setattr(classifier, key[len(prefix) + 1:], value)
+    for name, value in meta["scalars"].items():
+        setattr(classifier, name, value)
+    return classifier
+
+
 def save_detector(detector: TrainedDetector, path: str | Path) -> Path:
     """Write ``detector`` to ``path`` (``.npz``; see the module's table), sealed."""
     path = Path(path)
@@ -86,13 +114,15 @@ def save_detector(detector: TrainedDetector, path: str | Path) -> Path:
         meta["change"] = {"params": {k: getattr(detector.change_test, k) for k in _CHANGE_PARAMS},
                           "scalars": _fitted(detector.change_test, "change", arrays)}
     if detector.severity is not None:
-        state = detector.severity.state()
-        members = list(state["members"])
-        for k, member in enumerate(members):
-            for name in _LADDER_FIELDS:
-                arrays[f"severity.{k}.{name}"] = np.asarray(state["members"][member][name])
-        meta["severity"] = {"members": members, "k": state["k"], "local_weight": state["local_weight"],
-                            "sigma": state["sigma"], "healthy": state["healthy"]}
+        meta["severity"] = _severity_arrays(detector.severity, "severity", arrays)
+    if detector.change_reader is not None:
+        reader = detector.change_reader
+        meta["change_reader"] = {"params": {k: getattr(reader.classifier, k) for k in _PARAMS},
+                                 "scalars": _fitted(reader.classifier, "changeclf", arrays),
+                                 "novelty_threshold": reader.novelty_threshold, "groups": [list(g) for g in reader.groups],
+                                 "temperature": reader.temperature}
+        if reader.severity is not None:
+            meta["change_reader"]["severity"] = _severity_arrays(reader.severity, "changesev", arrays)
     text = json.dumps(meta)
     arrays["meta"] = np.array(text)
     arrays["format"], arrays["version"] = np.array(FORMAT), np.array(VERSION)
@@ -144,22 +174,29 @@ def _finite(path: Path, entries: dict[str, np.ndarray]) -> None:
         raise DetectorFileError(f"{path}: non-finite fitted values in {', '.join(bad)}; retrain the detector")
 
 
-def _shapes(path: Path, detector: TrainedDetector) -> None:
-    c, n_classes = detector.classifier, len(detector.classifier.classes_)
-    n_features = len(detector.pairs) * detector.freqs.size
+def _classifier_shapes(c, prefix: str, n_features: int) -> list[str]:
+    n_classes = len(c.classes_)
     k = c.components_.shape[0] if np.ndim(c.components_) == 2 else -1
     expected = {"components_": (k, n_features), "mean_": (n_features,), "centroids_": (n_classes, k),
                 "precision_": (k, k), "whitened_centroids_": (n_classes, k), "projection_": (n_features, k),
                 "offset_": (k,), "centroid_norms_": (n_classes,)}
-    wrong = [f"classifier.{name} {np.shape(getattr(c, name))} (expected {shape})" for name, shape in expected.items()
-             if np.shape(getattr(c, name)) != shape]
+    return [f"{prefix}.{name} {np.shape(getattr(c, name))} (expected {shape})" for name, shape in expected.items()
+            if np.shape(getattr(c, name)) != shape]
+
+
+def _shapes(path: Path, detector: TrainedDetector) -> None:
+    n_features = len(detector.pairs) * detector.freqs.size
+    wrong = _classifier_shapes(detector.classifier, "classifier", n_features)
+    if detector.change_reader is not None:
+        wrong += _classifier_shapes(detector.change_reader.classifier, "changeclf", n_features)
     if detector.change_test is not None and np.shape(detector.change_test.scale_) != (n_features,):
         wrong.append(f"change.scale_ {np.shape(detector.change_test.scale_)} (expected ({n_features},))")
     if wrong:
         raise DetectorFileError(f"{path}: inconsistent detector file: {'; '.join(wrong)} for {len(detector.pairs)} "
                                 f"FRFs × {detector.freqs.size} lines; retrain the detector")
     classes = set(detector.classes)
-    unknown = sorted({x for g in detector.groups for x in g} - classes) + sorted(set(detector.categories) - classes)
+    groups = [*detector.groups, *(detector.change_reader.groups if detector.change_reader is not None else ())]
+    unknown = sorted({x for g in groups for x in g} - classes) + sorted(set(detector.categories) - classes)
     if unknown:
         raise DetectorFileError(f"{path}: groups or categories name classes the classifier lacks: {unknown[:5]}")
 
@@ -190,36 +227,38 @@ def load_detector(path: str | Path) -> TrainedDetector:
     _finite(path, entries)
     try:
         meta = json.loads(str(entries["meta"]))
-        classifier = HealthyFirstClassifier(**{k: meta["params"][k] for k in _PARAMS})
+        classifier = _classifier_from(meta, "classifier", entries)
         change = None
         if "change" in meta:
             change = BaselineChangeTest(**{k: meta["change"]["params"][k] for k in _CHANGE_PARAMS})
-        for key, value in entries.items():
-            if key.startswith("classifier."):
-                setattr(classifier, key[len("classifier."):], value)
-            elif key.startswith("change.") and change is not None:
-                setattr(change, key[len("change."):], value)
-        for name, value in meta["scalars"].items():
-            setattr(classifier, name, value)
-        if change is not None:
+            for key, value in entries.items():
+                if key.startswith("change."):
+                    setattr(change, key[len("change."):], value)
             for name, value in meta["change"]["scalars"].items():
                 setattr(change, name, value)
-        severity = None
-        if "severity" in meta:
-            s = meta["severity"]
-            members = {m: {f: entries[f"severity.{k}.{f}"] for f in _LADDER_FIELDS} for k, m in enumerate(s["members"])}
-            severity = SeverityInterpolator.from_state(classifier, {**s, "members": members})
+        severity = _severity_from(meta["severity"], "severity", entries, classifier) if "severity" in meta else None
+        reader = None
+        if "change_reader" in meta:
+            r = meta["change_reader"]
+            change_classifier = _classifier_from(r, "changeclf", entries)
+            reader = Reader(change_classifier, float(r["novelty_threshold"]),
+                            _severity_from(r["severity"], "changesev", entries, change_classifier)
+                            if "severity" in r else None, tuple(tuple(g) for g in r["groups"]), float(r["temperature"]))
         pairs = tuple((str(o), str(i)) for o, i in meta["pairs"])
         detector = TrainedDetector(classifier, np.asarray(entries["freqs"], float), tuple(meta["outputs"]),
                                    tuple(meta["inputs"]), pairs, str(meta["quantity"]), dict(meta["categories"]),
                                    float(meta["novelty_threshold"]), change, severity,
                                    tuple(tuple(g) for g in meta.get("groups", ())), float(meta.get("temperature", 1.0)),
-                                   dict(meta.get("training", {})))
+                                   dict(meta.get("training", {})), reader)
     except (KeyError, TypeError, ValueError, IndexError, AttributeError) as error:
         raise DetectorFileError(f"{path}: a detector file with missing or malformed entries ({error!r})") from None
-    for name in ("classes_", "mean_", "components_", "centroids_", "precision_", "projection_", "offset_",
-                 "whitened_centroids_", "centroid_norms_"):
-        if not hasattr(classifier, name):
-            raise DetectorFileError(f"{path}: the classifier's {name} is missing")
+    for fitted in [classifier] + ([reader.classifier] if reader is not None else []):
+        for name in ("classes_", "mean_", "components_", "centroids_", "precision_", "projection_", "offset_",
+                     "whitened_centroids_", "centroid_norms_"):
+            if not hasattr(fitted, name):
+                raise DetectorFileError(f"{path}: the classifier's {name} is missing")
     _shapes(path, detector)
+    if reader is not None and [str(c) for c in reader.classifier.classes_] != detector.classes:
+        raise DetectorFileError(f"{path}: inconsistent detector file: the change reader's classes differ from the "
+                                f"classifier's; retrain the detector")
     return detector

@@ -16,12 +16,13 @@ from frfdd.catalogue.scenarios import Case
 from frfdd.errors import OptionError
 from frfdd.measure.features import log_magnitude_features, scratch_array
 from frfdd.parallel import map_tasks
-from frfdd.variants.engine import UNDAMAGED_CASE, VariantEngine
+from frfdd.variants.engine import UNDAMAGED_CASE, VariantEngine, case_stream
 from frfdd.variants.variability import NUISANCES, Remeasure
 
-__all__ = ["variant_features", "remeasured_differences"]
+__all__ = ["variant_features", "remeasured_differences", "change_features"]
 
 _PAIR_STREAM = 11
+_CHANGE_STREAM = 13
 _PAIR_BLOCK = 100  # pairs per block: drawn whole, so pair k is the same for any n_pairs > k
 
 
@@ -132,4 +133,54 @@ def remeasured_differences(engine: VariantEngine, n_pairs: int, seed: int, pairs
     tasks = [(engine, case, int(seed), b, min(_PAIR_BLOCK, n_pairs - b * _PAIR_BLOCK), kept, pairs)
              for b in range((n_pairs + _PAIR_BLOCK - 1) // _PAIR_BLOCK)]
     parts = list(map_tasks(_pairs_block, tasks, n_jobs))
+    return {name: np.concatenate([part[name] for part in parts]) for name in pairs}
+
+
+def _change_task(engine: VariantEngine, cases: list[Case], counts: list[int], seed: int,
+                 pairs: dict[str, list[tuple[int, int]]], kept: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Change features (float32) of ``counts[k]`` assemblies of each case ``cases[k]``."""
+    out = {k: scratch_array((sum(counts), len(p) * engine.freqs.size), np.float32) for k, p in pairs.items()}
+    for case, count, row in zip(cases, counts, np.cumsum([0, *counts])):
+        rng = case_stream(seed, case.label, _CHANGE_STREAM)
+        first, second = engine.draw(count, rng), engine.draw(count, rng)
+        for name in kept:
+            second[name] = first[name]
+        baseline = engine.measure(engine.noise_free(UNDAMAGED_CASE, first), rng)
+        later = engine.measure(engine.noise_free(case, second), rng)
+        for name, p in pairs.items():
+            out[name][row:row + count] = log_magnitude_features(later, p) - log_magnitude_features(baseline, p)
+    return out
+
+
+def change_features(engine: VariantEngine, cases: Sequence[Case], n_per_case, seed: int,
+                    pairs: dict[str, list[tuple[int, int]]], *, remeasure: Remeasure | None = None,
+                    n_jobs: int = 1, cases_per_task: int = 8) -> dict[str, np.ndarray]:
+    """Features of the change since a baseline: each row one assembly measured healthy, then in the case.
+
+    Row ``i`` of case ``c``: an assembly drawn with every nuisance, its healthy baseline measured,
+    then the structure with the case's damage measured again with the nuisances ``remeasure``
+    redraws (temperature, damping, noise by default) — ``log10|H_later| − log10|H_baseline|``.  The
+    assembly's own scatter (members, support) cancels to first order, so the classes of a monitored
+    structure are far tighter than those of absolute features; for the undamaged case the rows are
+    remeasured pairs.
+
+    Parameters
+    ----------
+    engine, cases, n_per_case, seed, pairs, n_jobs, cases_per_task
+        As :func:`variant_features` (the rows of case ``label`` come from their own stream).
+    remeasure
+        :class:`~frfdd.variants.Remeasure` (default ``Remeasure()``).
+
+    Returns
+    -------
+    dict
+        Sensor-set name → ``(Σ n_per_case, len(pairs) · n_freq)`` float32 differences, case-major.
+    """
+    remeasure = Remeasure() if remeasure is None else remeasure
+    kept = tuple(n for n in NUISANCES if n in remeasure.kept)
+    cases = list(cases)
+    counts = _counts(n_per_case, cases)
+    step = len(cases) if n_jobs == 1 else max(1, int(cases_per_task))
+    tasks = [(engine, cases[k:k + step], counts[k:k + step], seed, pairs, kept) for k in range(0, len(cases), step)]
+    parts = list(map_tasks(_change_task, tasks, n_jobs))
     return {name: np.concatenate([part[name] for part in parts]) for name in pairs}

@@ -13,18 +13,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
-
 from frfdd.errors import OptionError
-from frfdd.variants.batch import variant_features
+from frfdd.variants.batch import change_features, variant_features
 from frfdd.variants.engine import VariantEngine
+from frfdd.variants.variability import Remeasure
 
 __all__ = ["ladder_variants"]
 
 
 def ladder_variants(engine: VariantEngine, members: Sequence[str], losses: Sequence[float], n_variants: int,
                     seed: int, pairs: list[tuple[int, int]], *, n_jobs: int = 1,
-                    members_per_task: int = 4):
+                    members_per_task: int = 4, change: bool = False, remeasure: Remeasure | None = None):
     """Features of ``n_variants`` variants of each member at each loss, member by member.
 
     Parameters
@@ -41,6 +40,9 @@ def ladder_variants(engine: VariantEngine, members: Sequence[str], losses: Seque
         ``(output index, input index)`` of the features' FRFs.
     n_jobs, members_per_task
         Workers; members whose variants are made together (bounded memory).
+    change, remeasure
+        ``True``: the features of the change since a baseline (:func:`~frfdd.variants.change_features`,
+        with ``remeasure``) instead of the absolute ones.
 
     Yields
     ------
@@ -58,7 +60,11 @@ def ladder_variants(engine: VariantEngine, members: Sequence[str], losses: Seque
     for k in range(0, len(members), step):
         group = members[k:k + step]
         cases = [case_at(member, loss) for member in group for loss in losses]
-        X = variant_features(engine, cases, int(n_variants), seed, {"f": pairs}, n_jobs=n_jobs)["f"]
+        if change:
+            X = change_features(engine, cases, int(n_variants), seed, {"f": pairs}, remeasure=remeasure,
+                                n_jobs=n_jobs)["f"]
+        else:
+            X = variant_features(engine, cases, int(n_variants), seed, {"f": pairs}, n_jobs=n_jobs)["f"]
         X = X.reshape(len(group), len(losses), int(n_variants), -1)
         for member, rows in zip(group, X):
             yield member, rows
