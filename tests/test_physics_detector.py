@@ -81,7 +81,7 @@ def test_verdicts_against_a_baseline(trained):
     assert all(0.0 < v.change[2] <= 1.0 and v.change[1] == detector.change_test.threshold_ for v in unchanged)
     for v in detector.verdicts(removed, baseline):
         assert v.state == "damaged" and "S2F0a@0" in v.group, v
-        assert v.change[0] > 10 * v.change[1] and v.change[2] == 1 / (detector.change_test.n_held_out_ + 1)
+        assert v.change[0] > 10 * v.change[1] and v.change[2] <= 2 / (detector.change_test.n_held_out_ + 1)
         assert v.member in v.group[0] or any(v.member in g for g in v.group)
         assert 0.6 < v.severity[0] <= 1.0 and v.severity[1] <= v.severity[0] <= v.severity[2]
         assert abs(sum(p for _, p in v.probabilities) - 1.0) < 0.2  # the top three carry most of the mass

@@ -9,6 +9,12 @@ S1F0b") instead of a coin toss.  A group is a set of cases every two of which ar
 (complete linkage, joined from the most confused pair down): a chain of pairwise confusions does
 not make a group of cases that are told apart at its ends.
 
+*Outside the classes' subspace.*  A nearest-region classifier sees a set only through its
+principal components; a change unlike every case can lie mostly outside them.  The residual
+statistic ``q = mean_j (r_j / s_j)²`` of the part ``r`` of the features the components do not
+hold, each feature scaled by its residual std over the training rows, flags it; its threshold is
+the conformal quantile of the training rows' ``q`` at the stated rate (:func:`fit_residual`).
+
 *Temperature.*  The softmax of ``−d²/2`` over the classes treats the class regions as exact
 Gaussians; in many dimensions it is 1.0000 for the nearest class even where the classes
 overlap.  :func:`fit_temperature` finds the ``T`` for which ``softmax(−d²/(2T))`` gives held-out
@@ -26,7 +32,7 @@ from scipy.special import logsumexp, ndtr
 
 from frfdd.errors import OptionError
 
-__all__ = ["indistinguishable_groups", "fit_temperature", "pairwise_error"]
+__all__ = ["indistinguishable_groups", "fit_temperature", "pairwise_error", "subspace_residual", "fit_residual"]
 
 
 def pairwise_error(classifier) -> np.ndarray:
@@ -121,3 +127,46 @@ def fit_temperature(distances: np.ndarray, truth: np.ndarray) -> float:
 
     best = minimize_scalar(loss, bounds=(np.log(1e-3), np.log(1e6)), method="bounded", options={"xatol": 1e-4})
     return float(np.exp(best.x))
+
+
+def subspace_residual(classifier, X, scale: np.ndarray) -> np.ndarray:
+    """``q = mean_j (r_j / s_j)²`` per row of ``X``: ``r`` the part of ``X − mean_`` outside the classifier's
+    components, ``s`` = ``scale`` (see the module notes)."""
+    X = np.atleast_2d(np.asarray(X))
+    C = np.asarray(classifier.components_, dtype=float)
+    out = np.empty(X.shape[0])
+    for start in range(0, X.shape[0], 256):  # bounded temporaries
+        centred = np.asarray(X[start:start + 256], dtype=float) - classifier.mean_
+        residual = centred - (centred @ C.T) @ C
+        out[start:start + 256] = np.mean((residual / scale) ** 2, axis=1)
+    return out
+
+
+def fit_residual(classifier, X, false_alarm: float) -> tuple[np.ndarray, float]:
+    """The per-feature residual scale of rows ``X`` and the conformal ``(1 − α)`` threshold of their ``q``.
+
+    ``X`` should be rows the classifier was not fitted on (held-out variants of its classes): the
+    components fit their own training rows, whose residuals are optimistic.
+
+    Examples
+    --------
+    >>> from frfdd.detect.classifier import NearestRegionClassifier
+    >>> rng = np.random.default_rng(2)
+    >>> X = rng.normal(size=(400, 6)) * [3, 2, 1, 0.1, 0.1, 0.1]
+    >>> clf = NearestRegionClassifier(n_components=3).fit(X, np.repeat(["a", "b"], 200))
+    >>> scale, tau = fit_residual(clf, X, 0.05)
+    >>> q = subspace_residual(clf, np.array([[0, 0, 0, 0.1, 0.1, 0.1], [0, 0, 0, 1.0, 0, 0]]), scale)
+    >>> (q <= tau).tolist()
+    [True, False]
+    """
+    X = np.asarray(X)
+    C = np.asarray(classifier.components_, dtype=float)
+    total = np.zeros(X.shape[1])
+    for start in range(0, X.shape[0], 256):
+        centred = np.asarray(X[start:start + 256], dtype=float) - classifier.mean_
+        total += np.sum((centred - (centred @ C.T) @ C) ** 2, axis=0)
+    scale = np.sqrt(total / max(X.shape[0] - C.shape[0] - 1, 1))
+    scale = np.maximum(scale, max(float(np.median(scale)), 1e-300) * 1e-3)
+    q = np.sort(subspace_residual(classifier, X, scale))
+    rank = int(np.ceil((q.size + 1) * (1.0 - float(false_alarm))))
+    return scale, float(q[min(rank, q.size) - 1])

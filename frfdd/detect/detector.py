@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from frfdd.detect.baseline import BaselineChangeTest
+from frfdd.detect.calibration import subspace_residual
 from frfdd.detect.healthy_first import HealthyFirstClassifier
 from frfdd.detect.severity import SeverityInterpolator
 from frfdd.dofs import format_dof
@@ -57,7 +58,10 @@ class Verdict:
         The most probable classes (groups summed, named ``"A or B"``) and their probabilities, best
         first; conditional on a change in the baseline mode (empty when unchanged).
     change
-        ``(statistic, threshold, p-value)`` of the change test (baseline mode), else ``None``.
+        ``(statistic, threshold, p-value)`` of the change test (baseline mode), else ``None``.  With a
+        change reader the p-value is that of two tests each at half the false-alarm rate (the change
+        test's, and the change reader's distance to its healthy class), Bonferroni-combined: the set is
+        changed when it is at most the rate, whatever the statistic says.
     severity
         ``(estimate, low, high)`` of the damaged member's severity (a fraction), else ``None``.
     member
@@ -100,6 +104,10 @@ class Reader:
         Groups of classes the features cannot tell apart.
     temperature
         The probabilities' temperature.
+    residual_scale, residual_threshold
+        The scale and threshold of the residual outside the classifier's components
+        (:func:`~frfdd.detect.calibration.subspace_residual`; ``None``: not checked): a set beyond it
+        is not like any case either.
     """
 
     classifier: HealthyFirstClassifier
@@ -107,6 +115,8 @@ class Reader:
     severity: SeverityInterpolator | None = None
     groups: tuple[tuple[str, ...], ...] = ()
     temperature: float = 1.0
+    residual_scale: np.ndarray | None = None
+    residual_threshold: float = float("inf")
 
 
 @dataclass(frozen=True, eq=False)
@@ -251,6 +261,23 @@ class TrainedDetector:
         order = sorted(summed.items(), key=lambda item: -item[1])  # stable: ties keep the classes' order
         return tuple(order[:top])
 
+    def _decide(self, reader: Reader, d: np.ndarray, damaged: np.ndarray, groups: dict) -> int:
+        """The decided damaged class of one row: the most probable group of cases (probabilities summed over
+        each group), and in it the nearest class (ties: the first)."""
+        index = np.flatnonzero(damaged)
+        nearest = int(index[first_minimum(d[damaged][None], axis=1)[0]])
+        if not reader.groups:
+            return nearest
+        s = -0.5 * d[damaged] / reader.temperature
+        p = np.exp(s - s.max())
+        mass: dict[tuple[str, ...], float] = {}
+        for k, prob in zip(index, p):
+            key = groups[self.classes[k]]
+            mass[key] = mass.get(key, 0.0) + float(prob)
+        best = max(mass.items(), key=lambda item: item[1])[0]  # (dict order: the classes' order breaks ties)
+        members = [k for k in index if groups[self.classes[k]] == best]
+        return int(members[first_minimum(d[members][None], axis=1)[0]])
+
     def _check_baseline(self, X: np.ndarray, baseline) -> np.ndarray:
         if self.change_test is None:
             raise OptionError("this detector has no change test (trained without remeasured pairs): use it without "
@@ -286,6 +313,10 @@ class TrainedDetector:
             changed = statistic > self.change_test.threshold_
             reader = self.change_reader or self.absolute_reader
             Z = D if self.change_reader is not None else X
+            if self.change_reader is not None:  # two tests of "unchanged", each at α/2 (Bonferroni)
+                alpha = float(self.change_test.false_alarm)
+                p_value = np.minimum(1.0, 2.0 * np.minimum(p_value, reader.classifier.healthy_p_value(D)))
+                changed = p_value <= alpha
         else:
             reader, Z = self.absolute_reader, X
         d = reader.classifier._distances(Z)
@@ -298,6 +329,8 @@ class TrainedDetector:
             damaged[h] = False
         groups = self._group_of(reader)
         ladder = None if reader.severity is None else reader.severity.ladder_distances(Z).min(axis=1)
+        outside = np.zeros(X.shape[0], bool) if reader.residual_scale is None else \
+            subspace_residual(reader.classifier, Z, reader.residual_scale) > reader.residual_threshold
         out = []
         for row in range(X.shape[0]):
             change = None if baseline is None else (float(statistic[row]), float(self.change_test.threshold_),
@@ -308,10 +341,10 @@ class TrainedDetector:
                     self._probabilities(reader, scores[row], np.ones_like(damaged), top)
                 out.append(Verdict(state, healthy, (healthy,), probabilities, change))
                 continue
-            nearest = int(np.flatnonzero(damaged)[first_minimum(d[row, damaged][None], axis=1)[0]])
+            nearest = self._decide(reader, d[row], damaged, groups)
             label = self.classes[nearest]
             nearest_distance = d[row, nearest] if ladder is None else min(d[row, nearest], ladder[row])
-            novel = nearest_distance > reader.novelty_threshold
+            novel = nearest_distance > reader.novelty_threshold or bool(outside[row])
             if baseline is not None:
                 state = "changed, not in the catalogue" if novel else "damaged"
             else:

@@ -14,6 +14,7 @@ entry                      content
 ``severity.<k>.<name>``    member ``k``'s ladder: severities, class rows, points, precision
 ``changeclf.<name>``       the change reader's classifier (detectors with a change reader)
 ``changesev.<k>.<name>``   its severity ladders
+``changeres.scale``        the scale of its residual outside the classes' components
 ``manifest``               JSON: per entry its dtype, shape and SHA-256
 ``seal``                   SHA-256 of the manifest and ``meta``
 =========================  ==============================================================
@@ -123,6 +124,9 @@ def save_detector(detector: TrainedDetector, path: str | Path) -> Path:
                                  "temperature": reader.temperature}
         if reader.severity is not None:
             meta["change_reader"]["severity"] = _severity_arrays(reader.severity, "changesev", arrays)
+        if reader.residual_scale is not None:
+            arrays["changeres.scale"] = np.asarray(reader.residual_scale, float)
+            meta["change_reader"]["residual_threshold"] = reader.residual_threshold
     text = json.dumps(meta)
     arrays["meta"] = np.array(text)
     arrays["format"], arrays["version"] = np.array(FORMAT), np.array(VERSION)
@@ -243,7 +247,8 @@ def load_detector(path: str | Path) -> TrainedDetector:
             change_classifier = _classifier_from(r, "changeclf", entries)
             reader = Reader(change_classifier, float(r["novelty_threshold"]),
                             _severity_from(r["severity"], "changesev", entries, change_classifier)
-                            if "severity" in r else None, tuple(tuple(g) for g in r["groups"]), float(r["temperature"]))
+                            if "severity" in r else None, tuple(tuple(g) for g in r["groups"]), float(r["temperature"]),
+                            entries.get("changeres.scale"), float(r.get("residual_threshold", float("inf"))))
         pairs = tuple((str(o), str(i)) for o, i in meta["pairs"])
         detector = TrainedDetector(classifier, np.asarray(entries["freqs"], float), tuple(meta["outputs"]),
                                    tuple(meta["inputs"]), pairs, str(meta["quantity"]), dict(meta["categories"]),

@@ -50,6 +50,9 @@ class HealthyFirstClassifier(NearestRegionClassifier):
         τ, the squared Mahalanobis distance below which a sample is healthy (``inf`` without a test).
     healthy_index_
         Index of the healthy class in ``classes_`` (``None`` without a test).
+    healthy_distances_
+        The healthy training rows' ``d²_h`` (leave-one-out), ascending: the reference of
+        :meth:`healthy_p_value`.
 
     Examples
     --------
@@ -87,7 +90,9 @@ class HealthyFirstClassifier(NearestRegionClassifier):
         if n < 2:
             return self
         self.healthy_index_ = h
-        statistic = self._statistic(self._distances(rows), loo=n)
+        distances = self._distances(rows)
+        self.healthy_distances_ = np.sort(distances[:, h] * (n / (n - 1.0)) ** 2)  # leave-one-out d²_h
+        statistic = self._statistic(distances, loo=n)
         rank = math.ceil((n + 1) * (1.0 - float(self.false_alarm)))
         self.threshold_ = float(np.sort(statistic)[min(rank, n) - 1])  # α < 1/(n + 1) is not attainable: the largest
         return self
@@ -119,6 +124,16 @@ class HealthyFirstClassifier(NearestRegionClassifier):
         if h is None:
             return np.full(np.asarray(X).shape[0], np.nan)
         return self._distances(X)[:, h]
+
+    def healthy_p_value(self, X) -> np.ndarray:
+        """The conformal p-value of "like the healthy class" per row: ``(1 + #{healthy d²_h ≥ d²_h(x)}) / (n + 1)``
+        (uniform for a row exchangeable with the healthy training rows; nan without a test)."""
+        d = self.healthy_distance(X)
+        reference = getattr(self, "healthy_distances_", None)
+        if reference is None:
+            return np.full(d.shape, np.nan)
+        above = reference.size - np.searchsorted(reference, d, side="left")
+        return (1.0 + above) / (reference.size + 1.0)
 
     def decision_function(self, X):
         """The class scores (binary problems: the second class's minus the first's)."""

@@ -33,7 +33,7 @@ import numpy as np
 
 from frfdd.catalogue.scenarios import Case
 from frfdd.detect.baseline import BaselineChangeTest
-from frfdd.detect.calibration import fit_temperature, indistinguishable_groups
+from frfdd.detect.calibration import fit_residual, fit_temperature, indistinguishable_groups
 from frfdd.detect.detector import Reader, TrainedDetector
 from frfdd.detect.healthy_first import HealthyFirstClassifier
 from frfdd.detect.severity import SeverityInterpolator, ladder_scatter
@@ -86,8 +86,9 @@ def _severity_reader(engine: VariantEngine, classifier, levels, healthy: str, lo
 
 def _fit_reader(X: np.ndarray, y: np.ndarray, held_out, *, healthy: str, n_components: int, shrinkage: float,
                 false_alarm: float, group_error: float) -> Reader:
-    """A :class:`~frfdd.detect.detector.Reader`: the classifier of ``X``, its novelty threshold, its groups, and the
-    temperature of its damaged classes' probabilities on the ``held_out`` rows (``None``: 1)."""
+    """A :class:`~frfdd.detect.detector.Reader`: the classifier of ``X``, its groups, and, on the ``held_out`` rows, its
+    novelty threshold and the temperature of its damaged classes' probabilities (``None``: the novelty threshold
+    of the training rows and a temperature of 1)."""
     with one_blas_thread():  # the same fit whatever the threads
         classifier = HealthyFirstClassifier(n_components=n_components, shrinkage=shrinkage, healthy_class=healthy,
                                             false_alarm=false_alarm).fit(X, y)
@@ -96,6 +97,8 @@ def _fit_reader(X: np.ndarray, y: np.ndarray, held_out, *, healthy: str, n_compo
     temperature = 1.0
     if held_out is not None:
         Xh, yh = held_out
+        with one_blas_thread():  # rows the fit has not seen: not optimistic
+            novelty = novelty_threshold(classifier, np.asarray(Xh, dtype=float), np.asarray(yh).astype(str), false_alarm)
         classes = [str(c) for c in classifier.classes_]
         damaged = np.array([c != healthy for c in classes])
         rows = np.array([str(label) != healthy for label in yh])
@@ -213,10 +216,13 @@ def train_physics_detector(engine: VariantEngine, cases: Sequence[Case], *, frfs
         X = make(engine, cases, counts, seed + offset, index, n_jobs=n_jobs)["f"]
         Xh = make(engine, cases, n_held_out, seed + offset + 1, index, n_jobs=n_jobs)["f"]
         fitted = _fit_reader(X, y, (Xh, yh), **fit)
+        # (held-out rows: the components were fitted to the training rows, whose residuals are optimistic)
+        scale, threshold = fit_residual(fitted.classifier, Xh, false_alarm) if change else (None, float("inf"))
         del X
         reading = _severity_reader(engine, fitted.classifier, levels, healthy[0].label, losses, int(ladder_variants),
                                    seed + offset + 2, pairs, (Xh, yh), n_jobs, change=change, remeasure=remeasure)
-        return Reader(fitted.classifier, fitted.novelty_threshold, reading, fitted.groups, fitted.temperature)
+        return Reader(fitted.classifier, fitted.novelty_threshold, reading, fitted.groups, fitted.temperature,
+                      scale, threshold)
 
     absolute = reader(variant_features, 0, False)
     changes = None
