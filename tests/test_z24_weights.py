@@ -106,6 +106,7 @@ def test_weight_rule_setting_is_checked():
         s.with_values(weight_rule="l-curve")
 
 
+@pytest.mark.slow  # three bridge studies (40-50 s): the default suite keeps the other weight tests
 def test_bridge_weight_does_not_depend_on_the_start():
     """Seed 1 (refinement kept): from the stated accuracies' weight (0.7) or from 0.05 the
     estimate reaches the same weight (0.715, measured: the misfit says 0.70 % frequencies and
