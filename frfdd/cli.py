@@ -421,8 +421,10 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         print("  frfdd catalogue build SPEC.toml [--n-jobs N] [--backend loky|dask] [--scheduler ADDR]")
         print("  frfdd catalogue info FILE | frfdd catalogue verify FILE")
         print("  frfdd detect --catalogue FILE --measured DIR [--frfs common|driving|OUT/IN,...] [--top N]")
-        print("  frfdd catalogue train-detector FILE -o DETECTOR.npz [--frfs all|driving|OUT/IN,...] [--per-case N]")
-        print("  frfdd detect --detector DETECTOR.npz --measured DIR   class probabilities and the verdict")
+        print("  frfdd catalogue train-detector SPEC.toml|FILE.h5 -o DETECTOR.npz [--frfs all|driving|OUT/IN,...]")
+        print("        [--per-case N] [--healthy N] [--pairs N] [--n-jobs N]   physics variants ([variability]) or FRFs")
+        print("  frfdd detect --detector DETECTOR.npz [--baseline DIR] --measured DIR [--measured DIR ...] | --batch FOLDER")
+        print("        [--csv FILE]   the verdict of each set: unchanged / damaged (case or group, severity) / not in it")
         return 0
     if args.command == "catalogue":
         return _catalogue(args, parser)
