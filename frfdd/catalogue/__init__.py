@@ -55,8 +55,8 @@ __all__ = [
 
 
 def __getattr__(name: str):
-    # FteCatalogue moved to the structures layer (frfdd.structures.fte_catalogue); the old
-    # import path is resolved on first use so that importing frfdd.catalogue never imports a structure
+    # frfdd.catalogue.FteCatalogue is an alias of frfdd.structures.fte_catalogue.FteCatalogue, resolved on
+    # first use so that importing frfdd.catalogue never imports a structure
     if name == "FteCatalogue":
         from frfdd.structures.fte_catalogue import FteCatalogue
 

@@ -92,8 +92,9 @@ def truss_engine(params: fte.Parameters, damping: ModalDamping, lines: np.ndarra
     n_basis
         Modes kept in each case's basis.  The truss's engine sums the modes below twice the top
         line with damping, expands the rest in two terms and its bases hold no input shapes
-        (``mode_cutoff=2``, ``expansion=2``, ``input_shapes=False``): with 24 modes and its static shapes at the base and of each
-        diagonal that is within 4e-4 of the direct solve in log10|H| (``tests/test_variants.py``).
+        (``mode_cutoff=2``, ``expansion=2``, ``input_shapes=False``): its static shapes at the base
+        and of each diagonal already hold the inputs' flexibility (held to the direct solve in
+        ``tests/test_training.py``).
     states
         The configurations of the engine's cases (default: the 113 of the catalogue).
 

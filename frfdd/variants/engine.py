@@ -12,9 +12,10 @@ catalogue model (anything with ``model`` and ``case_elements(case)``, as
 *Engine.*  Each case gets one reduced basis (:mod:`frfdd.variants.basis`); every variant is then
 the small eigenproblem of its projected stiffness, solved in blocks of 16 variants.  Modes up to
 ``mode_cutoff`` × the top line are summed with their (scattered) damping; the basis's higher
-modes enter by their static and first dynamic terms per variant, the modes outside the basis
+modes enter by the first terms of their series in ``ω²`` per variant, the modes outside the basis
 by the case's exact complement.  Its accuracy against the direct solve is tested on the truss
-and on a frame (``tests/test_variants.py``) and measured in ``scripts/bench.py``.
+(``tests/test_training.py``) and on two frames (``tests/test_variants.py``); the figures are in
+the documentation's benchmarks page.
 
 *Seeds.*  Case ``label`` draws from ``SeedSequence([seed, crc32(label)], spawn_key=(7,))``: its
 variants do not depend on the other cases, the order, the workers or the blocks.
