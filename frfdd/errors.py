@@ -29,6 +29,7 @@ __all__ = [
     "UFFError",
     "TimeDataError",
     "ExcitationError",
+    "FrfddWarning",
     "DetectorFileError",
 ]
 
@@ -115,3 +116,7 @@ class DetectorFileError(FrfddError, ValueError):
 
 class ExcitationError(TimeDataError):
     """Forces that do not determine H1 at some lines: inputs correlated (``G_ff`` ill-conditioned) or without power."""
+
+
+class FrfddWarning(UserWarning):
+    """Something read and not used, or a result that holds with a caveat: named, never silent."""

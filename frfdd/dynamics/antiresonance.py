@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
-
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
@@ -174,7 +173,8 @@ def antiresonances(system: System, output: DofLike, input: DofLike, fmin: float 
     output, input
         Response and excitation DOFs; equal for a driving point.
     fmin, fmax
-        Band, Hz.
+        Band, Hz: numbers with 0 ≤ fmin < fmax (fmax may be ``inf``); anything else is a
+        :class:`~frfdd.errors.FrequencyGridError` naming the argument.
 
     Returns
     -------
@@ -216,8 +216,7 @@ def _null_vectors(kr: np.ndarray, mr: np.ndarray, lam: np.ndarray, symmetric: bo
     """Right and left null vectors of ``kr − λ mr`` for each λ (inverse iteration, fixed start)."""
     n = kr.shape[0]
     start = np.cos(0.7 * np.arange(n) + 0.3)
-    right = np.empty((n, lam.size))
-    left = np.empty((n, lam.size))
+    right, left = np.empty((n, lam.size)), np.empty((n, lam.size))
     for k, value in enumerate(lam):
         # a shift of 1e-10 λ keeps the factor regular (an exact zero pivot would give inf) and
         # costs an error of ~1e-10 λ / gap in the vector
@@ -246,8 +245,7 @@ def _classify(lam: np.ndarray, poles: np.ndarray, zero_tol: float, fmin: float, 
     positive zero within :data:`COINCIDENCE_RTOL` of a pole is cancelled; the rest in
     ``[fmin, fmax]`` are kept, the others are outside.
     """
-    rigid = np.abs(lam) <= zero_tol
-    negative = lam < -zero_tol
+    rigid, negative = np.abs(lam) <= zero_tol, lam < -zero_tol
     positive = ~rigid & ~negative
     near = np.zeros(lam.size, dtype=bool)
     if poles.size:
@@ -265,37 +263,42 @@ def _classify(lam: np.ndarray, poles: np.ndarray, zero_tol: float, fmin: float, 
     return summary, kept
 
 
+def _band(fmin, fmax) -> tuple[float, float]:
+    """``(fmin, fmax)`` as floats, Hz: numbers (not text or booleans) with 0 ≤ fmin < fmax (fmax may be inf)."""
+    for name, f in (("fmin", fmin), ("fmax", fmax)):
+        if isinstance(f, (bool, np.bool_)) or not isinstance(f, (int, float, np.integer, np.floating)):
+            raise FrequencyGridError(f"antiresonances: {name} must be a number of Hz (0 ≤ fmin < fmax, fmax may "
+                                     f"be inf), got {f!r} ({type(f).__name__})")
+    if not (fmin >= 0 and fmax > fmin):
+        raise FrequencyGridError(f"antiresonances: the band must satisfy 0 ≤ fmin < fmax (Hz), got ({fmin!r}, {fmax!r})")
+    return float(fmin), float(fmax)
+
+
 def _solve(system: System, output: DofLike, input: DofLike, fmin: float, fmax: float,
            vectors: bool, poles: np.ndarray | None = None) -> AntiresonanceModes:
     p, q = parse_dof(output), parse_dof(input)
     ip, iq = system.index(p), system.index(q)
-    if not (fmin >= 0 and fmax > fmin):
-        raise FrequencyGridError(f"antiresonances: the band must satisfy 0 ≤ fmin < fmax (Hz), got ({fmin!r}, {fmax!r})")
+    fmin, fmax = _band(fmin, fmax)
     system.check_mass()
-    part = coupled_dofs(system, ip)
+    part, kind = coupled_dofs(system, ip), "driving point" if ip == iq else "transfer"
     if iq not in part:
         empty = np.zeros((system.n_dof - 1, 0))
-        summary = Antiresonances(freqs=np.zeros(0), output=format_dof(p), input=format_dof(q),
-                                 kind="driving point" if ip == iq else "transfer", band=(float(fmin), float(fmax)),
-                                 identically_zero=True)
+        summary = Antiresonances(freqs=np.zeros(0), output=format_dof(p), input=format_dof(q), kind=kind,
+                                 band=(fmin, fmax), identically_zero=True)
         return AntiresonanceModes(zeros=summary, omega2=np.zeros(0), right=empty, left=empty,
                                   rows=np.delete(np.arange(system.n_dof), ip), cols=np.delete(np.arange(system.n_dof), iq))
-    K = system.K[part][:, part].toarray()
-    M = system.M[part][:, part].toarray()
+    K, M = system.K[part][:, part].toarray(), system.M[part][:, part].toarray()
     n = part.size
     local_p, local_q = int(np.searchsorted(part, ip)), int(np.searchsorted(part, iq))
-    local_rows = np.delete(np.arange(n), local_p)
-    local_cols = np.delete(np.arange(n), local_q)
+    local_rows, local_cols = np.delete(np.arange(n), local_p), np.delete(np.arange(n), local_q)
     rows, cols = part[local_rows], part[local_cols]
     kr, mr = K[np.ix_(local_rows, local_cols)], M[np.ix_(local_rows, local_cols)]
     scale = np.abs(np.diag(K)).max() / np.abs(np.diag(M)).max()
     zero_tol = ZERO_RTOL * scale
     n_complex = n_infinite = 0
     if ip == iq:
-        kind = "driving point"
         lam = scipy.linalg.eigh(kr, mr, eigvals_only=True, driver="gvd", check_finite=False)
     else:
-        kind = "transfer"
         alpha, beta = scipy.linalg.eig(kr, mr, right=False, homogeneous_eigvals=True, check_finite=False)
         finite = np.abs(beta) > 1e-12 * np.abs(alpha).max(initial=1.0) / scale
         n_infinite = int(np.count_nonzero(~finite))
@@ -363,9 +366,8 @@ def _rank_one_zeros(d: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 def _newton(z: np.ndarray, lam: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Newton on ``f(λ) = Σ_r w_r / (λ_r − λ)`` from each start (real starts stay real).
-
-    Sums by ``einsum`` (no BLAS), so the result does not depend on the thread count.
+    """Newton on ``f(λ) = Σ_r w_r / (λ_r − λ)`` from each start (real starts stay real); sums by
+    ``einsum`` (no BLAS), so the result does not depend on the thread count.
     """
     z = z.copy()
     for _ in range(NEWTON_MAX_ITERATIONS):
@@ -382,17 +384,16 @@ def _modal_zeros(lam: np.ndarray, w: np.ndarray, top: float, reduce: bool) -> tu
 
     ``reduce``: modes above ``REDUCTION_FACTOR · top`` become one pseudo-mode ``w_μ/(λ_μ − λ)`` with
     the same static and linear terms (``Σ w_r/λ_r``, ``Σ w_r/λ_r²``; the static term alone when that
-    pseudo-mode would fall near the band); the Newton steps on the full
-    sum remove its error, and the checks (convergence, a move below :data:`POLISH_MOVE_RTOL`, the
-    same pole interval, distinct zeros) fail the attempt when the reduction was not close enough.
+    pseudo-mode would fall near the band); the Newton steps on the full sum remove its error, and the
+    checks (convergence, a move below :data:`POLISH_MOVE_RTOL`, the same pole interval, distinct
+    zeros) fail the attempt when the reduction was not close enough.
     """
     cut = REDUCTION_FACTOR * top
     high = lam > cut
     if reduce:
         if not np.isfinite(top) or not high.any():
             raise _ModalPathFailed("nothing to reduce")
-        r0 = float(np.sum(w[high] / lam[high]))
-        r1 = float(np.sum(w[high] / lam[high] ** 2))
+        r0, r1 = float(np.sum(w[high] / lam[high])), float(np.sum(w[high] / lam[high] ** 2))
         # λ_μ = r0/r1 matches both terms; if that falls near the band, the static term alone (λ_μ ≫ all λ_r)
         mu = r0 / r1 if r1 != 0.0 and abs(r0) > cut * abs(r1) else 10.0 * float(lam.max())
         d, ww = np.append(lam[~high], mu), np.append(w[~high], r0 * mu)
@@ -463,8 +464,7 @@ def modal_antiresonance_modes(system: System, modes: Modes, output: DofLike, inp
     """
     p, q = parse_dof(output), parse_dof(input)
     ip, iq = system.index(p), system.index(q)
-    if not (fmin >= 0 and fmax > fmin):
-        raise FrequencyGridError(f"antiresonances: the band must satisfy 0 ≤ fmin < fmax (Hz), got ({fmin!r}, {fmax!r})")
+    fmin, fmax = _band(fmin, fmax)
     labels = coupling_labels(system) if labels is None else labels
     complete = modes.n_modes == system.n_dof
     if not complete or np.count_nonzero(labels == labels[ip]) != system.n_dof:

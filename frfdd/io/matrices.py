@@ -10,16 +10,25 @@ File layouts:
 
 * ``.npz``: arrays ``K``, ``M`` (dense), optional ``C``, ``dofs`` (labels ``"node:comp"``);
   optional elements ``element_names``, ``element_tags`` (``;``-separated), and per element ``k``
-  ``element_dofs_k`` (labels), ``element_K_k``, ``element_M_k``;
+  ``element_dofs_k`` (labels), ``element_K_k``, ``element_M_k``; optional ``rest_K``, ``rest_M``
+  (dense, the part of K and M outside the listed elements; zero when left out).  Arrays of Python
+  objects (pickles) are refused;
 * ``.mat``: variables ``K``, ``M`` (dense or sparse), optional ``C``, and ``dofs`` (a cell or
   char array of labels), or the DOF table given separately;
 * Matrix Market: one ``.mtx`` file per matrix, with a DOF table (CSV with a ``dof`` column of
   labels, or ``node`` and ``comp`` columns).
+
+A file with element contributions is checked against itself when it is loaded
+(``frfdd.io.matrix_checks.check_matrix_model``): every ``K_e`` and ``M_e`` symmetric positive
+semi-definite, and ``Σ contributions + rest`` equal to K and M to ``SUM_RTOL`` (1e-9) of their
+largest entry.  Every refusal is a :class:`~frfdd.errors.MatrixError` naming the file.
 """
 
 from __future__ import annotations
 
 import csv
+import zipfile
+import zlib
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
@@ -28,8 +37,9 @@ import scipy.io
 import scipy.sparse as sp
 
 from frfdd.dofs import DofIndex, format_dof
-from frfdd.errors import MatrixError, ModelError
+from frfdd.errors import MatrixError, ModelError, UnknownDofError
 from frfdd.fe.model import ElementMatrices
+from frfdd.io.matrix_checks import check_matrix_model
 from frfdd.system import System, as_sparse_matrix
 
 __all__ = ["MatrixModel", "load_matrices", "save_matrices", "read_dof_table"]
@@ -51,15 +61,25 @@ class MatrixModel:
         of ``K`` and ``M`` (needed for scenarios and group parameters).
     name
         Free text.
+    rest_K, rest_M
+        Optional parts of ``K`` and ``M`` outside the listed elements (e.g. supports), so that
+        ``Σ contributions + rest`` is ``K`` and ``M`` (``frfdd.io.matrix_checks.check_matrix_model``
+        checks it; :func:`load_matrices` runs it on every file with elements).
     """
 
-    def __init__(self, K, M, dofs: Iterable, C=None, elements: Sequence[tuple] = (), name: str = ""):
+    def __init__(self, K, M, dofs: Iterable, C=None, elements: Sequence[tuple] = (), name: str = "", *,
+                 rest_K=None, rest_M=None):
         self.system = System(M=M, K=K, dofs=dofs, C=C, name=name)
         self.name = name
         self._elements: list[tuple[str, frozenset, np.ndarray, np.ndarray, np.ndarray]] = []
         for name_e, tags, labels, k_e, m_e in elements:
             idx = self.system.indices(list(labels))
-            k_e, m_e = np.asarray(k_e, dtype=float), np.asarray(m_e, dtype=float)
+            if np.unique(idx).size != idx.size:
+                raise MatrixError(f"element {name_e!r}: its DOF labels repeat ({list(labels)})")
+            try:
+                k_e, m_e = np.asarray(k_e, dtype=float), np.asarray(m_e, dtype=float)
+            except (TypeError, ValueError):
+                raise MatrixError(f"element {name_e!r}: K_e and M_e must be numeric matrices") from None
             if k_e.shape != (idx.size, idx.size) or m_e.shape != (idx.size, idx.size):
                 raise MatrixError(f"element {name_e!r}: matrices {k_e.shape}/{m_e.shape} for {idx.size} DOFs")
             tags = frozenset([tags] if isinstance(tags, str) else tags)
@@ -67,6 +87,9 @@ class MatrixModel:
         names = [e[0] for e in self._elements]
         if len(set(names)) != len(names):
             raise ModelError("element names repeat in the matrix model")
+        self._keys = [""] * len(self._elements)  # (a file's array index of each element, for messages)
+        self.rest_K, self.rest_M = (None if rest is None else _rest(rest, key, self.system.n_dof)
+                                    for rest, key in ((rest_K, "rest_K"), (rest_M, "rest_M")))
 
     @property
     def dofs(self) -> DofIndex:
@@ -119,26 +142,131 @@ class MatrixModel:
                       name=self.name if name is None else name)
 
 
+def _rest(matrix, key: str, n: int) -> sp.csr_matrix:
+    out = as_sparse_matrix(matrix, key)
+    if out.shape != (n, n):
+        raise MatrixError(f"{key} has shape {out.shape}, expected {(n, n)} (the shape of K and M)")
+    return out
+
+
 def read_dof_table(path: str | Path) -> list[str]:
     """DOF labels from a CSV with a ``dof`` column, or ``node`` and ``comp`` columns."""
-    with open(path, newline="") as handle:
-        rows = list(csv.DictReader(handle))
+    try:
+        with open(path, newline="") as handle:
+            rows = list(csv.DictReader(handle))
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise MatrixError(f"DOF table {path} cannot be read: {getattr(error, 'strerror', None) or error}") from None
     if not rows:
         raise MatrixError(f"DOF table {path} is empty")
-    if "dof" in rows[0]:
-        return [format_dof(r["dof"]) for r in rows]
-    if {"node", "comp"} <= set(rows[0]):
-        return [format_dof((int(r["node"]), r["comp"])) for r in rows]
+    try:
+        if "dof" in rows[0]:
+            return [format_dof(r["dof"]) for r in rows]
+        if {"node", "comp"} <= set(rows[0]):
+            return [format_dof((int(r["node"]), r["comp"])) for r in rows]
+    except (TypeError, ValueError) as error:  # (UnknownDofError is a ValueError)
+        raise MatrixError(f"DOF table {path}: {error}") from None
     raise MatrixError(f"DOF table {path} needs a 'dof' column or 'node' and 'comp' columns, found {list(rows[0])}")
 
 
-def _labels(values) -> list[str]:
+def _labels(values, where: str = "") -> list[str]:
     arr = np.asarray(values)
-    if arr.dtype == object:  # MATLAB cell arrays
-        return [format_dof(str(np.asarray(v).ravel()[0]).strip()) for v in arr.ravel()]
-    if arr.dtype.kind in "US":
-        return [format_dof(str(v).strip()) for v in arr.ravel()]
-    raise MatrixError(f"DOF labels must be strings like '12:uz', got an array of {arr.dtype}")
+    lead = f"{where}: " if where else ""
+    try:
+        if arr.dtype == object:  # MATLAB cell arrays
+            return [format_dof(str(np.asarray(v).ravel()[0]).strip()) for v in arr.ravel()]
+        if arr.dtype.kind in "US":
+            return [format_dof(str(v).strip()) for v in arr.ravel()]
+    except (IndexError, ValueError) as error:  # (UnknownDofError is a ValueError)
+        raise MatrixError(f"{lead}{error}") from None
+    raise MatrixError(f"{lead}DOF labels must be strings like '12:uz', got an array of {arr.dtype}")
+
+
+#: What each array of an ``.npz`` matrix file holds (for the messages).
+_NPZ_ENTRIES = {"K": "stiffness, n × n floats", "M": "mass, n × n floats", "C": "damping, n × n floats",
+                "dofs": "DOF labels, n strings like '12:uz'", "rest_K": "stiffness outside the elements, n × n floats",
+                "rest_M": "mass outside the elements, n × n floats",
+                "element_names": "element names, one string per element",
+                "element_tags": "element tags, one ';'-separated string per element",
+                "element_dofs": "DOF labels of the element, strings like '12:uz'",
+                "element_K": "stiffness of the element, a square float matrix on its DOFs",
+                "element_M": "mass of the element, a square float matrix on its DOFs"}
+
+
+def _npz_entry(data, path: Path, key: str):
+    """One array of an ``.npz`` file; a missing, pickled or damaged one is a :class:`MatrixError`."""
+    what = _NPZ_ENTRIES[key.rstrip("0123456789").rstrip("_")]
+    try:
+        return data[key]
+    except KeyError:
+        held = sorted(data.files)
+        listed = ", ".join(held[:12]) + (f", … ({len(held)} in all)" if len(held) > 12 else "")
+        raise MatrixError(f"{path} has no array {key!r} ({what}); it holds {listed or 'no arrays'}") from None
+    except ValueError as error:
+        if "allow_pickle" in str(error) or "pickled" in str(error):
+            raise MatrixError(f"{path}: array {key!r} is stored as Python objects (a pickle), which frfdd does not "
+                              f"load; it must be a plain array of {what} (e.g. numpy.array(labels, dtype=str) "
+                              f"for labels)") from None
+        raise MatrixError(f"{path}: array {key!r} ({what}) cannot be read: {error}") from None
+    except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as error:
+        raise MatrixError(f"{path}: array {key!r} ({what}) is damaged: {error}") from None
+
+
+def _read_npz(path: Path) -> tuple[dict, list[tuple], list[str]]:
+    """Arrays ``K``, ``M``, ``C``, ``dofs``, ``rest_K``, ``rest_M`` (``None`` when absent), the element
+    records and their keys (``k`` of ``element_K_k``) of an ``.npz`` matrix file."""
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
+        reason = "it is neither a zip archive of arrays nor a .npy file" if "pickle" in str(error) else str(error)
+        raise MatrixError(f"{path} is not a readable .npz file ({reason}); write it with numpy.savez or "
+                          f"frfdd.io.save_matrices") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise MatrixError(f"{path} holds one array of shape {np.shape(data)}, not an .npz archive of K, M and dofs "
+                          f"(write it with numpy.savez(path, K=..., M=..., dofs=...))")
+    with data:
+        arrays = {key: (_npz_entry(data, path, key) if key in data.files or key in ("K", "M") else None)
+                  for key in ("K", "M", "C", "dofs", "rest_K", "rest_M")}
+        elements, keys = [], []
+        if "element_names" in data.files:
+            names = np.atleast_1d(_npz_entry(data, path, "element_names"))
+            tags = np.atleast_1d(_npz_entry(data, path, "element_tags")) if "element_tags" in data.files \
+                else np.array([""] * names.size)
+            if tags.size != names.size:
+                raise MatrixError(f"{path}: 'element_tags' holds {tags.size} entries for {names.size} element names "
+                                  f"(one ';'-separated string per element)")
+            for k, name_e in enumerate(names.ravel()):
+                labels = _labels(_npz_entry(data, path, f"element_dofs_{k}"), f"{path}, array 'element_dofs_{k}'")
+                elements.append((str(name_e), [t for t in str(tags.ravel()[k]).split(";") if t], labels,
+                                 _npz_entry(data, path, f"element_K_{k}"), _npz_entry(data, path, f"element_M_{k}")))
+                keys.append(str(k))
+    return arrays, elements, keys
+
+
+def _read_other(path: Path | Mapping[str, str | Path]) -> dict:
+    """Arrays ``K``, ``M``, ``C`` and ``dofs`` of a ``.mat`` file or of Matrix Market files."""
+    if isinstance(path, Mapping):
+        missing = {"K", "M"} - set(path)
+        if missing:
+            raise MatrixError(f"Matrix Market input needs files for {sorted(missing)}")
+        mats = {}
+        for key, p in path.items():
+            try:
+                mats[key] = scipy.io.mmread(str(p))
+            except (OSError, ValueError, TypeError, IndexError) as error:
+                raise MatrixError(f"Matrix Market file {p} ({key}) cannot be read: "
+                                  f"{getattr(error, 'strerror', None) or error}") from None
+        return {"K": mats["K"], "M": mats["M"], "C": mats.get("C"), "dofs": None}
+    try:
+        data = scipy.io.loadmat(path)
+    except NotImplementedError:
+        raise MatrixError(f"{path} is a MATLAB v7.3 (HDF5) file, which scipy cannot read; save it with "
+                          f"save(..., '-v7') in MATLAB") from None
+    except (ValueError, OSError, TypeError, EOFError) as error:
+        raise MatrixError(f"{path} is not a readable .mat file ({error})") from None
+    for key in ("K", "M"):
+        if key not in data:
+            raise MatrixError(f"{path} has no variable {key!r}")
+    return {"K": data["K"], "M": data["M"], "C": data.get("C"), "dofs": data.get("dofs")}
 
 
 def load_matrices(path: str | Path | Mapping[str, str | Path], dofs: str | Path | Sequence[str] | None = None,
@@ -154,59 +282,56 @@ def load_matrices(path: str | Path | Mapping[str, str | Path], dofs: str | Path 
         DOF labels, or a CSV DOF table (required for Matrix Market; overrides the file's own).
     name
         Free text.
+
+    Raises
+    ------
+    MatrixError
+        Naming the file: one that is missing or cannot be read, a missing or pickled array (with
+        what it must hold), matrices that are not square, finite and symmetric, a negative
+        diagonal entry (a negative mass), and element contributions that are indefinite or do
+        not add up to K and M (``frfdd.io.matrix_checks.check_matrix_model``).
     """
-    C = None
     elements: list[tuple] = []
+    keys: list[str] = []
     if isinstance(path, Mapping):
-        missing = {"K", "M"} - set(path)
-        if missing:
-            raise MatrixError(f"Matrix Market input needs files for {sorted(missing)}")
-        mats = {key: scipy.io.mmread(str(p)) for key, p in path.items()}
-        K, M, C = mats["K"], mats["M"], mats.get("C")
-        labels = None
+        source = ", ".join(f"{key}: {p}" for key, p in path.items())
+        arrays = _read_other(path)
     else:
-        path = Path(path)
+        path = source = Path(path)
         if not path.exists():
             raise MatrixError(f"matrix file {path} does not exist")
         suffix = path.suffix.lower()
         if suffix == ".npz":
-            data = np.load(path, allow_pickle=False)
-            for key in ("K", "M"):
-                if key not in data:
-                    raise MatrixError(f"{path} has no array {key!r} (found {sorted(data.files)})")
-            K, M = data["K"], data["M"]
-            C = data["C"] if "C" in data else None
-            labels = _labels(data["dofs"]) if "dofs" in data else None
-            if "element_names" in data:
-                tags = data["element_tags"] if "element_tags" in data else [""] * len(data["element_names"])
-                for k, name_e in enumerate(data["element_names"]):
-                    elements.append((str(name_e), [t for t in str(tags[k]).split(";") if t],
-                                     _labels(data[f"element_dofs_{k}"]), data[f"element_K_{k}"],
-                                     data[f"element_M_{k}"]))
+            arrays, elements, keys = _read_npz(path)
         elif suffix == ".mat":
-            data = scipy.io.loadmat(path)
-            for key in ("K", "M"):
-                if key not in data:
-                    raise MatrixError(f"{path} has no variable {key!r}")
-            K, M = data["K"], data["M"]
-            C = data.get("C")
-            labels = _labels(data["dofs"]) if "dofs" in data else None
+            arrays = _read_other(path)
         else:
             raise MatrixError(f"{path}: unknown matrix file type {suffix!r} (use .npz, .mat or Matrix Market .mtx)")
     if dofs is not None:
         labels = read_dof_table(dofs) if isinstance(dofs, (str, Path)) else [format_dof(d) for d in dofs]
-    if labels is None:
-        raise MatrixError("no DOF labels: give a DOF table (dofs=...) or store 'dofs' in the file")
-    for key, matrix in (("K", K), ("M", M)):
-        shape = matrix.shape
-        if len(shape) != 2 or shape[0] != shape[1]:
-            raise MatrixError(f"{key} is not square: shape {shape}")
-    return MatrixModel(as_sparse_matrix(K, "K"), as_sparse_matrix(M, "M"), labels,
-                       None if C is None else as_sparse_matrix(C, "C"), elements, name=name)
+    elif arrays.get("dofs") is not None:
+        labels = _labels(arrays["dofs"], f"{source}, 'dofs'")
+    else:
+        raise MatrixError(f"{source}: no DOF labels: give a DOF table (dofs=...) or store 'dofs' in the file")
+    try:
+        for key in ("K", "M"):
+            shape = np.shape(arrays[key])
+            if len(shape) != 2 or shape[0] != shape[1]:
+                raise MatrixError(f"{key} is not square: shape {shape}")
+        matrices = {key: None if arrays.get(key) is None else as_sparse_matrix(arrays[key], key)
+                    for key in ("K", "M", "C", "rest_K", "rest_M")}
+        model = MatrixModel(matrices["K"], matrices["M"], labels, matrices["C"], elements, name=name,
+                            rest_K=matrices["rest_K"], rest_M=matrices["rest_M"])
+    except (MatrixError, ModelError, UnknownDofError) as error:
+        raise type(error)(f"{source}: {error}") from None
+    model._keys = keys
+    check_matrix_model(model, str(source))
+    return model
 
 
 def save_matrices(model: MatrixModel | System, path: str | Path) -> Path:
-    """Write a system (and a matrix model's elements) to ``.npz`` or ``.mat``; a folder gets Matrix Market."""
+    """Write a system (and a matrix model's elements and rest part) to ``.npz`` or ``.mat``; a folder gets
+    Matrix Market (elements and rest part in ``.npz`` only)."""
     system = model.system if isinstance(model, MatrixModel) else model
     path = Path(path)
     labels = np.array(system.labels)
@@ -221,6 +346,9 @@ def save_matrices(model: MatrixModel | System, path: str | Path) -> Path:
                 arrays[f"element_dofs_{k}"] = labels[idx]
                 arrays[f"element_K_{k}"] = k_e
                 arrays[f"element_M_{k}"] = m_e
+        for key in ("rest_K", "rest_M"):
+            if getattr(model, key, None) is not None:
+                arrays[key] = getattr(model, key).toarray()
         np.savez(path, **arrays)
     elif path.suffix.lower() == ".mat":
         content = {"K": system.K.tocsc(), "M": system.M.tocsc(), "dofs": np.array(labels, dtype=object)}

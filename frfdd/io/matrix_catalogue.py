@@ -329,12 +329,15 @@ def scenario_cases(targets: Iterable[str] = (), pairs: Sequence[Sequence[str]] =
 
 
 def _example_model() -> MatrixModel:
-    """A three-DOF model: springs ``B1``, ``B2`` and a point mass ``m3``, all tagged ``braces`` (for the examples)."""
+    """A three-DOF model: springs ``B1``, ``B2`` and a point mass ``m3``, all tagged ``braces``, on ground
+    springs and masses (the rest part; for the examples)."""
     k = np.array([[1.0, -1.0], [-1.0, 1.0]])
     parts = [("B1", "braces", ["1:ux", "2:ux"], k, np.zeros((2, 2))),
              ("B2", "braces", ["2:ux", "3:ux"], k, np.zeros((2, 2))),
              ("m3", "braces", ["3:ux"], np.zeros((1, 1)), np.ones((1, 1)))]
-    return MatrixModel(np.eye(3), np.eye(3), ["1:ux", "2:ux", "3:ux"], elements=parts)
+    K = np.eye(3) + np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
+    return MatrixModel(K, np.eye(3), ["1:ux", "2:ux", "3:ux"], elements=parts, rest_K=np.eye(3),
+                       rest_M=np.diag([1.0, 1.0, 0.0]))
 
 
 def spec_cases(scenarios: Mapping[str, object], model: Model | MatrixModel) -> list[Case]:
@@ -368,7 +371,20 @@ def check_required(values: Mapping[str, Mapping[str, object]], structure: str, m
 
 
 def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
-    """The model, sensors and lines of a ``structure = "matrices"`` specification."""
+    """The model, sensors and lines of a ``structure = "matrices"`` specification.
+
+    The model file is checked against itself when it is loaded (:func:`frfdd.io.load_matrices`:
+    element contributions symmetric positive semi-definite, adding up to K and M to
+    ``frfdd.io.matrix_checks.SUM_RTOL`` of their largest entry), and M must be positive
+    definite; all before any file is made.
+
+    Raises
+    ------
+    SpecError
+        Naming ``[catalogue] model`` and the file, for missing keys, a file that cannot be read or is
+        refused by those checks, sensors that are not DOFs of the model and scenario targets that
+        are neither element names nor tags.
+    """
     head, lines, scenarios = values["catalogue"], values["lines"], values["scenarios"]
     check_required(values, "matrices", "a matrix file with element contributions (.npz or .mat, e.g. written by "
                                        "frfdd.io.save_matrices)")
@@ -384,6 +400,10 @@ def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
     if not model.elements:
         raise SpecError(f"[catalogue] model = {head['model']!r} holds no element contributions, so no scenario "
                         f"can change it (save a frfdd.fe.Model with frfdd.io.save_matrices(matrix_model_from_fe(...)))")
+    try:  # (before any file is made: the solvers need M positive definite)
+        model.system.check_mass()
+    except FrfddError as error:
+        raise SpecError(f"[catalogue] model = {head['model']!r} ({model_path}): {error}") from None
     known = set(model.system.labels)
     for key in ("inputs", "outputs"):
         unknown = [d for d in head[key] if d not in known]

@@ -13,6 +13,7 @@ importable module::
 
     [python]
     arguments = { girder_depth = 0.25 }   # keyword arguments of the function (optional)
+    timeout = 120                         # seconds for loading the file, the call and assemble() (optional)
 
     [scenarios]                      # as for structure = "matrices"
     targets = ["girder"]
@@ -30,8 +31,18 @@ The ``[scenarios]`` section and its cases are those of :mod:`frfdd.io.matrix_cat
 :class:`~frfdd.catalogue.TaggedModelCatalogue` of the returned structure.  A file is loaded
 under a private module name and leaves no bytecode cache behind; a module is imported from
 ``sys.path``.  A module or file that does not import, a function that is missing or raises, and
-a return value of another type are refused with a :class:`~frfdd.errors.SpecError` before any
-file is made.
+a return value of another type (or a model whose ``assemble()`` does not return a
+:class:`~frfdd.System`) are refused with a :class:`~frfdd.errors.SpecError` before any file is
+made, as are a returned :class:`~frfdd.io.matrices.MatrixModel` whose contributions do not add up
+to its K and M (``frfdd.io.matrix_checks.check_matrix_model``) and a mass matrix that is not
+positive definite.
+
+Loading the file, calling the function and assembling its model must end within ``[python]
+timeout`` seconds (default :data:`DEFAULT_TIMEOUT`); a model that takes longer is stopped and
+refused, naming the line it had reached.  The limit is a ``SIGALRM`` timer, so it needs a POSIX
+system and the main thread: elsewhere the default applies no limit and a stated ``timeout`` is
+refused.  It interrupts Python code (a loop that does not end, ``time.sleep``); a single call into
+compiled code that does not return is stopped only when it returns.
 """
 
 from __future__ import annotations
@@ -42,8 +53,12 @@ import importlib.machinery
 import importlib.util
 import inspect
 import re
+import signal
 import sys
+import threading
+import time
 import traceback
+from contextlib import contextmanager
 from collections.abc import Mapping
 from pathlib import Path
 from types import ModuleType
@@ -51,13 +66,15 @@ from types import ModuleType
 import numpy as np
 
 from frfdd.catalogue.scenarios import TaggedModelCatalogue
-from frfdd.catalogue.spec_fields import Field, SpecValueError, toml_text, type_name
+from frfdd.catalogue.spec_fields import Field, SpecValueError, number, toml_text, type_name
 from frfdd.errors import CatalogueError, FrfddError, SpecError
+from frfdd.io.matrices import MatrixModel
+from frfdd.io.matrix_checks import check_matrix_model
 from frfdd.io.matrix_catalogue import SPEC_SECTIONS as _MATRIX_SECTIONS
 from frfdd.io.matrix_catalogue import check_required, describe_targets, spec_cases
 from frfdd.system import System
 
-__all__ = ["SPEC_SECTIONS", "from_spec", "load_model"]
+__all__ = ["SPEC_SECTIONS", "DEFAULT_TIMEOUT", "from_spec", "load_model"]
 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
@@ -75,7 +92,7 @@ def _arguments(value: object) -> dict:
 #: ``[python]`` (the function's keyword arguments) and ``[scenarios]`` (the same table as
 #: ``structure = "matrices"``).
 SPEC_SECTIONS = {
-    "python": {"arguments": Field(_arguments)},
+    "python": {"arguments": Field(_arguments), "timeout": Field(number(low=0.0, low_open=True))},
     "scenarios": _MATRIX_SECTIONS["scenarios"],
 }
 
@@ -83,6 +100,62 @@ SPEC_SECTIONS = {
 #: :class:`frfdd.io.matrices.MatrixModel` that :class:`~frfdd.catalogue.TaggedModelCatalogue` uses).
 _MODEL_INTERFACE = ("assemble", "element_id", "group", "element_matrices", "elements")
 _WANTED = "a frfdd.fe.Model or a frfdd.io.MatrixModel with named or tagged elements"
+
+#: Seconds that loading a model file, calling its function and assembling the model may take when
+#: ``[python] timeout`` is not given (where a timer can be set: POSIX, the main thread).
+DEFAULT_TIMEOUT = 600.0
+
+
+class _TimedOut(BaseException):
+    """Raised in the user's code by the timer (a BaseException, so that ``except Exception`` there
+    does not swallow it)."""
+
+
+def _timer_available() -> bool:
+    return hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+
+
+@contextmanager
+def _time_limit(seconds: float | None, target: str):
+    """Raise :class:`_TimedOut` in the code run inside after ``seconds`` (``None``: the default where available)."""
+    if seconds is None and not _timer_available():
+        yield
+        return
+    if not _timer_available():
+        raise SpecError(f"[python] timeout = {seconds:g}: a time limit needs a POSIX system and the main thread "
+                        f"(signal.SIGALRM); leave timeout out to run {_where(target)} without one")
+    seconds = DEFAULT_TIMEOUT if seconds is None else float(seconds)
+
+    def alarm(signum, frame):
+        raise _TimedOut()
+
+    previous = signal.signal(signal.SIGALRM, alarm)
+    outer, _ = signal.setitimer(signal.ITIMER_REAL, seconds)
+    started = time.monotonic()
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+        if outer > 0.0:  # (a timer of the caller's: it goes on with what was left of it)
+            signal.setitimer(signal.ITIMER_REAL, max(outer - (time.monotonic() - started), 1e-3))
+
+
+def _timed_out(target: str, seconds: float | None, error: BaseException, origin: str | None) -> SpecError:
+    frames = [f for f in traceback.extract_tb(error.__traceback__) if f.filename != __file__]
+    own = [f for f in frames if origin is not None and Path(f.filename).resolve() == Path(origin).resolve()]
+    frames = own or frames
+    at = f" (it was at {Path(frames[-1].filename).name}, line {frames[-1].lineno})" if frames else ""
+    limit = f"[python] timeout = {seconds:g} s" if seconds is not None else \
+        f"the default time limit of {DEFAULT_TIMEOUT:g} s ([python] timeout)"
+    return SpecError(f"{_where(target)}: loading, calling and assembling the model did not end within {limit}{at}; "
+                     f"look for a loop that does not end, or give a longer [python] timeout")
+
+
+def _shown(value: object) -> str:
+    """A returned value for a message: its type and a short repr."""
+    text = repr(value)
+    return f"{type(value).__name__} {text[:60] + ('…' if len(text) > 60 else '')}"
 
 
 class _NoBytecodeLoader(importlib.machinery.SourceFileLoader):
@@ -134,6 +207,9 @@ def _load_file(target: str, file: Path) -> ModuleType:
     except (Exception, SystemExit) as error:  # the user's code may raise anything
         sys.modules.pop(name, None)
         raise _raised(target, f"loading {file.name}", error, str(file)) from None
+    except BaseException:  # (the time limit, an interrupt: the module is not left behind)
+        sys.modules.pop(name, None)
+        raise
     return module
 
 
@@ -163,7 +239,8 @@ def _function(target: str, module: ModuleType, name: str):
     return found
 
 
-def load_model(target: str, folder: Path, arguments: Mapping[str, object] | None = None) -> tuple[object, System]:
+def load_model(target: str, folder: Path, arguments: Mapping[str, object] | None = None, *,
+               timeout: float | None = None) -> tuple[object, System]:
     """Call the function ``target`` names and check that it returns a structure a catalogue can change.
 
     Parameters
@@ -175,6 +252,9 @@ def load_model(target: str, folder: Path, arguments: Mapping[str, object] | None
         The specification's folder.
     arguments
         Keyword arguments of the function.
+    timeout
+        Seconds that loading, the call and ``assemble()`` may take together (``None``:
+        :data:`DEFAULT_TIMEOUT` where a timer can be set, see the module notes).
 
     Returns
     -------
@@ -187,10 +267,35 @@ def load_model(target: str, folder: Path, arguments: Mapping[str, object] | None
     ------
     SpecError
         Naming ``[catalogue] model`` and its value, for a module or file that does not import, a
-        missing function, a function that raises, a return value of another type, a model without
-        elements or one that does not assemble.
+        missing function, a function that raises or does not end within ``timeout``, a return value
+        of another type, a model without elements, one that does not assemble or whose
+        ``assemble()`` returns something other than a :class:`~frfdd.System`, a
+        :class:`~frfdd.io.matrices.MatrixModel` that is inconsistent with itself and a mass matrix
+        that is not positive definite.
     """
     source, name = _split(target)
+    origin = None
+    try:
+        with _time_limit(timeout, target):
+            model, system, origin = _call(target, folder, source, name, arguments)
+    except _TimedOut as error:
+        if origin is None and source.endswith(".py"):
+            origin = str(Path(source) if Path(source).is_absolute() else folder / source)
+        raise _timed_out(target, timeout, error, origin) from None
+    if isinstance(model, MatrixModel):
+        try:
+            check_matrix_model(model, f"the MatrixModel {name}() returned")
+        except FrfddError as error:
+            raise SpecError(f"{_where(target)}: {error}") from None
+    try:
+        system.check_mass()
+    except FrfddError as error:
+        raise SpecError(f"{_where(target)}: the model {name}() returned: {error}") from None
+    return model, system
+
+
+def _call(target: str, folder: Path, source: str, name: str, arguments: Mapping[str, object] | None):
+    """The model ``target`` returns, its assembled system and the file of its module (see :func:`load_model`)."""
     loaded = None
     if source.endswith(".py"):
         file = Path(source)
@@ -198,28 +303,39 @@ def load_model(target: str, folder: Path, arguments: Mapping[str, object] | None
         loaded = module.__name__
     else:
         module = _import(target, source)
+    origin = getattr(module, "__file__", None)
     try:
         function = _function(target, module, name)
         try:
             model = function(**dict(arguments or {}))
         except (Exception, SystemExit) as error:  # the user's code may raise anything
-            raise _raised(target, f"{name}()", error, getattr(module, "__file__", None)) from None
+            raise _raised(target, f"{name}()", error, origin) from None
     finally:
         if loaded is not None:
             sys.modules.pop(loaded, None)
     if isinstance(model, System):
         raise SpecError(f"{_where(target)}: {name}() returned an assembled System, which has no element "
                         f"contributions for scenarios to change; return {_WANTED} (the Model before assemble())")
-    if not all(hasattr(model, attribute) for attribute in _MODEL_INTERFACE):
-        raise SpecError(f"{_where(target)}: {name}() returned {type_name(model) if model is not None else 'None'}; "
-                        f"it must return {_WANTED}")
-    if not model.elements:
-        raise SpecError(f"{_where(target)}: {name}() returned a model without elements, so no scenario can change it")
     try:
+        interface = all(hasattr(model, attribute) for attribute in _MODEL_INTERFACE)
+        if not interface:
+            raise SpecError(f"{_where(target)}: {name}() returned "
+                            f"{type_name(model) if model is not None else 'None'}; it must return {_WANTED}")
+        if not model.elements:
+            raise SpecError(f"{_where(target)}: {name}() returned a model without elements, so no scenario can "
+                            f"change it")
         system = model.assemble()
     except FrfddError as error:
+        if isinstance(error, SpecError):
+            raise
         raise SpecError(f"{_where(target)}: the model {name}() returned does not assemble: {error}") from None
-    return model, system
+    except (Exception, SystemExit) as error:  # a model class of the user's may raise anything
+        raise _raised(target, f"the model {name}() returned ({type(model).__name__}): its elements or assemble()",
+                      error, origin) from None
+    if not isinstance(system, System):
+        raise SpecError(f"{_where(target)}: the model {name}() returned ({type(model).__name__}) has an assemble() "
+                        f"that returned {_shown(system)}, not a frfdd.System with K and M; return {_WANTED}")
+    return model, system, origin
 
 
 def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
@@ -250,7 +366,8 @@ def from_spec(values: Mapping[str, Mapping[str, object]], path: Path) -> dict:
     head, lines, scenarios = values["catalogue"], values["lines"], values["scenarios"]
     check_required(values, "python", "the function that builds the structure, \"file.py:function\" (relative to "
                                      "the specification) or \"module:function\"")
-    model, system = load_model(head["model"], path.parent, values["python"]["arguments"])
+    model, system = load_model(head["model"], path.parent, values["python"]["arguments"],
+                               timeout=values["python"]["timeout"])
     known = set(system.labels)
     for key in ("inputs", "outputs"):
         unknown = [d for d in head[key] if d not in known]

@@ -21,6 +21,12 @@ reference direction (translation/rotation) or the ``quantity`` asked for is refu
 abscissa must be frequency (Hz; kHz and rad/s labels are converted) and strictly increasing; FRF
 values must be finite and non-zero; an FRF given twice or a missing one is an error.
 
+Nothing is dropped silently: a file that ends inside a dataset (its last ``    -1`` line opens a
+record that is never closed: a cut or truncated file) is an error naming the file and the record,
+and every dataset 58 record that is read and not used (another function type, an FRF outside
+``expected``, a coherence without its FRFs) is named in a :class:`~frfdd.errors.FrfddWarning`, or refused with
+``strict=True``.
+
 Binary double-precision files written here round-trip exactly (frequencies included: they are
 stored per line).  ASCII ones keep 12 significant digits of the data but only 6 of each
 frequency (E13.5), and an even abscissa is described by a six-digit increment; so grids read
@@ -30,6 +36,7 @@ from files are compared line by line to a thousandth of the line spacing (:func:
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,7 +45,7 @@ import numpy as np
 
 from frfdd.dofs import COMPONENTS, format_dof
 from frfdd.dynamics.response import FRF, resample, same_lines  # noqa: F401  (resample: public as frfdd.io.resample)
-from frfdd.errors import FrequencyGridError
+from frfdd.errors import FrequencyGridError, FrfddWarning
 from frfdd.io.uff_units import (
     QUANTITY_CODES,
     VALID_UNITS,
@@ -142,14 +149,74 @@ def _files(paths: str | Path | Iterable[str | Path]) -> list[Path]:
     return out
 
 
+_DELIMITER = b"    -1"
+
+
+def _delimiters(data: bytes) -> list[int]:
+    """Offsets of the ``    -1`` lines that open and close datasets (pyuff's rule: the tag ends its line,
+    or is followed by blanks to column 80)."""
+    found, at, size = [], -1, len(data)
+    while (at := data.find(_DELIMITER, at + 1)) != -1:
+        end = at + len(_DELIMITER)
+        if end == size or data[end] in (10, 13) or (end + 74 < size and data[end:at + 80] == b" " * 74):
+            found.append(at)
+    return found
+
+
+def _check_complete(path: Path) -> None:
+    """Refuse a file that ends inside a dataset (cut or truncated): pyuff would drop the fragment silently."""
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        raise UFFError(f"{path} cannot be read: {error.strerror or error}") from None
+    tags = _delimiters(data)
+    if not tags:
+        if data.strip():
+            raise UFFError(f"{path}: not a readable UFF file (no dataset delimiter line '    -1' in it)")
+        return
+    if len(tags) % 2:
+        start, k = tags[-1], len(tags) // 2
+        line = data.count(b"\n", 0, start) + 1
+        head = data[start:].splitlines()[1:2]
+        kind = f" (dataset type {head[0][:6].decode('latin-1').strip()})" if head and head[0][:6].strip() else ""
+        raise UFFError(f"{path}: the file ends inside dataset {k}{kind}, record {k + 1} of the file (opened at line "
+                       f"{line}, never closed by a '    -1' line): the file is truncated; write it again, or remove "
+                       f"the unfinished record")
+    tail = data[tags[-1]:].split(b"\n", 1)
+    if len(tail) > 1 and tail[1].strip():
+        line = data.count(b"\n", 0, tags[-1]) + 2
+        raise UFFError(f"{path}: text after the last dataset (from line {line}) is not inside a dataset (no opening "
+                       f"'    -1' line): the file is damaged; remove that text or write the file again")
+
+
 @dataclass
 class _Scan:
-    """What a scan of dataset 58 records saw besides the records it yielded."""
+    """What a scan of dataset 58 records saw besides the records it yielded (``unused``: records read
+    and left out, with why)."""
 
     files: list[Path]
     seen_types: set[int] = field(default_factory=set)
     other_functions: dict[int, int] = field(default_factory=dict)
     skipped: list[str] = field(default_factory=list)
+    unused: list[str] = field(default_factory=list)
+
+    def report_unused(self, strict: bool) -> None:
+        """Warn about every record read and not used (``skipped`` and ``unused``), or, if ``strict``, refuse them.
+
+        Raises
+        ------
+        UFFError
+            Under ``strict``, naming the records.
+        """
+        records = self.skipped + self.unused
+        if not records:
+            return
+        listed = "; ".join(records[:10]) + (f"; … ({len(records)} in all)" if len(records) > 10 else "")
+        message = f"{len(records)} dataset 58 record(s) read but not used: {listed}"
+        if strict:
+            raise UFFError(f"{message} (strict=True refuses records that are not used: remove them from the files, "
+                           f"or read without strict)")
+        warnings.warn(message, FrfddWarning, stacklevel=3)
 
     def nothing_found(self, wanted: str, hint: str = "") -> UFFError:
         """The error for files that hold no record of the ``wanted`` kind, saying what they hold."""
@@ -165,6 +232,7 @@ def _records(scan: _Scan, functions: tuple[int, ...]):
     records are counted and listed in ``scan``."""
     pyuff = _pyuff()
     for path in scan.files:
+        _check_complete(path)
         try:
             uff = pyuff.UFF(str(path))
             types = [int(t) for t in uff.get_set_types()]
@@ -189,13 +257,16 @@ def _records(scan: _Scan, functions: tuple[int, ...]):
 
 
 def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int, int] | None = None,
-             quantity: str | None = None) -> MeasuredFRF:
+             quantity: str | None = None, expected=None, strict: bool = False) -> MeasuredFRF:
     """Read FRFs (function type 4) and coherences (type 6) of dataset 58 from one or several files.
 
     Every FRF is checked before it is used (see the module notes on units): its quantity and unit,
     an increasing frequency abscissa, finite non-zero values, no FRF twice, a complete output ×
-    input matrix.  Dataset 58 records of other function types (time responses, spectra, …) are
-    skipped and listed in ``meta["skipped"]``.
+    input matrix.  A file that ends inside a dataset (cut, truncated) is refused.  Every dataset 58
+    record that is read and not used is reported — a :class:`~frfdd.errors.FrfddWarning` naming the records, or an
+    error under ``strict``: records of other function types (time responses, spectra, …; listed in
+    ``meta["skipped"]``), FRFs outside ``expected`` and coherences of outputs without FRFs or given
+    twice (listed in ``meta["unused"]``).
 
     Parameters
     ----------
@@ -207,6 +278,12 @@ def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int,
         The quantity expected (``"receptance"``, ``"mobility"`` or ``"accelerance"``): a file
         stating another one is refused, and it is used for FRFs whose file states none
         (ordinate specific data type 0 or 1 and no unit label).  Default: what the files state.
+    expected
+        The FRFs that will be used: ``(output, input)`` DOF pairs, or an object with ``outputs``
+        and ``inputs`` (a :class:`~frfdd.catalogue.Catalogue`, a detector: all their pairs).  FRF
+        records outside them (after ``node_map``) are left out and reported.  Default: every FRF.
+    strict
+        Refuse records that are read and not used (instead of a warning).
 
     Returns
     -------
@@ -218,17 +295,20 @@ def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int,
     ------
     UFFError
         A file that pyuff cannot read, a unit or quantity that cannot be used, a duplicate or missing
-        FRF, a non-increasing abscissa, a value exactly 0; each message names the file and dataset.
+        FRF, a non-increasing abscissa, a value exactly 0, a file that ends inside a dataset, no FRF
+        among ``expected``, records not used under ``strict``; each message names the file and dataset.
     FrequencyGridError
         Datasets on different frequency lines.
     """
     if quantity is not None and quantity not in QUANTITY_CODES:
         raise UFFError(f"quantity must be one of {sorted(QUANTITY_CODES)} or None, got {quantity!r}")
     node_map = dict(node_map or {})
+    wanted = _expected_pairs(expected)
     scan = _Scan(_files(paths))
     frfs: dict[tuple[tuple[int, str], tuple[int, str]], np.ndarray] = {}
     sources: dict[tuple[tuple[int, str], tuple[int, str]], str] = {}
     coherences: dict[tuple[int, str], np.ndarray] = {}
+    coherence_sources: dict[tuple[int, str], str] = {}
     grid: np.ndarray | None = None
     grid_source = ""
     found_quantity: str | None = None
@@ -256,9 +336,17 @@ def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int,
                 f"({grid.size} lines {grid[0]:g}–{grid[-1]:g} Hz); resample explicitly with frfdd.io.resample")
         sign = np.sign(rsp_dir) * np.sign(ref_dir)
         if func == COHERENCE_FUNCTION:
+            if out in coherences:
+                scan.unused.append(f"{where} (coherence {format_dof(out)}): a second coherence of this output "
+                                   f"(the first, in {coherence_sources[out]}, is used)")
+                continue
             coherences[out] = np.real(data).astype(float)
+            coherence_sources[out] = where
             continue
         label = f"FRF {format_dof(out)} / {format_dof(ref)}"
+        if wanted is not None and (format_dof(out), format_dof(ref)) not in wanted:
+            scan.unused.append(f"{where} ({label}): not among the {len(wanted)} FRFs expected")
+            continue
         q, factor = _ordinate(record, out, ref, units, quantity, f"{where} ({label})")
         if found_quantity is not None and q != found_quantity:
             raise UFFError(f"{where} ({label}): {q} among {found_quantity} FRFs (first in {quantity_source}); "
@@ -277,22 +365,49 @@ def read_uff(paths: str | Path | Iterable[str | Path], *, node_map: Mapping[int,
                            f"in {sources[(out, ref)]} and in {where}; keep one of them")
         frfs[(out, ref)] = sign * factor * data.astype(complex)
         sources[(out, ref)] = where
+    if not frfs and wanted is not None and scan.unused:
+        shown = ", ".join(f"{o}/{i}" for o, i in sorted(wanted)[:8]) + (" …" if len(wanted) > 8 else "")
+        raise UFFError(f"none of the FRFs in {list(map(str, scan.files))} is among the {len(wanted)} expected "
+                       f"({shown}): {'; '.join(scan.unused[:4])}{' …' if len(scan.unused) > 4 else ''} "
+                       f"(a node_map maps the file's node numbers to the model's)")
     if not frfs:
         hint = " (time histories are read by frfdd.io.read_uff_time)" if 1 in scan.other_functions else ""
         raise scan.nothing_found("FRF (dataset 58, function type 4)", hint)
     outputs = list(dict.fromkeys(o for o, _ in frfs))
     inputs = list(dict.fromkeys(i for _, i in frfs))
+    for out, where in coherence_sources.items():
+        if out not in outputs:
+            scan.unused.append(f"{where} (coherence {format_dof(out)}): no FRF has this output")
     missing = [f"{format_dof(o)} / {format_dof(i)}" for o in outputs for i in inputs if (o, i) not in frfs]
     if missing:
         shown = ", ".join(missing[:12]) + (f", … ({len(missing)} in all)" if len(missing) > 12 else "")
         raise UFFError(f"incomplete FRF matrix ({len(outputs)} outputs × {len(inputs)} inputs, {len(frfs)} FRFs "
                        f"in {list(map(str, scan.files))}): missing response / reference {shown}")
     assert grid is not None and found_quantity is not None
+    scan.report_unused(strict)
     data = np.stack([np.stack([frfs[(o, i)] for i in inputs], axis=-1) for o in outputs], axis=1)
     coherence = np.stack([coherences.get(o, np.ones(grid.size)) for o in outputs], axis=1)
     return MeasuredFRF(FRF(grid, data, outputs, inputs, found_quantity), coherence, meta={
-        "files": [str(p) for p in scan.files], "coherence_given": sorted(format_dof(o) for o in coherences),
-        "skipped": scan.skipped})
+        "files": [str(p) for p in scan.files], "coherence_given": sorted(format_dof(o) for o in coherences
+                                                                         if o in outputs),
+        "skipped": scan.skipped, "unused": scan.unused,
+        "sources": {f"{format_dof(o)}/{format_dof(i)}": where for (o, i), where in sources.items()}})
+
+
+def _expected_pairs(expected) -> set[tuple[str, str]] | None:
+    """``expected`` of :func:`read_uff` as a set of ``("out", "in")`` labels (``None``: every FRF)."""
+    if expected is None:
+        return None
+    try:
+        if hasattr(expected, "outputs") and hasattr(expected, "inputs"):
+            return {(format_dof(o), format_dof(i)) for o in expected.outputs for i in expected.inputs}
+        pairs = {(format_dof(o), format_dof(i)) for o, i in expected}
+    except (TypeError, ValueError):  # (UnknownDofError is a ValueError)
+        raise UFFError(f"expected must be (output, input) DOF pairs such as [('4:uy', '8:uy')], or an object with "
+                       f"outputs and inputs (a catalogue), got {expected!r}") from None
+    if not pairs:
+        raise UFFError("expected holds no (output, input) pair; give the FRFs to use, or None for every FRF")
+    return pairs
 
 
 #: Names of dataset 58 function types (record 6, field 1).

@@ -22,8 +22,9 @@ of ``1 / increment``: 1024, 2000 or 51200 Hz come back exactly, other rates to s
 Checked before anything is returned, each refusal a :class:`~frfdd.errors.UFFError` naming the file,
 the dataset and the valid values: units, direction (0, a scalar, is refused: a channel needs a
 direction), finite real samples, one sampling rate, length and start for all channels, no channel
-twice, at least one force and one response, responses of one quantity.  Records of other function
-types are skipped and listed in ``meta["skipped"]``.
+twice, at least one force and one response, responses of one quantity; a file that ends inside a
+dataset is refused.  Records of other function types are skipped, listed in ``meta["skipped"]``
+and reported (a ``UserWarning`` naming them, or an error with ``strict=True``).
 """
 
 from __future__ import annotations
@@ -189,7 +190,7 @@ class _Channel:
 
 
 def read_uff_time(paths: str | Path | Iterable[str | Path], *,
-                  node_map: Mapping[int, int] | None = None) -> TimeHistories:
+                  node_map: Mapping[int, int] | None = None, strict: bool = False) -> TimeHistories:
     """Read force and response time histories (dataset 58, function type 1) from one or several files.
 
     See the module notes for what makes a channel a force or a response, the units and the checks.
@@ -201,19 +202,24 @@ def read_uff_time(paths: str | Path | Iterable[str | Path], *,
         sampled together.
     node_map
         UFF node → frfdd node (default: the same numbers).
+    strict
+        Refuse dataset 58 records of other function types (read and not used) instead of warning
+        about them.
 
     Returns
     -------
     TimeHistories
         Forces and responses in SI units, in order of first appearance; ``meta`` holds the files,
-        the skipped records, the start time (s) and where each channel came from.
+        the skipped records (also reported by a ``UserWarning`` that names them), the start time (s)
+        and where each channel came from.
 
     Raises
     ------
     UFFError
         A file pyuff cannot read, a unit, abscissa, direction or value that cannot be used, channels
         that differ in rate, length or start, a channel twice, no force or no response, responses of
-        different quantities, no time history at all; each message names the file and dataset.
+        different quantities, no time history at all, a file that ends inside a dataset (truncated),
+        records not used under ``strict``; each message names the file and dataset.
 
     Examples
     --------
@@ -232,6 +238,7 @@ def read_uff_time(paths: str | Path | Iterable[str | Path], *,
     if not channels:
         hint = " (FRFs are read by frfdd.io.read_uff)" if 4 in scan.other_functions else ""
         raise scan.nothing_found("time history (dataset 58, function type 1)", hint)
+    scan.report_unused(strict)
     return _assemble(channels, scan.files, scan.skipped)
 
 

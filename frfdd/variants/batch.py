@@ -16,7 +16,7 @@ from frfdd.catalogue.scenarios import Case
 from frfdd.errors import OptionError
 from frfdd.measure.features import log_magnitude_features, scratch_array
 from frfdd.parallel import map_tasks
-from frfdd.variants.engine import UNDAMAGED_CASE, VariantEngine, case_stream
+from frfdd.variants.engine import UNDAMAGED_CASE, VariantDraws, VariantEngine, case_stream
 from frfdd.variants.variability import NUISANCES, Remeasure
 
 __all__ = ["variant_features", "remeasured_differences", "change_features"]
@@ -83,20 +83,28 @@ def variant_features(engine: VariantEngine, cases: Sequence[Case], n_per_case, s
 
 
 def _pairs_block(engine: VariantEngine, case: Case, seed: int, block: int, count: int, kept: tuple[str, ...],
-                 pairs: dict[str, list[tuple[int, int]]]) -> dict[str, np.ndarray]:
+                 pairs: dict[str, list[tuple[int, int]]], assembly: VariantDraws | None = None) -> dict[str, np.ndarray]:
     """Differences of the first ``count`` pairs of block ``block`` (the whole block is drawn and measured)."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), block], spawn_key=(_PAIR_STREAM,)))
     first, second = engine.draw(_PAIR_BLOCK, rng), engine.draw(_PAIR_BLOCK, rng)
     for name in kept:
         second[name] = first[name]
-    h1 = engine.measure(engine.noise_free(case, first), rng)[:count]
-    h2 = engine.measure(engine.noise_free(case, second), rng)[:count]
+    if assembly is not None:  # a re-test of one assembly's baseline: the first test is the assembly as it is
+        for name in ("factors", "modulus", "boundary", "damping"):
+            first[name] = np.repeat(assembly[name][:1], _PAIR_BLOCK, axis=0)
+            if name not in kept:  # drawn again around the baseline's value
+                second[name] = second[name] * first[name] if name in ("modulus", "damping") else first[name]
+            else:
+                second[name] = first[name]
+    keep = None if assembly is None else engine.kept_modes(case)  # each pair its own FRFs (as a fit sees them)
+    h1 = engine.measure(engine.noise_free(case, first, keep), rng)[:count]
+    h2 = engine.measure(engine.noise_free(case, second, keep), rng)[:count]
     return {name: log_magnitude_features(h1, p) - log_magnitude_features(h2, p) for name, p in pairs.items()}
 
 
 def remeasured_differences(engine: VariantEngine, n_pairs: int, seed: int, pairs: dict[str, list[tuple[int, int]]],
                            *, remeasure: Remeasure | None = None, case: Case = UNDAMAGED_CASE,
-                           n_jobs: int = 1) -> dict[str, np.ndarray]:
+                           assembly: VariantDraws | None = None, n_jobs: int = 1) -> dict[str, np.ndarray]:
     """Feature differences of ``n_pairs`` variants each measured twice: the calibration of a change test.
 
     Each pair draws one assembly (every nuisance of the engine's variability) and measures it
@@ -117,6 +125,11 @@ def remeasured_differences(engine: VariantEngine, n_pairs: int, seed: int, pairs
         :class:`~frfdd.variants.Remeasure` (default ``Remeasure()``).
     case
         The case measured twice (default: undamaged).
+    assembly
+        One assembly's draw (e.g. :meth:`frfdd.monitor.BaselineFit.draws`): every pair is a
+        re-test of its baseline.  The first test is the assembly as it is; the second redraws
+        the modulus and damping of ``remeasure.redrawn`` around the assembly's (its factors
+        and boundary stay).
     n_jobs
         Worker processes (blocks of 100 pairs are the tasks; the values do not depend on it).
 
@@ -130,7 +143,7 @@ def remeasured_differences(engine: VariantEngine, n_pairs: int, seed: int, pairs
         raise OptionError(f"n_pairs = {n_pairs!r}: must be an integer >= 1")
     kept = tuple(n for n in NUISANCES if n in remeasure.kept)
     n_pairs = int(n_pairs)
-    tasks = [(engine, case, int(seed), b, min(_PAIR_BLOCK, n_pairs - b * _PAIR_BLOCK), kept, pairs)
+    tasks = [(engine, case, int(seed), b, min(_PAIR_BLOCK, n_pairs - b * _PAIR_BLOCK), kept, pairs, assembly)
              for b in range((n_pairs + _PAIR_BLOCK - 1) // _PAIR_BLOCK)]
     parts = list(map_tasks(_pairs_block, tasks, n_jobs))
     return {name: np.concatenate([part[name] for part in parts]) for name in pairs}

@@ -265,6 +265,10 @@ class VariantEngine:
         self._basis[case.label] = basis
         return basis
 
+    def basis(self, case: Case) -> CaseBasis:
+        """The case's reduced basis (:class:`~frfdd.variants.basis.CaseBasis`): its modes' ``omega2`` and terms."""
+        return self._case(case)
+
     # --- draws ---------------------------------------------------------------------------------------------------
     def draw(self, n: int, rng: np.random.Generator) -> VariantDraws:
         """``n`` nuisance draws (:class:`VariantDraws`), in a fixed order of the stream."""
@@ -289,9 +293,11 @@ class VariantEngine:
                             damping=np.ones((n, self.n_damping)))
 
     # --- responses -----------------------------------------------------------------------------------------------
-    def _modes(self, case: Case, draws: VariantDraws) -> tuple[CaseBasis, np.ndarray, np.ndarray, np.ndarray, int]:
+    def _modes(self, case: Case, draws: VariantDraws, keep: int | None = None
+               ) -> tuple[CaseBasis, np.ndarray, np.ndarray, np.ndarray, int]:
         """``(basis, ω² (n, nb), φ_out (n, n_out, nb), φ_in (n, n_in, nb), keep)``: one batched eigenproblem per
-        block of variants; ``keep`` modes (below ``mode_cutoff`` × the top line in some variant) are damped."""
+        block of variants; ``keep`` modes (default: below ``mode_cutoff`` × the top line in some variant of
+        ``draws``) are damped."""
         c, n = self._case(case), draws.n
         nb = c.omega2.size
         scale = draws["modulus"][:, None] * draws["factors"] - 1.0
@@ -309,8 +315,9 @@ class VariantEngine:
             np.maximum(values, 1e-300, out=omega2[rows])
             np.matmul(c.phi_out[None], rotation, out=phi_out[rows])
             np.matmul(c.phi_in[None], rotation, out=phi_in[rows])
-        keep = int(np.searchsorted(omega2.min(axis=0), (self.mode_cutoff * 2.0 * np.pi * self.freqs[-1]) ** 2)) if n else 0
-        return c, omega2, phi_out, phi_in, max(1, min(keep, nb))
+        if keep is None:
+            keep = int(np.searchsorted(omega2.min(axis=0), (self.mode_cutoff * 2.0 * np.pi * self.freqs[-1]) ** 2)) if n else 0
+        return c, omega2, phi_out, phi_in, max(1, min(int(keep), nb))
 
     def _response(self, modes: tuple, rows: slice, draws: VariantDraws, out: np.ndarray) -> None:
         """FRFs of the variants ``rows`` of ``_modes`` into ``out`` ``(b, n_freq, n_out, n_in)``."""
@@ -338,9 +345,21 @@ class VariantEngine:
         elif self.quantity == "mobility":
             out *= (1j * omega)[None, :, None, None]
 
-    def noise_free(self, case: Case, draws: VariantDraws) -> np.ndarray:
-        """Noise-free FRFs ``(n, n_freq, n_out, n_in)`` of ``draws`` of ``case`` by the reduced basis."""
-        modes = self._modes(case, draws)
+    def kept_modes(self, case: Case) -> int:
+        """The modes of ``case``'s nominal basis below ``mode_cutoff`` × the top line: a count of damped
+        modes that does not depend on the draws (:meth:`noise_free` ``keep``)."""
+        top = (self.mode_cutoff * 2.0 * np.pi * self.freqs[-1]) ** 2
+        return max(1, int(np.searchsorted(self.basis(case).omega2, top)))
+
+    def noise_free(self, case: Case, draws: VariantDraws, keep: int | None = None) -> np.ndarray:
+        """Noise-free FRFs ``(n, n_freq, n_out, n_in)`` of ``draws`` of ``case`` by the reduced basis.
+
+        ``keep``: how many modes are summed with their damping (the rest by the series).  By
+        default those below ``mode_cutoff`` × the top line in some variant of ``draws``, so that a
+        variant's FRFs may depend on the others drawn with it near the cut-off; a fixed count
+        (e.g. :meth:`kept_modes`) makes every variant's FRFs its own, as a fit needs.
+        """
+        modes = self._modes(case, draws, keep)
         out = np.empty((draws.n, self.freqs.size, *modes[0].residual.shape), dtype=complex)
         for rows in _blocks(draws.n):
             self._response(modes, rows, draws, out[rows])

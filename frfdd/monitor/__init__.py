@@ -1,0 +1,42 @@
+"""Monitoring: a structure's own healthy baseline, and the change since then, located and sized.
+
+* :func:`fit_baseline`: the analyst's model fitted to the baseline (the assembly's factors,
+  modulus, support and damping, with their posterior);
+* :func:`member_changes`: what each member's damage does to that assembly, on a grid of losses;
+* :class:`ChangeLocator`: a later test's change fitted member by member, with temperature and
+  damping as nuisances: "no change", the member (or its group) and the loss with its std, or
+  "changed, not one member".
+
+Generic: it works on the variant engine (:mod:`frfdd.variants`) of any model with element
+contributions and a ``case_at(member, loss)`` damage model.
+"""
+
+from frfdd.monitor.baseline import (
+    AssemblyParameters,
+    BaselineFit,
+    FeatureNoise,
+    band_modes,
+    feature_noise,
+    fit_baseline,
+    model_form_std,
+)
+from frfdd.monitor.changes import DEFAULT_LOSSES, MemberChanges, member_changes
+from frfdd.monitor.locator import STATES, ChangeLocator, Location
+from frfdd.monitor.nuisances import NuisanceFit
+
+__all__ = [
+    "AssemblyParameters",
+    "BaselineFit",
+    "fit_baseline",
+    "FeatureNoise",
+    "NuisanceFit",
+    "feature_noise",
+    "model_form_std",
+    "band_modes",
+    "MemberChanges",
+    "member_changes",
+    "DEFAULT_LOSSES",
+    "ChangeLocator",
+    "Location",
+    "STATES",
+]
