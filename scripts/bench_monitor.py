@@ -18,12 +18,19 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from frfdd.measure.features import log_magnitude_features
-from frfdd.monitor import ChangeLocator, NuisanceFit, feature_noise, fit_baseline, member_changes, model_form_std
+from frfdd.monitor import (
+    ChangeLocator,
+    NuisanceFit,
+    feature_noise,
+    fit_baseline,
+    member_changes,
+    model_form_std,
+    retest_changes,
+)
 from frfdd.structures import fte
 from frfdd.structures.fte_rig import RigSettings, VirtualRig
 from frfdd.structures.fte_variants import truss_engine
 from frfdd.studies.fte_update import compute_update
-from frfdd.variants import remeasured_differences
 
 PAIRS = [(o, i) for o in range(8) for i in range(2)]
 
@@ -40,7 +47,7 @@ def realisation(k: int, params, damping, losses, n_sets: int, n_healthy: int) ->
     v = engine.variability
     std = np.r_[np.full(4, np.inf), np.full(fit.parameters.n_damping, np.sqrt(2) * v.damping_std)]
     locator = ChangeLocator(changes, noise, std, nuisances=NuisanceFit(engine, fit, PAIRS, np.sqrt(2) * v.damping_std))
-    locator.calibrate(remeasured_differences(engine, 100, 3, {"f": PAIRS}, assembly=fit.draws(engine))["f"], 2, 1)
+    locator.calibrate(retest_changes(engine, fit, PAIRS, 100, seed=3), 2, 1)
     setup = time.perf_counter() - started
     baseline = log_magnitude_features(base, PAIRS)
     out = {"setup_s": setup, "losses": {}}

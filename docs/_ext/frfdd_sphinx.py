@@ -46,6 +46,8 @@ EXTERNAL = {
     "scipy.sparse.csr_matrix": SCIPY + "scipy.sparse.csr_matrix.html",
     "scipy.sparse._csr.csr_matrix": SCIPY + "scipy.sparse.csr_matrix.html",
     "scipy.signal.csd": SCIPY + "scipy.signal.csd.html",
+    "scipy.interpolate.CubicSpline": SCIPY + "scipy.interpolate.CubicSpline.html",
+    "scipy.interpolate._cubic.CubicSpline": SCIPY + "scipy.interpolate.CubicSpline.html",
     "scipy.signal.welch": SCIPY + "scipy.signal.welch.html",
     "scipy.signal.get_window": SCIPY + "scipy.signal.get_window.html",
     "collections.abc.Sequence": PY_DOCS + "collections.abc.html#collections.abc.Sequence",

@@ -19,6 +19,7 @@ from frfdd.monitor.baseline import (
     feature_noise,
     fit_baseline,
     model_form_std,
+    retest_changes,
 )
 from frfdd.monitor.changes import DEFAULT_LOSSES, MemberChanges, member_changes
 from frfdd.monitor.locator import STATES, ChangeLocator, Location
@@ -32,6 +33,7 @@ __all__ = [
     "NuisanceFit",
     "feature_noise",
     "model_form_std",
+    "retest_changes",
     "band_modes",
     "MemberChanges",
     "member_changes",

@@ -13,7 +13,7 @@ The fit is Levenberg–Marquardt on
 
 with ``y`` the baseline's mean ``log10|H|`` features, ``g(p)`` the variant engine's noise-free
 features of the parameters ``p`` (the logarithms of every factor), ``σ`` the features' noise std
-(:attr:`FeatureNoise.spread`) over the baseline's sets, and the prior ``μ, s`` from the variability (a
+(``FeatureNoise.spread``) over the baseline's sets, and the prior ``μ, s`` from the variability (a
 normal factor: ``μ = 0``, ``s = std``; a log-uniform one: the range's middle and its std
 ``(log high − log low)/√12``).  The Jacobian is one batched engine evaluation per step (forward
 differences).  The posterior covariance is the inverse of the Gauss–Newton normal matrix at the
@@ -31,7 +31,7 @@ from frfdd.measure.features import log_magnitude_features
 from frfdd.variants import UNDAMAGED_CASE, Remeasure, VariantDraws, VariantEngine, remeasured_differences
 
 __all__ = ["AssemblyParameters", "BaselineFit", "FeatureNoise", "fit_baseline", "feature_noise", "band_modes",
-           "model_form_std"]
+           "model_form_std", "retest_changes"]
 
 _STEP = 1e-3  # forward-difference step in every log-parameter (the engine's FRFs hold ~1e-7 in log|H|)
 
@@ -318,3 +318,16 @@ def model_form_std(engine: VariantEngine, baseline: np.ndarray, pairs, noise: Fe
                                    parameters=parameters).values)
     k = engine.parts.n_factors
     return float(np.sqrt(np.mean((values[0][:k] - values[1][:k]) ** 2)) / 2.0)
+
+
+def retest_changes(engine: VariantEngine, fit: BaselineFit, pairs, n: int, seed: int, *,
+                   remeasure: Remeasure | None = None, n_jobs: int = 1) -> np.ndarray:
+    """Changes ``log10|H_later| − log10|H_baseline|`` of ``n`` simulated healthy re-tests of the fitted assembly.
+
+    The baseline test is the fitted assembly as it is; the later one redraws the nuisances of
+    ``remeasure`` (default: temperature, damping, noise) around it
+    (:func:`~frfdd.variants.remeasured_differences` with ``assembly``, whose rows are first − second).
+    """
+    differences = remeasured_differences(engine, n, seed, {"f": list(pairs)}, remeasure=remeasure,
+                                         assembly=fit.draws(engine), n_jobs=n_jobs)["f"]
+    return -differences

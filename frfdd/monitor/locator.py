@@ -172,7 +172,8 @@ class ChangeLocator:
 
     # --- calibration ---------------------------------------------------------------------------------------------
     def calibrate(self, healthy: np.ndarray, n_baseline: int = 1, n_test: int = 1) -> "ChangeLocator":
-        """Set both thresholds from healthy changes ``(n, n_features)`` (re-tests of the undamaged assembly).
+        """Set both thresholds from healthy changes ``(n, n_features)``, later − baseline (re-tests of the
+        undamaged assembly, e.g. :func:`~frfdd.monitor.retest_changes`).
 
         Each row is located as a change of ``n_test`` sets against ``n_baseline``, from the fitted
         assembly's features.  The change
