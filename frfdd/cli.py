@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 from collections.abc import Callable, Sequence
 
+from frfdd.cli_monitor import add_monitor_parser, run_monitor_command
 from frfdd.errors import FrfddError, OptionError
+from frfdd.interrupts import interrupted_message, sigint_guard
 
 __all__ = ["main", "DEFAULT_THREADS", "UsageExit"]
 
@@ -156,6 +159,7 @@ def _build_parser() -> argparse.ArgumentParser:
     robust.add_argument("--sets", type=_POSITIVE_INT, default=None,
                         help="test sets per configuration at each nuisance level (default 3)")
     robust.add_argument("--n-jobs", type=_POSITIVE_INT, default=2, help="worker processes (default %(default)s)")
+    add_monitor_parser(studies, _POSITIVE_INT)
     bridge = studies.add_parser("z24", help="the bridge study: damage functions, trust-region Gauss-Newton "
                                              "(simulated two-stage update and the paper's frequencies)")
     bridge.add_argument("--output", "-o", default="frfdd-output/z24", help="output folder (default: %(default)s)")
@@ -387,9 +391,26 @@ def main(argv: Sequence[str] | None = None) -> int:
       status 2, as argparse does);
     * any other :class:`~frfdd.errors.FrfddError` that a command raises, including a refused
       file (a catalogue specification, a catalogue or a measured set), returns 2.
+
+    Ctrl-C anywhere returns 130 with one line, ``frfdd: interrupted`` (``; the partial catalogue
+    at PATH resumes with the same command`` when a build was running); it is never lost
+    (``frfdd.interrupts.sigint_guard``).  As the console command (``argv`` None) a Ctrl-C
+    after the command has ended is ignored while Python shuts down.
     """
-    parser = _build_parser()
     try:
+        with sigint_guard():
+            return _main(argv)
+    except KeyboardInterrupt as stop:
+        print(f"frfdd: {interrupted_message(stop)}", file=sys.stderr, flush=True)
+        return 130
+    finally:
+        if argv is None:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    try:
+        parser = _build_parser()
         args = parser.parse_args(argv)
         from threadpoolctl import threadpool_limits
 
@@ -411,20 +432,9 @@ def _one_line(message: str) -> str:
 def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.command in (None, "info"):
         print(f"frfdd {_version()}")
-        print("commands (each takes --threads N before it: BLAS threads of this process, default 1):")
-        print("  frfdd study fte [--quick] [--output DIR] [--sets N] [--realisations K] [--n-jobs N] [--seed N]")
-        print("        [--noise EPS]")
-        print("        [--as-built NAME=VALUE ...]   the truss study: update, catalogue, detection (Tables 1-3)")
-        print("  frfdd study fte-update [same options]   the truss updating study (Tables 1-2)")
-        print("  frfdd study fte-robustness [--output DIR] [--sets N] [--n-jobs N]   detectors against nuisances")
-        print("  frfdd study z24 [--output DIR] [--seed N] [--seeds N] [--set NAME=VALUE ...]   the bridge study")
-        print("  frfdd catalogue build SPEC.toml [--n-jobs N] [--backend loky|dask] [--scheduler ADDR]")
-        print("  frfdd catalogue info FILE | frfdd catalogue verify FILE")
-        print("  frfdd detect --catalogue FILE --measured DIR [--frfs common|driving|OUT/IN,...] [--top N]")
-        print("  frfdd catalogue train-detector SPEC.toml|FILE.h5 -o DETECTOR.npz [--frfs all|driving|OUT/IN,...]")
-        print("        [--per-case N] [--healthy N] [--pairs N] [--n-jobs N]   physics variants ([variability]) or FRFs")
-        print("  frfdd detect --detector DETECTOR.npz [--baseline DIR] --measured DIR [--measured DIR ...] | --batch FOLDER")
-        print("        [--csv FILE]   the verdict of each set: unchanged / damaged (case or group, severity) / not in it")
+        from frfdd.cli_info import COMMANDS
+
+        print(COMMANDS)
         return 0
     if args.command == "catalogue":
         return _catalogue(args, parser)
@@ -462,12 +472,14 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                 settings = settings.with_values(sets_per_configuration=args.sets)
             run_robustness_study(args.output, settings, n_jobs=args.n_jobs, progress=say)
             return 0
+        if args.study == "fte-monitor":
+            return run_monitor_command(args, say)
         if args.study == "z24":
             from frfdd.studies.z24 import Z24StudySettings, run_z24_study
+            from frfdd.studies.z24_settings import check_seed_count
 
-            settings = Z24StudySettings()
-            if args.seed is not None:
-                settings = settings.with_values(seed=args.seed)
+            check_seed_count(args.seeds, name="--seeds")  # (before the single study runs)
+            settings = Z24StudySettings() if args.seed is None else Z24StudySettings(seed=args.seed)
             settings = _apply_overrides(settings, args.overrides, sections=None)
             run_z24_study(args.output, settings, seeds=args.seeds, progress=say)  # its last line names the report
             return 0

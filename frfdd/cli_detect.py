@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+import tempfile
 from pathlib import Path
 
 from frfdd.cli import UsageExit, _one_line
@@ -39,6 +40,11 @@ def _check_csv(path: str | None) -> None:
         raise UsageExit(f"--csv {path!r} is a folder; it must name a file")
     if not target.parent.exists():
         raise UsageExit(f"--csv {path!r}: the folder {str(target.parent)!r} does not exist")
+    try:  # a file can be made there (os.access says yes to root everywhere)
+        with tempfile.TemporaryFile(dir=target.parent or "."):
+            pass
+    except OSError:
+        raise UsageExit(f"--csv {path!r}: the folder {str(target.parent)!r} is not writable") from None
 
 
 def detect_command(args: argparse.Namespace) -> int:
@@ -178,6 +184,7 @@ def train_detector_command(args: argparse.Namespace) -> int:
         if args.no_severity or args.n_jobs != 1:
             raise UsageExit("--no-severity and --n-jobs are for a .toml specification (physics variants)")
         catalogue = Catalogue.open(args.file)
+        _check_rows(args, frfs, catalogue.outputs, catalogue.inputs, catalogue.freqs, len(catalogue.cases), held=0)
         detector = train_detector(catalogue, frfs=frfs, n_per_case=args.per_case, n_healthy=args.healthy,
                                   noise=0.01 if args.noise is None else args.noise,
                                   false_alarm=0.01 if args.false_alarm is None else args.false_alarm, seed=args.seed)
@@ -197,6 +204,8 @@ def _train_on_spec(args: argparse.Namespace, frfs):
     if args.noise is not None:
         raise UsageExit("--noise: a .toml specification states the noise in [variability] noise")
     training = training_from_spec(args.file)
+    engine = training.engine
+    _check_rows(args, frfs, engine.outputs, engine.inputs, engine.freqs, len(training.cases), held=10)
     false_alarm = training.false_alarm if args.false_alarm is None else args.false_alarm
     print(f"training on physics variants of {args.file}: {len(training.cases)} cases, {args.per_case} variants each "
           f"({args.healthy} healthy), {args.pairs} remeasured pairs, {training.engine.n_basis} modes in each basis")
@@ -204,6 +213,16 @@ def _train_on_spec(args: argparse.Namespace, frfs):
                                   n_healthy=args.healthy, n_pairs=args.pairs, remeasure=training.remeasure,
                                   severity=not args.no_severity, false_alarm=false_alarm, seed=args.seed,
                                   n_jobs=args.n_jobs)
+
+
+def _check_rows(args: argparse.Namespace, frfs, outputs, inputs, freqs, n_cases: int, held: int) -> None:
+    """Refuse ``--per-case``, ``--healthy`` and ``--pairs`` beyond the memory, before any variant is made."""
+    from frfdd.detect.recipe import check_training_memory
+    from frfdd.detect.trained import frf_pairs
+
+    n_features = len(frf_pairs(outputs, inputs, frfs)) * len(freqs)
+    rows = args.healthy + args.per_case * max(n_cases - 1, 0)
+    check_training_memory(rows, held * n_cases, args.pairs if held else 0, n_features, n_cases)
 
 
 def _measured_set(args: argparse.Namespace, grid, paths) -> tuple:

@@ -15,11 +15,11 @@ from frfdd import ModalDamping, frf
 from frfdd.errors import OptionError
 from frfdd.fe import Model
 from frfdd.measure.features import log_magnitude_features
-from frfdd.monitor import ChangeLocator, NuisanceFit, feature_noise, fit_baseline, member_changes
+from frfdd.monitor import ChangeLocator, NuisanceFit, feature_noise, fit_baseline, member_changes, monitor_baseline
 from frfdd.variants import UNDAMAGED_CASE, Scatter, Variability, VariantEngine
 
 N = 6
-FREQS = np.linspace(2.0, 60.0, 240)
+FREQS = np.linspace(2.0, 60.0, 160)
 OUTPUTS, INPUTS = [f"{i}:ux" for i in range(2, N + 1, 2)], [f"{N}:ux"]
 PAIRS = [(o, 0) for o in range(len(OUTPUTS))]
 DAMPING = ModalDamping(0.02)
@@ -52,10 +52,11 @@ def located():
                               noise=2e-4)
     engine = VariantEngine(chain(), variability, DAMPING, FREQS, OUTPUTS, INPUTS)
     truth = 1.0 + 0.05 * np.random.default_rng(3).standard_normal(N)
-    noise = feature_noise(engine, PAIRS, n_pairs=60)
+    noise = feature_noise(engine, PAIRS, n_pairs=40)
     baseline = measured(truth, seed=1)[None]
     fit = fit_baseline(engine, baseline, PAIRS, noise)
-    changes = member_changes(engine, fit, [f"k{i}" for i in range(1, N + 1)], PAIRS)
+    changes = member_changes(engine, fit, [f"k{i}" for i in range(1, N + 1)], PAIRS,
+                             losses=(0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8))
     nuisances = NuisanceFit(engine, fit, PAIRS, 0.1)
     std = np.r_[np.full(4, np.inf), np.full(changes.nuisance.shape[1] - 4, 0.1)]
     locator = ChangeLocator(changes, noise, std, nuisances=nuisances)
@@ -99,3 +100,13 @@ def test_bad_inputs_are_named(located):
         member_changes(engine, fit, ["k1"], PAIRS, losses=(0.1, 0.2, 0.3, 0.4))
     with pytest.raises(OptionError, match="baseline, test"):
         locator.locate(baseline, baseline[:, :10])
+
+
+def test_the_recipe_gives_the_same_verdicts_in_one_call(located):
+    engine, truth = located[:2]
+    monitor = monitor_baseline(engine, measured(truth, seed=1), [f"k{i}" for i in range(1, N + 1)],
+                               period=np.stack([measured(truth, seed=s) for s in (21, 22, 23)]), retests=20,
+                               losses=(0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8))
+    found = monitor.locate(measured(truth, "k3", 0.4, seed=31))
+    assert (found.state, found.member) == ("damaged", "k3") and found.severity == pytest.approx(0.4, abs=0.02)
+    assert monitor.locate(measured(truth, seed=32)).state == "no change"

@@ -5,7 +5,9 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -13,13 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-from frfdd.catalogue.store import CatalogueWriter, lock_path
+from frfdd.catalogue.store import CatalogueWriter, lock_path, partial_path
 from frfdd.catalogue.synthesis import Baseline
 from frfdd.dofs import format_dof
 from frfdd.dynamics import ModalDamping
-
 from frfdd.errors import CatalogueError
-from frfdd.parallel import map_tasks, one_blas_thread, watch_parent  # noqa: F401  (watch_parent: also here)
+from frfdd.interrupts import BuildInterrupted, deferred, raise_if_interrupted, sigint_guard
+from frfdd.parallel import dask_client, map_tasks, one_blas_thread, stopping_quietly
+from frfdd.parallel import watch_parent  # noqa: F401  (also here)
+from frfdd.resources import format_bytes, format_count, require_memory
 
 __all__ = ["CatalogueSpec", "build_catalogue", "BuildReport", "watch_parent", "segment_batches", "SEGMENT_CASES", "plan_workers"]
 
@@ -105,14 +109,18 @@ class BuildReport:
 SEGMENT_CASES = 2048
 
 _WORKER_CACHE: dict[str, Baseline] = {}
+_PREPARED_S: dict[str, float] = {}  # seconds the preparation of the cached baseline took
 
 
 def _baseline(spec: CatalogueSpec) -> Baseline:
     key = spec.spec_hash()
     if key not in _WORKER_CACHE:
         _WORKER_CACHE.clear()
+        _PREPARED_S.clear()
+        t0 = time.perf_counter()
         _WORKER_CACHE[key] = Baseline(spec.model.baseline(), spec.freqs, spec.inputs, spec.outputs, spec.damping,
                                       quantity=spec.quantity)
+        _PREPARED_S[key] = time.perf_counter() - t0
     return _WORKER_CACHE[key]
 
 
@@ -226,16 +234,30 @@ def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int | str 
     Raises
     ------
     CatalogueError
-        For a bad specification, an unfinished file of another specification, or when another
-        build of the same ``path`` is running: a build holds an exclusive lock on ``path + ".lock"``
-        (an OS-level lock through :mod:`filelock`, released by the OS if the build dies; the file
-        itself may stay and does not block), and a second build refuses at once without touching
-        the first one's files.
+        For a bad specification, a folder that cannot be written, a build that would not fit in
+        memory (``frfdd.resources``) or on the disk, an unfinished file of another
+        specification, an unreachable dask scheduler, or when another build of the same ``path``
+        is running: a build holds an exclusive lock on ``path + ".lock"`` (an OS-level lock
+        through :mod:`filelock`, released by the OS if the build dies; the file itself may stay
+        and does not block), and a second build refuses at once without touching the first
+        one's files.
+    KeyboardInterrupt
+        On Ctrl-C, as ``frfdd.interrupts.BuildInterrupted``: its ``partial`` names the unfinished
+        file, which the next build of the same specification resumes.
 
     Notes
     -----
-    Loky workers run a watchdog thread that ends them within a fraction of a second once the
-    building process is gone (killed, crashed), so no worker outlives its build.
+    The inputs are checked before any file is written: the folder, the counts against the memory
+    and the disk, the baseline model (its mass matrix and sensors) before the lock is taken; with
+    one worker or ``"auto"``, the baseline the build uses is prepared before ``.partial`` is made.
+    A build that fails or is interrupted before any case is stored removes the ``.partial`` it
+    created, so a corrected specification starts afresh.
+
+    Ctrl-C is never lost (``frfdd.interrupts.sigint_guard``): it stops the build at once
+    or, if it landed where Python cannot raise it (a finalizer), after the batch in hand; a
+    batch is written whole or not at all, so the partial file resumes bit-identically.  Loky
+    workers ignore SIGINT and run a watchdog thread that ends them within a fraction of a
+    second once the building process is gone (killed, crashed), so no worker outlives its build.
     """
     path = Path(path)
     cases = spec.cases
@@ -251,11 +273,66 @@ def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int | str 
         raise CatalogueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
     from frfdd import __version__
 
-    header = {"spec_hash": spec.spec_hash(), "model_hash": spec.model.fingerprint()["model"],
-              "quantity": spec.quantity, "method": spec.method, "damping": spec.damping_json(),
-              "created_by": f"frfdd {__version__}", "name": spec.name}
-    with _exclusive(path):
-        return _build_locked(spec, path, header, n_jobs, batch_size, backend, scheduler, progress, on_batch)
+    with sigint_guard():
+        _check_inputs(spec, path, n_jobs, batch_size)
+        header = {"spec_hash": spec.spec_hash(), "model_hash": spec.model.fingerprint()["model"],
+                  "quantity": spec.quantity, "method": spec.method, "damping": spec.damping_json(),
+                  "created_by": f"frfdd {__version__}", "name": spec.name}
+        with _exclusive(path):
+            if n_jobs in (1, "auto") and backend == "loky":  # the baseline this build uses, before any file is written
+                with one_blas_thread():
+                    _baseline(spec)
+            return _build_locked(spec, path, header, n_jobs, batch_size, backend, scheduler, progress, on_batch)
+
+
+def _check_inputs(spec: CatalogueSpec, path: Path, n_jobs: int | str, batch_size: int) -> None:
+    """What a build checks before it takes the lock: the folder, memory and disk, the baseline's mass and sensors."""
+    folder = _existing_folder(path)
+    if not _writable(folder):
+        raise CatalogueError(f"cannot build {path}: the folder {folder} is not writable (choose another output "
+                             f"path with -o); nothing was written")
+    system = spec.model.baseline()
+    n_freq, n_out, n_in, n_case = len(spec.freqs), len(spec.outputs), len(spec.inputs), len(spec.cases)
+    n_dof = system.n_dof
+    workers = n_jobs if isinstance(n_jobs, int) and n_jobs > 1 else 1
+    # per process: K and M dense and the modes (8 B · n_dof² each), the modal inverse at the lines (16 B ·
+    # n_freq · n_dof), the baseline FRFs and a batch's (16 B · n_freq · n_out · n_in each case)
+    per_process = 8.0 * 3 * n_dof ** 2 + 16.0 * n_freq * n_dof + 16.0 * n_freq * n_out * n_in * (1 + 2 * batch_size)
+    require_memory(workers * per_process,
+                   f"{format_count(n_freq)} lines × {n_out * n_in} FRFs on a model of {n_dof:,} DOFs"
+                   f"{f' in each of {workers} workers' if workers > 1 else ''}",
+                   "use fewer lines ([lines] n), a smaller batch_size or fewer workers",
+                   subject=f"the build of {path}", error=CatalogueError)
+    size = 16.0 * n_case * n_freq * n_out * n_in
+    partial = partial_path(path)
+    held = partial.stat().st_size if partial.exists() else 0
+    free = shutil.disk_usage(folder).free
+    if size - held > free:
+        raise CatalogueError(f"the catalogue {path} needs ~{format_bytes(size)} on disk for {n_case:,} cases × "
+                             f"{format_count(n_freq)} lines × {n_out * n_in} FRFs; {folder} has {format_bytes(free)} "
+                             f"free: use fewer lines or cases, or another output path (-o)")
+    system.check_mass()
+    system.indices(list(spec.outputs) + list(spec.inputs))
+
+
+def _writable(folder: Path) -> bool:
+    """Whether a file can be made in ``folder`` (tried: ``os.access`` says yes to root everywhere, /proc too)."""
+    with deferred():
+        try:
+            fd, name = tempfile.mkstemp(prefix=".frfdd-probe-", dir=folder)
+        except OSError:
+            return False
+        os.close(fd)
+        os.unlink(name)
+    return True
+
+
+def _existing_folder(path: Path) -> Path:
+    """The folder of ``path``, or its nearest existing ancestor (a build makes the missing ones)."""
+    folder = path.absolute().parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    return folder
 
 
 class _exclusive:
@@ -273,25 +350,44 @@ class _exclusive:
             self.lock = FileLock(self.lock_file, timeout=0)
             self.lock.acquire()
         except Timeout:
+            if not _can_open(self.lock_file):  # filelock reports a file it cannot create as held
+                raise CatalogueError(f"cannot build {self.path}: the lock file {self.lock_file} cannot be created "
+                                     f"(the folder {self.path.parent} is not writable); choose another output path "
+                                     f"with -o; nothing was written") from None
             raise CatalogueError(f"another build of {self.path} is running (it holds the lock {self.lock_file}); "
                                  f"wait for it to finish, or build to another output path (-o); "
                                  f"nothing was changed") from None
         except OSError as error:
-            raise CatalogueError(f"cannot lock {self.lock_file} for building {self.path}: {error}") from None
+            raise CatalogueError(f"cannot lock {self.lock_file} for building {self.path}: "
+                                 f"{error.strerror or error}; choose another output path with -o") from None
         return self
 
     def __exit__(self, *exc_info) -> None:
-        self.lock.release()
+        with deferred(raise_at_end=False):
+            self.lock.release()
+
+
+def _can_open(path: Path) -> bool:
+    """Whether this process can open (or create) ``path`` for writing."""
+    try:
+        os.close(os.open(path, os.O_RDWR | os.O_CREAT, 0o644))
+    except OSError:
+        return False
+    return True
 
 
 def _build_locked(spec: CatalogueSpec, path: Path, header: dict, n_jobs: int | str, batch_size: int, backend: str,
                   scheduler: str | None, progress: Callable[[int, int, float], None] | None,
                   on_batch: Callable[[int], None] | None) -> BuildReport:
     cases = spec.cases
-    writer = CatalogueWriter(path, header, spec.freqs, [format_dof(d) for d in spec.outputs],
-                             [format_dof(d) for d in spec.inputs], cases, chunk_cases=batch_size)
+    with deferred(raise_at_end=False):  # the partial file is made whole, or not at all
+        writer = CatalogueWriter(path, header, spec.freqs, [format_dof(d) for d in spec.outputs],
+                                 [format_dof(d) for d in spec.inputs], cases, chunk_cases=batch_size)
     started = time.perf_counter()
+    stream = None
+    drawn = False
     try:
+        raise_if_interrupted()  # one that came while the partial file was made
         done = writer.done
         resumed = int(np.count_nonzero(done))
         todo = np.flatnonzero(~done)
@@ -299,8 +395,9 @@ def _build_locked(spec: CatalogueSpec, path: Path, header: dict, n_jobs: int | s
         n_done, computed, plan = resumed, 0, ""
 
         def store(results: list) -> None:
-            nonlocal n_done, computed
-            writer.write(results)
+            nonlocal n_done, computed, drawn
+            with deferred():  # a batch is written whole: a SIGINT meanwhile is raised after it
+                writer.write(results)
             n_done += len(results)
             computed += len(results)
             if on_batch:
@@ -308,25 +405,48 @@ def _build_locked(spec: CatalogueSpec, path: Path, header: dict, n_jobs: int | s
             if progress:
                 elapsed = time.perf_counter() - started
                 progress(n_done, len(cases), computed / elapsed if elapsed > 0 else 0.0)
+                drawn = progress is _text_progress and n_done < len(cases)
+            raise_if_interrupted()  # one lost in a finalizer meanwhile
 
         if n_jobs == "auto" and batches:  # the first batch here, timed; then as many workers as pay
-            t0 = time.perf_counter()
-            _baseline(spec)
-            prepared = time.perf_counter()
+            prepared = time.perf_counter()  # (the baseline was prepared, and timed, before the writer)
             store(run_batch(spec, batches[0]))
             per_case = (time.perf_counter() - prepared) / len(batches[0])
             remaining = sum(len(b) for b in batches[1:])
-            n_jobs, plan = plan_workers(remaining, per_case, prepared - t0, _available_cores())
+            n_jobs, plan = plan_workers(remaining, per_case, _PREPARED_S.get(spec.spec_hash(), 0.0),
+                                        _available_cores())
             batches = batches[1:]
         elif n_jobs == "auto":
             n_jobs = 1
-        for results in _results(spec, batches, n_jobs, backend, scheduler):
+        stream = _results(spec, batches, n_jobs, backend, scheduler)
+        for results in stream:
             store(results)
         failed_total = int(np.count_nonzero(writer.failed))
-        writer.finish()
+        raise_if_interrupted()
+        with deferred(raise_at_end=False):  # sealed and renamed whole (a SIGINT meanwhile: raised by the guard)
+            writer.finish()
+    except BaseException as stop:
+        with deferred(raise_at_end=False):
+            _close(stream)
+            writer.close()
+            if writer.created and not writer.n_written:
+                writer.partial.unlink(missing_ok=True)  # nothing stored: a corrected spec must not find it
+        if not isinstance(stop, KeyboardInterrupt):
+            raise
+        if drawn:
+            sys.stderr.write("\n")  # end the progress bar's line
+        raise BuildInterrupted(writer.partial) from None
     finally:
-        writer.close()
+        with deferred(raise_at_end=False):
+            _close(stream)
+            writer.close()
     return BuildReport(path, len(cases), computed, resumed, failed_total, time.perf_counter() - started, n_jobs, plan)
+
+
+def _close(stream) -> None:
+    """Stop the results' stream (its workers end at once: :func:`frfdd.parallel.stopping_quietly`)."""
+    if stream is not None:
+        stream.close()
 
 
 def _results(spec: CatalogueSpec, batches: list[list[int]], n_jobs: int, backend: str, scheduler: str | None):
@@ -342,20 +462,12 @@ def _results(spec: CatalogueSpec, batches: list[list[int]], n_jobs: int, backend
     from joblib import Parallel, delayed, parallel_config
 
     tasks = (delayed(run_batch)(spec, batch) for batch in batches)
-    try:
-        from dask.distributed import Client, LocalCluster
-    except ImportError:
-        raise CatalogueError("the dask backend needs the optional extra: pip install 'frfdd[dask]'") from None
-    cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=max(n_jobs, 1), threads_per_worker=1, processes=True, dashboard_address=None)
-        client = Client(cluster)
-    else:
-        client = Client(scheduler)
+    client, cluster = dask_client(scheduler, n_jobs)
     try:
         with parallel_config(backend="dask"):
-            yield from Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
+            yield from stopping_quietly(Parallel(n_jobs=-1, return_as="generator_unordered")(tasks))
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        with deferred(raise_at_end=False):
+            client.close()
+            if cluster is not None:
+                cluster.close()

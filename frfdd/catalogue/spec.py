@@ -33,9 +33,9 @@ are adapters outside the catalogue layer (:data:`STRUCTURES`), imported when a f
 Every section, key and value is checked by :func:`check_spec` before anything is built:
 the rules live in one table (:data:`SPEC_FIELDS`, one :class:`Field` per key) and a short
 list of rules that tie two keys together (``fmin < fmax``; ``scheduler`` only with the dask
-backend).  A refused specification raises one :class:`SpecError` that names the file, the
-section, the key, the value given and the values that are valid, so a bad file never gets
-as far as ``NAME.partial``.
+backend; ``[lines] n`` within the memory, ``frfdd.resources``).  A refused specification
+raises one :class:`SpecError` that names the file, the section, the key, the value given and
+the values that are valid, so a bad file never gets as far as ``NAME.partial``.
 """
 
 from __future__ import annotations
@@ -65,6 +65,7 @@ from frfdd.catalogue.variability_fields import VARIABILITY_FIELDS
 from frfdd.dynamics import ModalDamping
 from frfdd.dynamics.response import QUANTITIES
 from frfdd.errors import FrfddError, SpecError
+from frfdd.resources import format_count, memory_problem
 
 __all__ = ["load_spec", "spec_values", "check_spec", "SpecError", "Field", "SPEC_FIELDS", "STRUCTURES", "structure_fields"]
 
@@ -135,10 +136,25 @@ def _scheduler_needs_dask(values: dict[str, dict[str, object]]) -> str | None:
     return None
 
 
+def _lines_fit_in_memory(values: dict[str, dict[str, object]]) -> str | None:
+    """``[lines] n`` multiplied out before any line is made (``frfdd.resources``; the build checks again
+    with the model's size).  Per line at least: the line, ω², the quantity's factor and one mode's modal
+    inverse (8 + 8 + 16 + 16 B), and the baseline's FRFs and a batch's (16 B per FRF each); the sensors
+    count one each when the structure chooses them."""
+    head, n = values["catalogue"], values["lines"]["n"]
+    n_frf = len(head["outputs"] or ("",)) * len(head["inputs"] or ("",))
+    per_line = 48.0 + 16.0 * n_frf * (1 + head["batch_size"])
+    frfs = f"{n_frf} FRFs" if head["outputs"] and head["inputs"] else "at least 1 FRF"
+    problem = memory_problem(n * per_line, f"{format_count(n)} lines × {frfs} (batch_size {head['batch_size']})",
+                             "use fewer lines", subject="the catalogue")
+    return None if problem is None else f"[lines] n = {n}: {problem}"
+
+
 #: Rules across keys, run once every key has a valid value.
 _CROSS_RULES: tuple[Callable[[dict[str, dict[str, object]]], str | None], ...] = (
     _lines_increase,
     _scheduler_needs_dask,
+    _lines_fit_in_memory,
 )
 
 

@@ -217,14 +217,14 @@ def dof_labels(value: object) -> tuple[str, ...]:
     return tuple(out)
 
 
-_AT_LEAST_ONE = integer(1)
-
-
 def workers(value: object) -> int | str:
     """A worker count: an integer >= 1, or ``"auto"`` (chosen from the first batch's measured cost)."""
     if value == "auto":
         return "auto"
-    try:
-        return _AT_LEAST_ONE(value)
-    except SpecValueError:
-        raise SpecValueError(f"must be an integer >= 1 or \"auto\", not {toml_text(value) if isinstance(value, str) else type_name(value)}") from None
+    wanted = 'must be an integer >= 1 or "auto"'
+    if isinstance(value, int) and not isinstance(value, bool):
+        if value < 1:
+            raise SpecValueError(f'{wanted} (the number of worker processes; "auto" chooses it from the first '
+                                 f'batch), not {value}')
+        return value
+    raise SpecValueError(f"{wanted}, not {toml_text(value) if isinstance(value, str) else type_name(value)}")

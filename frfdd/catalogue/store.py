@@ -43,7 +43,7 @@ from frfdd.dynamics.response import FRF
 from frfdd.errors import CatalogueError
 
 __all__ = ["SCHEMA_VERSION", "SEAL_GROUP", "CatalogueWriter", "Catalogue", "partial_path", "lock_path", "seal_file",
-           "check_seal"]
+           "check_seal", "build_running", "RUNNING"]
 
 SCHEMA_VERSION = 1
 _TEXT = h5py.string_dtype()
@@ -61,6 +61,42 @@ def lock_path(path: str | Path) -> Path:
     """The lock file that keeps a second build of ``path`` out while one runs."""
     path = Path(path)
     return path.with_name(path.name + ".lock")
+
+
+#: What a reader says of a file whose build holds its lock (:func:`build_running`).
+RUNNING = "a build of this file is running; run again when it ends"
+_REPLACED = "it was replaced by another catalogue"
+
+
+def build_running(path: str | Path) -> bool:
+    """Whether a build of the catalogue ``path`` holds its lock now (``path`` may name its ``.partial``).
+
+    The lock file is opened read-only, never created; on systems without ``fcntl.flock`` this
+    says ``False``.
+    """
+    path = Path(path)
+    if path.name.endswith(".partial"):
+        path = path.with_name(path.name[:-len(".partial")])
+    try:
+        import fcntl
+
+        fd = os.open(lock_path(path), os.O_RDONLY)
+    except (ImportError, OSError):
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)  # (closing releases the shared lock)
+    return False
+
+
+def _advice(path: Path) -> str:
+    """What to do about a refused catalogue: wait for the build that is running, or rebuild it."""
+    return RUNNING if build_running(path) else _rebuild_hint(path)
 
 
 def frf_digest(dataset, n_case: int, batch: int = 16) -> str:
@@ -90,6 +126,14 @@ class CatalogueWriter:
         The catalogue's axes.
     chunk_cases
         Cases per HDF5 chunk (the build's batch size).
+
+    Attributes
+    ----------
+    created
+        Whether this writer made the partial file (a new one is written next to it and moved into
+        place whole, so a killed build never leaves one half made) rather than resuming one.
+    n_written
+        Cases this writer has stored.
     """
 
     def __init__(self, path: str | Path, header: dict, freqs: np.ndarray, outputs: list[str], inputs: list[str],
@@ -97,6 +141,8 @@ class CatalogueWriter:
         self.path = Path(path)
         self.partial = partial_path(self.path)
         self.n_case = len(cases)
+        self.created = False  # this writer made the partial file (it did not resume one)
+        self.n_written = 0    # cases stored by this writer
         if self.partial.exists():
             try:
                 self.file = h5py.File(self.partial, "r+")
@@ -109,26 +155,39 @@ class CatalogueWriter:
                 raise CatalogueError(f"the unfinished build {self.partial} belongs to another specification "
                                      f"(spec hash {found[:12]}… ≠ {header['spec_hash'][:12]}…); delete it or build elsewhere")
             return
+        self._create(header, freqs, outputs, inputs, cases, chunk_cases)
+
+    def _create(self, header: dict, freqs: np.ndarray, outputs: list[str], inputs: list[str], cases: list[Case],
+                chunk_cases: int) -> None:
+        """Write a new partial file next to it and move it into place whole (a killed build leaves none half-made)."""
         self.partial.parent.mkdir(parents=True, exist_ok=True)
-        f = self.file = h5py.File(self.partial, "w")
-        f.attrs["schema_version"] = SCHEMA_VERSION
-        for key, value in header.items():
-            f.attrs[key] = value
-        f.attrs["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
-        f.attrs["complete"] = False
-        f.create_dataset("freqs", data=np.asarray(freqs, dtype=float))
-        f.create_dataset("outputs", data=outputs, dtype=_TEXT)
-        f.create_dataset("inputs", data=inputs, dtype=_TEXT)
-        f.create_dataset("cases/label", data=[c.label for c in cases], dtype=_TEXT)
-        f.create_dataset("cases/category", data=[c.category for c in cases], dtype=_TEXT)
-        f.create_dataset("cases/spec", data=[c.to_json() for c in cases], dtype=_TEXT)
-        shape = (self.n_case, len(freqs), len(outputs), len(inputs))
-        f.create_dataset("frf", shape=shape, dtype=np.complex128, chunks=(min(chunk_cases, self.n_case), *shape[1:]),
-                         fletcher32=True, fillvalue=np.complex128(np.nan))
-        f.create_dataset("done", shape=(self.n_case,), dtype=bool, fillvalue=False)
-        f.create_dataset("failed", shape=(self.n_case,), dtype=bool, fillvalue=False)
-        f.create_dataset("failure", shape=(self.n_case,), dtype=_TEXT, fillvalue="")
-        f.flush()
+        fresh = self.partial.with_name(self.partial.name + ".new")
+        try:
+            with h5py.File(fresh, "w") as f:
+                f.attrs["schema_version"] = SCHEMA_VERSION
+                for key, value in header.items():
+                    f.attrs[key] = value
+                f.attrs["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+                f.attrs["complete"] = False
+                f.create_dataset("freqs", data=np.asarray(freqs, dtype=float))
+                f.create_dataset("outputs", data=outputs, dtype=_TEXT)
+                f.create_dataset("inputs", data=inputs, dtype=_TEXT)
+                f.create_dataset("cases/label", data=[c.label for c in cases], dtype=_TEXT)
+                f.create_dataset("cases/category", data=[c.category for c in cases], dtype=_TEXT)
+                f.create_dataset("cases/spec", data=[c.to_json() for c in cases], dtype=_TEXT)
+                shape = (self.n_case, len(freqs), len(outputs), len(inputs))
+                f.create_dataset("frf", shape=shape, dtype=np.complex128,
+                                 chunks=(min(chunk_cases, self.n_case), *shape[1:]), fletcher32=True,
+                                 fillvalue=np.complex128(np.nan))
+                f.create_dataset("done", shape=(self.n_case,), dtype=bool, fillvalue=False)
+                f.create_dataset("failed", shape=(self.n_case,), dtype=bool, fillvalue=False)
+                f.create_dataset("failure", shape=(self.n_case,), dtype=_TEXT, fillvalue="")
+            os.replace(fresh, self.partial)
+        except BaseException:
+            fresh.unlink(missing_ok=True)
+            raise
+        self.created = True
+        self.file = h5py.File(self.partial, "r+")
 
     @property
     def done(self) -> np.ndarray:
@@ -155,6 +214,7 @@ class CatalogueWriter:
                 f["failure"][index] = why
         f["done"][sorted(i for i, _ in results)] = True
         f.flush()
+        self.n_written += len(results)
 
     @property
     def failed(self) -> np.ndarray:
@@ -216,13 +276,16 @@ class Catalogue:
         """
         path = Path(path)
         if not path.exists():
-            hint = f" (an unfinished build is at {partial_path(path)}; run the build again to resume)" \
+            hint = f" ({RUNNING}: its unfinished file is {partial_path(path)})" if build_running(path) else \
+                f" (an unfinished build is at {partial_path(path)}; run the build again to resume)" \
                 if partial_path(path).exists() else ""
             raise CatalogueError(f"catalogue file {path} does not exist{hint}")
         try:
             before = _fingerprint(path)
             f = h5py.File(path, "r")
         except OSError as error:
+            if build_running(path):  # the build holds the file (HDF5 locks it while it writes)
+                raise CatalogueError(f"{path} cannot be read now: {RUNNING}") from None
             raise CatalogueError(f"{path} is not a readable HDF5 catalogue (corrupt or another format: {error})") from None
         with f:
             version = f.attrs.get("schema_version")
@@ -233,18 +296,21 @@ class Catalogue:
                                      f"{SCHEMA_VERSION} (rebuild it with this version)")
             missing = [name for name in _REQUIRED if name not in f]
             if missing:
-                raise CatalogueError(f"{path} is corrupt: missing datasets {missing}; {_rebuild_hint(path)}")
+                raise CatalogueError(f"{path} is corrupt: missing datasets {missing}; {_advice(path)}")
             if not bool(f.attrs.get("complete", False)):
                 done = f["done"][:] if isinstance(f.get("done"), h5py.Dataset) else np.zeros(0, bool)
-                raise CatalogueError(f"{path} is an unfinished build ({int(np.count_nonzero(done))}/{done.size} cases "
-                                     f"done, not marked complete); finish it by running the build again "
-                                     f"(`frfdd catalogue build SPEC.toml`), or {_rebuild_hint(path)}")
+                state = f"{path} is an unfinished build ({int(np.count_nonzero(done))}/{done.size} cases done, not " \
+                        f"marked complete)"
+                if build_running(path):
+                    raise CatalogueError(f"{state}: {RUNNING}")
+                raise CatalogueError(f"{state}; finish it by running the build again (`frfdd catalogue build "
+                                     f"SPEC.toml`), or {_rebuild_hint(path)}")
             seal, _, problems = check_seal(f, path)
             if seal is None:
-                raise CatalogueError(f"{path} cannot be trusted: {problems[0]}; {_rebuild_hint(path)}")
+                raise CatalogueError(f"{path} cannot be trusted: {problems[0]}; {_advice(path)}")
             if problems:
                 raise CatalogueError(f"{path} was altered or damaged after it was built: {'; '.join(problems)}; "
-                                     f"{_rebuild_hint(path)}")
+                                     f"{_advice(path)}")
             try:
                 attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
                 cases = [Case.from_json(s) for s in _text(f["cases/spec"][:])]
@@ -252,9 +318,10 @@ class Catalogue:
                                 inputs=_text(f["inputs"][:]), cases=cases, done=f["done"][:], failed=f["failed"][:],
                                 failure=_text(f["failure"][:]), seal=seal)
             except (OSError, KeyError, ValueError) as error:
-                raise CatalogueError(f"{path} is corrupt: {error}; {_rebuild_hint(path)}") from None
+                raise CatalogueError(f"{path} is corrupt: {error}; {_advice(path)}") from None
         if _fingerprint(path) != before:
-            raise CatalogueError(f"{path} changed while it was being checked; open it again")
+            raise CatalogueError(f"{path} changed while it was being checked; "
+                                 f"{RUNNING if build_running(path) else 'open it again'}")
         catalogue._checked["fingerprint"] = before
         return catalogue
 
@@ -284,7 +351,7 @@ class Catalogue:
         except CatalogueError as error:
             return [str(error)]
         if seal != self.seal and not problems:
-            problems = ["it was replaced by another catalogue"]
+            problems = [_REPLACED]
         if not problems:
             self._checked["fingerprint"] = before
         return problems
@@ -292,9 +359,12 @@ class Catalogue:
     def _read(self, selection) -> np.ndarray:
         if not self._still_sealed():
             problems = self._recheck()
+            if problems == [_REPLACED]:  # a sealed catalogue in its place: a build of it ended meanwhile
+                raise CatalogueError(f"{self.path} was replaced by a new build since it was opened; "
+                                     f"{RUNNING if build_running(self.path) else 'run again'}")
             if problems:
                 raise CatalogueError(f"{self.path} changed on disk since it was opened: {'; '.join(problems)}; "
-                                     f"{_rebuild_hint(self.path)}")
+                                     f"{_advice(self.path)}")
         try:
             with h5py.File(self.path, "r") as f:
                 return f["frf"][selection]
@@ -314,7 +384,7 @@ class Catalogue:
         digest = hashlib.sha256(np.ascontiguousarray(data).tobytes()).hexdigest()
         if digest != self.attrs.get("frf_sha256"):
             raise CatalogueError(f"{self.path} is corrupt: the FRFs read differ from the sealed ones; "
-                                 f"{_rebuild_hint(self.path)}")
+                                 f"{_advice(self.path)}")
         return data
 
     def verify(self) -> dict:
@@ -340,7 +410,7 @@ class Catalogue:
                 done = f["done"][:]
         except OSError as error:
             raise CatalogueError(f"{self.path} is corrupt: a checksum failed while reading it ({error}); "
-                                 f"{_rebuild_hint(self.path)}") from None
+                                 f"{_advice(self.path)}") from None
         if digest != self.attrs.get("frf_sha256"):
             problems.append("/frf content hash differs from the one recorded at build time")
         if not np.all(done):
@@ -349,7 +419,7 @@ class Catalogue:
             seal_problems = ["it was replaced by another catalogue since it was opened"]
         problems += seal_problems
         if problems:
-            raise CatalogueError(f"{self.path} is corrupt: {'; '.join(problems)}; {_rebuild_hint(self.path)}")
+            raise CatalogueError(f"{self.path} is corrupt: {'; '.join(problems)}; {_advice(self.path)}")
         return {"path": str(self.path), "cases": len(self.cases), "failed": int(np.count_nonzero(self.failed)),
                 "frf_sha256": digest, "seal": seal, "schema_version": SCHEMA_VERSION}
 

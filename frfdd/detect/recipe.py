@@ -44,7 +44,7 @@ from frfdd.parallel import one_blas_thread
 from frfdd.variants import Remeasure, VariantEngine, change_features, remeasured_differences, variant_features
 from frfdd.variants.ladders import ladder_variants
 
-__all__ = ["fit_detector", "train_physics_detector", "case_levels", "DEFAULT_LADDER_LOSSES"]
+__all__ = ["fit_detector", "train_physics_detector", "case_levels", "check_training_memory", "DEFAULT_LADDER_LOSSES"]
 
 #: Losses of the ladder steps made between a member's catalogue levels (fractions of its stiffness).
 DEFAULT_LADDER_LOSSES = (0.1, 0.2, 0.3, 0.4, 0.6, 0.7, 0.8, 0.9)
@@ -149,6 +149,33 @@ def fit_detector(X: np.ndarray, y: np.ndarray, differences: np.ndarray | None, *
                            change, severity, reader.groups, reader.temperature, dict(training or {}))
 
 
+def check_training_memory(n_rows: int, n_held: int, n_pairs: int, n_features: int, n_cases: int) -> None:
+    """Refuse training rows beyond the memory before any is made (``frfdd.resources``).
+
+    Parameters
+    ----------
+    n_rows, n_held, n_pairs
+        Training rows (all cases), held-out rows and remeasured pairs.
+    n_features
+        Features per row (FRFs × lines).
+    n_cases
+        The cases (for the message).
+
+    Raises
+    ------
+    OptionError
+        When the training and held-out features (float64) with their labels, or the pairs'
+        differences, do not fit; the message names the product and the counts to lower.
+    """
+    from frfdd.resources import format_count, require_memory
+
+    rows = max(n_rows + n_held, n_pairs)
+    require_memory(8.0 * (rows * n_features + n_rows),
+                   f"{format_count(rows)} rows ({n_cases} cases: n_per_case, n_healthy, n_held_out; or n_pairs) × "
+                   f"{n_features:,} features × 8 B", "use a smaller n_per_case (--per-case), n_healthy (--healthy), "
+                   "n_pairs (--pairs) or fewer FRFs (--frfs)", subject="training")
+
+
 def train_physics_detector(engine: VariantEngine, cases: Sequence[Case], *, frfs="all", n_per_case: int = 30,
                            n_healthy: int = 400, n_pairs: int = 400, remeasure: Remeasure | None = None,
                            n_held_out: int = 10, severity: bool = True, change_reader: bool = True,
@@ -191,6 +218,12 @@ def train_physics_detector(engine: VariantEngine, cases: Sequence[Case], *, frfs
     -------
     TrainedDetector
         Healthy-first, baseline-checked, with a change reader, and (with levels) severity readings.
+
+    Raises
+    ------
+    OptionError
+        For bad cases or counts, or counts whose rows would not fit in memory (checked before any
+        variant is made: ``frfdd.resources``).
     """
     cases = list(cases)
     healthy = [c for c in cases if not c.changes]
@@ -205,6 +238,7 @@ def train_physics_detector(engine: VariantEngine, cases: Sequence[Case], *, frfs
     pairs = frf_pairs(engine.outputs, engine.inputs, frfs)
     index = {"f": pair_indices(engine.outputs, engine.inputs, pairs)}
     counts = [n_healthy if not c.changes else n_per_case for c in cases]
+    check_training_memory(sum(counts), n_held_out * len(cases), n_pairs, len(pairs) * len(engine.freqs), len(cases))
     labels = np.array([c.label for c in cases], dtype=object)
     y, yh = np.repeat(labels, counts), np.repeat(labels, n_held_out)
     levels = case_levels(engine.cases_model, cases) if severity else {}

@@ -7,6 +7,9 @@
   damping as nuisances: "no change", the member (or its group) and the loss with its std, or
   "changed, not one member".
 
+* :func:`monitor_baseline`: all of it in one call, a :class:`Monitor` whose ``locate`` takes a
+  later test's FRFs.
+
 Generic: it works on the variant engine (:mod:`frfdd.variants`) of any model with element
 contributions and a ``case_at(member, loss)`` damage model.
 """
@@ -24,8 +27,11 @@ from frfdd.monitor.baseline import (
 from frfdd.monitor.changes import DEFAULT_LOSSES, MemberChanges, member_changes
 from frfdd.monitor.locator import STATES, ChangeLocator, Location
 from frfdd.monitor.nuisances import NuisanceFit
+from frfdd.monitor.recipe import Monitor, monitor_baseline
 
 __all__ = [
+    "Monitor",
+    "monitor_baseline",
     "AssemblyParameters",
     "BaselineFit",
     "fit_baseline",

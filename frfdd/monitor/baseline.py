@@ -207,7 +207,12 @@ def feature_noise(engine: VariantEngine, pairs, *, n_pairs: int = 200, seed: int
 
 
 def _features(engine: VariantEngine, parameters: AssemblyParameters, p: np.ndarray, pairs) -> np.ndarray:
-    return log_magnitude_features(engine.noise_free(UNDAMAGED_CASE, parameters.draws(p, engine), engine.kept_modes(UNDAMAGED_CASE)), pairs)
+    """The noise-free features of log-parameter rows ``p``.  A trial step far out (a damping factor of
+    1e-30) may overflow the single-precision modal denominator: its cost is then large and the step
+    is refused, so the overflow is not reported."""
+    with np.errstate(over="ignore"):
+        H = engine.noise_free(UNDAMAGED_CASE, parameters.draws(p, engine), engine.kept_modes(UNDAMAGED_CASE))
+    return log_magnitude_features(H, pairs)
 
 
 def fit_baseline(engine: VariantEngine, baseline: np.ndarray, pairs, noise: FeatureNoise, *,

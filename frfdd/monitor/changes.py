@@ -50,9 +50,10 @@ class MemberChanges:
     nuisance
         ``(n_features, n_nuisances)`` the nuisances' columns: four orthonormal ones spanning what a
         change of the common modulus does (to fourth order), then the derivative by each band
-        mode's log damping factor.
+        mode's log damping factor (and, for a re-assembled structure, by each factor's).
     nuisance_names
-        ``"temperature 1"`` … ``"temperature 4"``, then ``"damping {r}"`` per band mode.
+        ``"temperature 1"`` … ``"temperature 4"``, ``"damping {r}"`` per band mode, then
+        ``"factor {name}"`` per factor when re-assembled.
     factor_std
         ``(n_members,)`` posterior std of each member's log stiffness factor in the fit
         (0 for a member with no factor of its own).
@@ -60,6 +61,8 @@ class MemberChanges:
         ``(n_features,)`` the features' derivative by the log modulus (reads a fitted temperature).
     reference
         ``(n_features,)`` the fitted assembly's undamaged features.
+    model_form
+        The factors' model-form error combined into ``factor_std``.
     """
 
     members: tuple[str, ...]
@@ -70,6 +73,7 @@ class MemberChanges:
     factor_std: np.ndarray
     modulus_derivative: np.ndarray
     reference: np.ndarray
+    model_form: float = 0.0
 
     def spline(self, member: int) -> CubicSpline:
         """``D_member(l)`` between the grid's losses (not-a-knot cubic, per feature)."""
@@ -90,7 +94,7 @@ def _member_task(engine: VariantEngine, fit_draws, members: list[str], losses: n
 
 def member_changes(engine: VariantEngine, fit: BaselineFit, members: Sequence[str], pairs, *,
                    losses: Sequence[float] = DEFAULT_LOSSES, temperature_range: float | None = None,
-                   model_form: float = 0.0, n_jobs: int = 1) -> MemberChanges:
+                   model_form: float = 0.0, reassembled: bool = False, n_jobs: int = 1) -> MemberChanges:
     """The change table of ``members`` at the fitted assembly (see the module notes).
 
     Parameters
@@ -111,6 +115,9 @@ def member_changes(engine: VariantEngine, fit: BaselineFit, members: Sequence[st
     model_form
         The factors' model-form error (:func:`~frfdd.monitor.model_form_std`), combined with
         each member's posterior std in ``factor_std``.
+    reassembled
+        Also a nuisance column per factor (its derivative at the fit): the later tests are of a
+        re-assembly, whose members' factors have changed since the baseline.
     n_jobs
         Worker processes (members are the tasks; the table does not depend on it).
     """
@@ -145,7 +152,15 @@ def member_changes(engine: VariantEngine, fit: BaselineFit, members: Sequence[st
     temperature = np.linalg.qr(shifted[:4].T)[0]  # (F, 4) orthonormal: an unknown temperature's change, to 4th order
     nuisance = np.hstack([temperature, shifted[5:].T / _STEP])
     names = (*(f"temperature {k + 1}" for k in range(4)), *(f"damping {r + 1}" for r in range(p.n_damping)))
+    if reassembled:  # every factor's derivative: a structure re-assembled since its baseline
+        trial = np.repeat(fit.values[None], p.n_factors, axis=0)
+        trial[np.arange(p.n_factors), np.arange(p.n_factors)] += _STEP
+        columns = log_magnitude_features(engine.noise_free(UNDAMAGED_CASE, p.draws(trial, engine),
+                                                           engine.kept_modes(UNDAMAGED_CASE)), pairs) - reference[None]
+        nuisance = np.hstack([nuisance, columns.T / _STEP])
+        names = (*names, *(f"factor {name}" for name in engine.parts.factor_names))
     index = {name: k for k, name in enumerate(engine.parts.factor_names)}
     factor_std = fit.factor_std()
     own = np.hypot([factor_std[index[m]] if m in index else 0.0 for m in members], float(model_form))
-    return MemberChanges(tuple(members), losses, change, nuisance, names, own, shifted[4] / _STEP, reference)
+    return MemberChanges(tuple(members), losses, change, nuisance, names, own, shifted[4] / _STEP, reference,
+                         float(model_form))

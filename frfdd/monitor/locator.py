@@ -11,9 +11,11 @@ test's feature noise ``σ``.  Then, by stated criteria:
 
 * **change:** the likelihood ratio ``Λ = χ²_0 − min_m,l χ²_m(l)`` of the best member against no
   change; below its threshold (a ``χ²₁`` quantile at the false-alarm rate over the members, or
-  higher when calibrated on healthy re-tests, :meth:`ChangeLocator.calibrate`) → ``"no change"``;
-* **one member:** the best fit's ``χ²/n_features`` against the healthy re-tests' (calibrated) →
-  above: ``"changed, not one member"`` (two members, or a change the table does not hold);
+  higher when calibrated on simulated or measured healthy re-tests, :meth:`ChangeLocator.calibrate`,
+  :meth:`ChangeLocator.calibrate_retests`) → ``"no change"``;
+* **one member:** the share of the change the best member leaves unexplained, above
+  ``one_member_share`` → ``"changed, not one member"`` (two members, or a change the table does
+  not hold);
 * **which member:** the least ``χ²`` (every member has the same parameters: the likelihood
   ratio and any information criterion agree); the members within a likelihood ratio of
   ``group_ratio`` (``Δχ²/s² < 2 ln group_ratio``) are reported with it as its group;
@@ -62,6 +64,9 @@ class Location:
         ``Λ``, the likelihood ratio of the best member against no change.
     residual
         The best fit's ``χ²/n_features``.
+    unexplained
+        The share of the change the best member leaves: ``(χ²_best − n ρ)/(χ²_0 − n ρ)``, ``ρ`` the
+        healthy re-tests' ``χ²/n`` (0 when it fits to the noise, 1 for no fit at all).
     modulus_change
         The fitted relative change of the common modulus (temperature) since the baseline.
     chi2
@@ -75,6 +80,7 @@ class Location:
     severity_std: float
     change_statistic: float
     residual: float
+    unexplained: float
     modulus_change: float
     chi2: np.ndarray = field(repr=False)
 
@@ -107,10 +113,15 @@ class ChangeLocator:
         The change test's level on a healthy re-test.
     group_ratio
         Members whose likelihood is within this ratio of the best's are its group.
+    one_member_share
+        A change whose best member leaves more than this share of it unexplained is "changed,
+        not one member" (the analyst's model reproduces a real member's change to a few percent:
+        on the truss rig, 4–25 % is left at 5 % loss, 4–10 % at 10 %).
     """
 
     def __init__(self, changes: MemberChanges, noise: np.ndarray, nuisance_std: np.ndarray, *,
-                 nuisances: NuisanceFit | None = None, false_alarm: float = 0.01, group_ratio: float = 20.0):
+                 nuisances: NuisanceFit | None = None, false_alarm: float = 0.01, group_ratio: float = 20.0,
+                 one_member_share: float = 0.4):
         self.changes, self.nuisances = changes, nuisances
         n_features = changes.change.shape[2]
         if not isinstance(noise, FeatureNoise) or noise.scale.shape != (n_features,):
@@ -122,14 +133,18 @@ class ChangeLocator:
             raise OptionError(f"nuisance_std: one positive std per nuisance {list(changes.nuisance_names)}")
         if not 0.0 < false_alarm < 0.5:
             raise OptionError(f"false_alarm = {false_alarm!r}: a level in (0, 0.5)")
+        if not 0.0 < one_member_share < 1.0:
+            raise OptionError(f"one_member_share = {one_member_share!r}: a share in (0, 1)")
         if not group_ratio >= 1.0:
             raise OptionError(f"group_ratio = {group_ratio!r}: a likelihood ratio >= 1")
         self.false_alarm, self.group_ratio = float(false_alarm), float(group_ratio)
         n_members = len(changes.members)
         #: The change test's threshold on Λ: χ²₁ at the level over the members, until calibrated.
         self.change_threshold = float(chi2_distribution.isf(self.false_alarm / n_members, 1))
-        #: The one-member test's threshold on χ²/n_features (``inf``: not tested until calibrated).
-        self.residual_threshold = np.inf
+        #: The share of a change one member may leave unexplained and still be "damaged".
+        self.one_member_share = float(one_member_share)
+        #: The healthy re-tests' χ²/n_features (the noise's level of a fit; 1 until calibrated).
+        self.healthy_residual = 1.0
         self._tables: dict[tuple[int, int], dict] = {}
         self._splines: dict[int, object] = {}
 
@@ -178,9 +193,7 @@ class ChangeLocator:
         Each row is located as a change of ``n_test`` sets against ``n_baseline``, from the fitted
         assembly's features.  The change
         threshold becomes the larger of the ``χ²₁`` one and the healthy ``Λ``'s ``1 − false_alarm``
-        quantile; the one-member threshold the healthy ``χ²/n_features``'s ``1 − false_alarm``
-        quantile times 1.5 (a damaged fit also carries the table's interpolation and the
-        nuisances' linearisation).
+        quantile, and the healthy residual level ``ρ`` their median ``χ²/n_features``.
         """
         healthy = np.atleast_2d(np.asarray(healthy, dtype=float))
         if healthy.shape[0] < 20 or healthy.shape[1] != self.n_features:
@@ -195,7 +208,29 @@ class ChangeLocator:
             self.change_threshold = threshold
         level = 1.0 - self.false_alarm
         self.change_threshold = max(threshold, float(np.quantile([f.change_statistic for f in found], level)))
-        self.residual_threshold = 1.5 * float(np.quantile([f.residual for f in found], level))
+        self.healthy_residual = float(np.median([f.residual for f in found]))
+        return self
+
+    def calibrate_retests(self, baseline: np.ndarray, retests: np.ndarray, *, margin: float = 10.0) -> "ChangeLocator":
+        """Raise the change threshold to ``margin`` × the largest ``Λ`` of measured healthy re-tests.
+
+        A baseline period: the structure measured healthy a few more times (other days, other
+        temperatures).  The analyst's model reproduces a temperature change only to its model
+        form, which simulated re-tests cannot know; on the truss rig a healthy re-test reached
+        ``Λ`` = 18–115 against ~13 for the χ²₁ threshold, while a 5 % loss gave 5e5 and more.
+        The healthy residual level ``ρ`` becomes their median ``χ²/n_features``.
+        """
+        retests = np.atleast_2d(retests)
+        if retests.shape[0] < 3 or not margin >= 1.0:
+            raise OptionError(f"retests: at least 3 healthy re-tests (got {retests.shape[0]}), margin >= 1 "
+                              f"(got {margin!r})")
+        threshold, self.change_threshold = self.change_threshold, np.inf
+        try:
+            found = [self.locate(baseline, row[None]) for row in retests]
+        finally:
+            self.change_threshold = threshold
+        self.change_threshold = max(threshold, float(margin) * max(f.change_statistic for f in found))
+        self.healthy_residual = max(self.healthy_residual, float(np.median([f.residual for f in found])))
         return self
 
     def _modulus(self, r: np.ndarray, table: dict, q: np.ndarray | None) -> float:
@@ -221,8 +256,8 @@ class ChangeLocator:
         """Each member's least ``χ²`` for a change ``target``, the refined fits, and ``χ²_0``.
 
         The grid (at the assembly's noise) ranks the members; the best ``_REFINED`` are fitted on the
-        fine search with the test's own ``table``, and every member's ``χ²`` is then the grid's
-        scaled to the test's noise by the refined ones' (so that the ranks compare like with like).
+        fine search with the test's own ``table``: the best member and its group are among them.
+        The others' ``χ²`` is the grid's, scaled to the test's noise by the ratio of the null fits.
         """
         grid = self.grid_chi2(target, *key)[0]  # (n_members, n_losses)
         w = target / table["sigma"]
@@ -256,27 +291,30 @@ class ChangeLocator:
         # pass 1: the nuisances of no change fitted through the engine, then every member
         offset, q = (np.zeros(n_features), None) if self.nuisances is None else self.nuisances(delta, sigma)
         per_member, refined, null = self._members(delta - offset, key, table)
-        best = int(np.argmin(per_member))
+        best = min(refined, key=lambda m: refined[m][0])
         statistic = null - float(per_member[best])
         if statistic <= self.change_threshold:
-            return Location("no change", None, (), float("nan"), float("nan"), statistic, null / n_features,
+            return Location("no change", None, (), float("nan"), float("nan"), statistic, null / n_features, 1.0,
                             self._modulus((delta - offset) / table["sigma"], table, q), per_member)
         if self.nuisances is not None:  # pass 2: the nuisances refitted with the best member's change taken out
             offset, q = self.nuisances(delta - self._spline(best)(refined[best][1]), sigma)
             per_member, refined, _ = self._members(delta - offset, key, table)
-            best = int(np.argmin(per_member))
+            best = min(refined, key=lambda m: refined[m][0])
             statistic = null - float(per_member[best])
         chi2_best, loss, residual = refined[best]
         n_nuisances = table["J"].shape[1]
         scale = max(1.0, chi2_best / max(n_features - n_nuisances - 1, 1))
         members = self.changes.members
         order = np.argsort(per_member)
-        group = tuple(members[m] for m in order if per_member[m] - per_member[best] < 2.0 * np.log(self.group_ratio) * scale)
+        group = tuple(members[m] for m in order if m in refined
+                      and per_member[m] - per_member[best] < 2.0 * np.log(self.group_ratio) * scale)
         # the severity's std: Gauss–Newton along the spline, and the member's own factor
         d = self._spline(best)(loss, 1) / table["sigma"]
         information = float(self._profiled(d[None], table)[0])
         noise_std = np.sqrt(scale / max(information, 1e-300))
         std = float(np.hypot(noise_std, loss * self.changes.factor_std[best]))
-        state = "damaged" if chi2_best / n_features <= self.residual_threshold else "changed, not one member"
-        return Location(state, members[best], group, loss, std, statistic, chi2_best / n_features,
+        floor = n_features * self.healthy_residual
+        unexplained = float(np.clip((chi2_best - floor) / max(chi2_best + statistic - floor, 1e-300), 0.0, 1.0))
+        state = "damaged" if unexplained <= self.one_member_share else "changed, not one member"
+        return Location(state, members[best], group, loss, std, statistic, chi2_best / n_features, unexplained,
                         self._modulus(residual, table, q), per_member)

@@ -33,23 +33,31 @@ class NuisanceFit:
         The variant engine, the baseline's fit, the FRFs used.
     damping_std
         Prior std of each band mode's log damping change between two tests.
+    factor_std
+        Prior std of each factor's log change (one for all, or one per factor): a structure
+        re-assembled since its baseline (``None``: the factors stay, as for a monitored structure).
     max_iterations
         Levenberg–Marquardt steps per fit.
     """
 
-    def __init__(self, engine: VariantEngine, fit: BaselineFit, pairs, damping_std: float, *, max_iterations: int = 6):
+    def __init__(self, engine: VariantEngine, fit: BaselineFit, pairs, damping_std: float, *,
+                 factor_std: float | np.ndarray | None = None, max_iterations: int = 6):
         p = fit.parameters
         self.engine, self.fit, self.pairs = engine, fit, list(pairs)
         self.columns = np.array([p.n_factors] + [p.n_factors + 1 + int(p.has_boundary) + r for r in range(p.n_damping)])
         self.precision = np.r_[0.0, np.full(p.n_damping, 1.0 / float(damping_std) ** 2)]
+        if factor_std is not None:  # a re-assembly: every factor too, with its prior
+            self.columns = np.r_[self.columns, np.arange(p.n_factors)]
+            self.precision = np.r_[self.precision, 1.0 / np.broadcast_to(np.asarray(factor_std, float), (p.n_factors,)) ** 2]
         self.max_iterations = int(max_iterations)
 
     def _change(self, q: np.ndarray) -> np.ndarray:
         """``g(p̂ + q) − g(p̂)`` for offset rows ``q`` ``(n, n_q)``."""
         values = np.repeat(self.fit.values[None], q.shape[0], axis=0)
         values[:, self.columns] += q
-        H = self.engine.noise_free(UNDAMAGED_CASE, self.fit.parameters.draws(values, self.engine),
-                                     self.engine.kept_modes(UNDAMAGED_CASE))
+        with np.errstate(over="ignore"):  # a far trial step (refused by its cost), as in fit_baseline
+            H = self.engine.noise_free(UNDAMAGED_CASE, self.fit.parameters.draws(values, self.engine),
+                                       self.engine.kept_modes(UNDAMAGED_CASE))
         return log_magnitude_features(H, self.pairs) - self.fit.features[None]
 
     def __call__(self, target: np.ndarray, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -20,7 +20,8 @@ from frfdd.settings_checks import (
 from frfdd.structures import fte
 from frfdd.structures.fte_rig import damage_labels
 
-__all__ = ["CATEGORIES", "DetectionSettings", "PAPER_TABLE3", "SENSOR_SETS"]
+__all__ = ["CATEGORIES", "DetectionSettings", "PAPER_TABLE3", "SENSOR_SETS", "DETECTORS_PER_SENSOR_SET",
+           "labels_bytes"]
 
 #: The categories of Table 3, in table order.
 CATEGORIES = ["undamaged", "50%", "100%", "double"]
@@ -57,6 +58,34 @@ _DETECTION_CHECKS: dict[str, SettingCheck] = {
     "configurations_per_task": integer_at_least(1),
     "shown_configuration": damage_labels(single=True),
 }
+
+
+#: Detectors of each sensor set that label every test set (curve fit, shift, three classifiers;
+#: :func:`frfdd.studies.fte_detectors.train_detectors`).
+DETECTORS_PER_SENSOR_SET = 5
+
+
+def labels_bytes(settings: "DetectionSettings") -> float:
+    """A lower bound of the memory the study's test sets hold, bytes: every detector's label of every
+    set of every configuration on every draw (one reference, 8 B, each) and their true labels."""
+    n_configurations = len(fte.damage_states())
+    draws = settings.realisations + 1  # the default draw and the realisations
+    detectors = DETECTORS_PER_SENSOR_SET * len(SENSOR_SETS)
+    return 8.0 * n_configurations * settings.sets_per_configuration * (detectors * draws + 1)
+
+
+def _check_test_set_memory(settings: "DetectionSettings") -> None:
+    from frfdd.errors import ModelError
+    from frfdd.resources import format_count, require_memory
+
+    n_sets, k = settings.sets_per_configuration, settings.realisations
+    require_memory(labels_bytes(settings),
+                   f"{format_count(n_sets)} sets × {len(fte.damage_states())} configurations × {format_count(k + 1)} "
+                   f"draws (the default one and {format_count(k)} realisations) × "
+                   f"{DETECTORS_PER_SENSOR_SET * len(SENSOR_SETS)} detectors",
+                   "use fewer sets (--sets, detection.sets_per_configuration) or realisations (--realisations)",
+                   subject=f"detection.sets_per_configuration = {n_sets} with detection.realisations = {k}: keeping "
+                           f"the test sets' labels", error=ModelError)
 
 
 @dataclass(frozen=True)
@@ -116,7 +145,9 @@ class DetectionSettings:
     ------
     ModelError
         At construction (also by :meth:`with_values` and ``dataclasses.replace``), for a value
-        out of its range: the message names it as ``detection.<name>``, with the value and the range.
+        out of its range: the message names it as ``detection.<name>``, with the value and the range;
+        or when the test sets and realisations multiply out beyond the memory
+        (``labels_bytes``, ``frfdd.resources``).
     """
 
     sets_per_configuration: int = 20
@@ -140,6 +171,7 @@ class DetectionSettings:
 
     def __post_init__(self) -> None:
         check_settings(self, "detection", _DETECTION_CHECKS)
+        _check_test_set_memory(self)
 
     def with_values(self, **values) -> "DetectionSettings":
         """A copy with some settings replaced (validated like a new instance)."""

@@ -20,7 +20,7 @@ from frfdd.structures import z24
 from frfdd.studies.z24_weights import DISCREPANCY, WEIGHT_RULES
 from frfdd.updating.uncertainty import maximum_likelihood_shape_weight
 
-__all__ = ["NOISE_WEIGHT", "Z24StudySettings"]
+__all__ = ["NOISE_WEIGHT", "Z24StudySettings", "check_seed_count", "seeds_bytes"]
 
 NOISE_WEIGHT = "noise"
 """The ``shape_weight`` that follows from the data's stated accuracy (maximum likelihood)."""
@@ -231,3 +231,38 @@ class Z24StudySettings:
         if unknown:
             raise ModelError(f"unknown bridge-study setting(s) {sorted(unknown)}; known: {sorted(asdict(self))}")
         return replace(self, **values)
+
+
+#: Grid points of a realisation's identified fields (``frfdd.studies.z24_stages.FIELD_GRID``: 0–58 m by 0.1 m).
+_FIELD_POINTS = 581
+
+
+def seeds_bytes(n_seeds: int) -> float:
+    """A lower bound of the memory a seeds study of ``n_seeds`` realisations holds, bytes: the list of
+    seeds (36 B each) and every realisation's identified loss of bending and torsion on the field grid."""
+    return float(n_seeds) * (36.0 + 2 * 8.0 * _FIELD_POINTS)
+
+
+def check_seed_count(n_seeds: int, *, name: str = "seeds") -> None:
+    """Refuse a seeds study (``frfdd study z24 --seeds N``) beyond the memory, before any realisation runs.
+
+    Parameters
+    ----------
+    n_seeds
+        Noise realisations (0: no seeds study).
+    name
+        How the count is named in the message (the CLI: ``"--seeds"``).
+
+    Raises
+    ------
+    ModelError
+        For a count that is not an integer >= 0, or whose realisations do not fit
+        (:func:`seeds_bytes`, ``frfdd.resources``); the message names the product and a way down.
+    """
+    from frfdd.resources import format_count, require_memory
+
+    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 0:
+        raise ModelError(f"{name} = {n_seeds!r}: must be an integer >= 0 (noise realisations; 0: none)")
+    require_memory(seeds_bytes(n_seeds), f"{format_count(n_seeds)} realisations (each a simulated two-stage update) × "
+                                         f"2 fields of {_FIELD_POINTS} points", f"use fewer seeds ({name})",
+                   subject=f"{name} {n_seeds}: the seeds study", error=ModelError)
