@@ -8,10 +8,11 @@ import argparse
 import csv
 import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 from frfdd.cli import UsageExit, _one_line
-from frfdd.errors import FrfddError
+from frfdd.errors import FrfddError, FrfddWarning
 
 __all__ = ["detect_command", "train_detector_command"]
 
@@ -226,12 +227,23 @@ def _check_rows(args: argparse.Namespace, frfs, outputs, inputs, freqs, n_cases:
 
 
 def _measured_set(args: argparse.Namespace, grid, paths) -> tuple:
-    """The measured FRFs of ``paths`` (UFF FRFs) or ``--measured-time`` (H1 on ``grid.freqs``), and a note."""
+    """The measured FRFs of ``paths`` (UFF FRFs) or ``--measured-time`` (H1 on ``grid.freqs``), and a note.
+
+    UFF records outside ``grid``'s outputs × inputs (a catalogue's, a detector's), and any other
+    record read and not used, are left out and reported: one ``frfdd: warning:`` line each on stderr."""
     if paths is None:
         return _h1_from_time_files(args, grid)
     from frfdd.io import read_uff
 
-    return read_uff(paths).frf, ""
+    with warnings.catch_warnings(record=True) as caught:  # records not used: one line each on stderr
+        warnings.simplefilter("always")
+        measured = read_uff(paths, expected=grid).frf
+    for warning in caught:
+        if issubclass(warning.category, FrfddWarning):
+            print(f"frfdd: warning: {_one_line(str(warning.message))}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(warning.message, warning.category, warning.filename, warning.lineno)
+    return measured, ""
 
 
 def _h1_from_time_files(args: argparse.Namespace, catalogue) -> tuple:

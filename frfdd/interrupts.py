@@ -3,10 +3,10 @@
 Python's own SIGINT handler raises :class:`KeyboardInterrupt` in whatever bytecode the main
 thread runs next.  When that is a finalizer (a weakref callback, a ``__del__``), Python prints
 "Exception ignored in ..." and goes on: the interrupt is lost and the run ends as if nothing
-had happened.  Within :func:`sigint_guard` a SIGINT instead
+had happened.  Within ``sigint_guard`` a SIGINT instead
 
 * sets a flag and raises :class:`KeyboardInterrupt` at once (so a run blocked in a wait or a
-  long computation stops), unless the main thread is in a :func:`deferred` section (a write
+  long computation stops), unless the main thread is in a ``deferred`` section (a write
   that must not be cut in two), where it is raised at the section's end;
 * if that raise lands in a finalizer, the report is dropped (the flag keeps it) and
   :func:`raise_if_interrupted`, which the loops call between tasks, raises it again; the guard
@@ -85,7 +85,7 @@ def interrupted_message(stop: KeyboardInterrupt) -> str:
 
 
 def interrupted() -> bool:
-    """Whether a SIGINT came within the current (or last) :func:`sigint_guard` that
+    """Whether a SIGINT came within the current (or last) ``sigint_guard`` that
     :func:`raise_if_interrupted` has not raised yet."""
     return _STATE.flag
 

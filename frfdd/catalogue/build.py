@@ -241,6 +241,9 @@ def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int | str 
         through :mod:`filelock`, released by the OS if the build dies; the file itself may stay
         and does not block), and a second build refuses at once without touching the first
         one's files.
+    MatrixError
+        When the model is a :class:`~frfdd.catalogue.TaggedModelCatalogue` of a
+        :class:`~frfdd.io.MatrixModel` refused by :func:`~frfdd.io.matrix_checks.check_matrix_model`.
     KeyboardInterrupt
         On Ctrl-C, as ``frfdd.interrupts.BuildInterrupted``: its ``partial`` names the unfinished
         file, which the next build of the same specification resumes.
@@ -248,7 +251,8 @@ def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int | str 
     Notes
     -----
     The inputs are checked before any file is written: the folder, the counts against the memory
-    and the disk, the baseline model (its mass matrix and sensors) before the lock is taken; with
+    and the disk, a matrix model's contributions, the baseline model (its mass matrix and sensors)
+    before the lock is taken; with
     one worker or ``"auto"``, the baseline the build uses is prepared before ``.partial`` is made.
     A build that fails or is interrupted before any case is stored removes the ``.partial`` it
     created, so a corrected specification starts afresh.
@@ -286,11 +290,18 @@ def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int | str 
 
 
 def _check_inputs(spec: CatalogueSpec, path: Path, n_jobs: int | str, batch_size: int) -> None:
-    """What a build checks before it takes the lock: the folder, memory and disk, the baseline's mass and sensors."""
+    """What a build checks before it takes the lock: the folder, a MatrixModel's contributions, memory and disk,
+    the baseline's mass and sensors."""
     folder = _existing_folder(path)
     if not _writable(folder):
         raise CatalogueError(f"cannot build {path}: the folder {folder} is not writable (choose another output "
                              f"path with -o); nothing was written")
+    from frfdd.io.matrices import MatrixModel
+    from frfdd.io.matrix_checks import check_matrix_model
+
+    inner = getattr(spec.model, "model", None)  # a TaggedModelCatalogue of a MatrixModel (Python callers)
+    if isinstance(inner, MatrixModel):
+        check_matrix_model(inner, f"the catalogue's MatrixModel (build of {path})")
     system = spec.model.baseline()
     n_freq, n_out, n_in, n_case = len(spec.freqs), len(spec.outputs), len(spec.inputs), len(spec.cases)
     n_dof = system.n_dof

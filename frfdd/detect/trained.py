@@ -72,7 +72,15 @@ def train_detector(catalogue, *, frfs: str | Sequence[tuple[str, str]] = "all", 
     -------
     TrainedDetector
         Healthy-first only (no change test, no severity reading).
+
+    Raises
+    ------
+    OptionError
+        For FRFs not among the catalogue's, counts that are not integers >= 2, or training rows
+        beyond the memory (:func:`~frfdd.detect.recipe.check_training_memory`, before any is made).
     """
+    from frfdd.detect.recipe import check_training_memory
+
     outputs, inputs = list(catalogue.outputs), list(catalogue.inputs)
     pairs = frf_pairs(outputs, inputs, frfs)
     for n, name in ((n_per_case, "n_per_case"), (n_healthy, "n_healthy")):
@@ -83,6 +91,8 @@ def train_detector(catalogue, *, frfs: str | Sequence[tuple[str, str]] = "all", 
     labels = [label for label, good in zip(catalogue.labels, ok) if good]
     categories = {c.label: c.category for c in catalogue.cases if c.label in labels}
     healthy = [k for k, label in enumerate(labels) if categories[label] == "undamaged"]
+    n_rows = n_per_case * len(labels) + (max(n_healthy - n_per_case, 0) if healthy else 0)
+    check_training_memory(n_rows, 0, 0, len(pairs) * len(catalogue.freqs), len(labels))
     data = np.asarray(catalogue.load())[ok]
     rng = np.random.default_rng(seed)
     rows, y = [], []

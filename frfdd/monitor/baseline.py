@@ -305,8 +305,9 @@ def model_form_std(engine: VariantEngine, baseline: np.ndarray, pairs, noise: Fe
     The posterior of :func:`fit_baseline` knows only the noise; a model that is not the
     structure (its joints, its base plates) biases the factors by more.  The two halves (the
     FRFs of each input, or alternate FRFs for one input) see that error differently: half the
-    RMS difference of their log factors estimates the error of the whole fit.  On the truss
-    rig it was 1.7 % against a true 1.65 % (one assembly): a stated estimate, not a bound.
+    robust std (1.4826 × the median absolute value) of the difference of their log factors
+    estimates the error of the whole fit.  A stated estimate, not a bound: the RMS instead was
+    swung by the few factors one half hardly sees (see ``docs/benchmarks.rst``).
     """
     n_freq = engine.freqs.size
     inputs = sorted({i for _, i in pairs})
@@ -322,7 +323,8 @@ def model_form_std(engine: VariantEngine, baseline: np.ndarray, pairs, noise: Fe
                                    FeatureNoise(noise.scale[rows], noise.spread[rows], noise.cap),
                                    parameters=parameters).values)
     k = engine.parts.n_factors
-    return float(np.sqrt(np.mean((values[0][:k] - values[1][:k]) ** 2)) / 2.0)
+    # robust scale of the halves' differences (a factor one half hardly sees swings far): 1.4826 × median |Δ|
+    return float(1.4826 * np.median(np.abs(values[0][:k] - values[1][:k])) / 2.0)
 
 
 def retest_changes(engine: VariantEngine, fit: BaselineFit, pairs, n: int, seed: int, *,

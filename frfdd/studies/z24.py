@@ -47,7 +47,7 @@ from frfdd.structures.z24_states import BridgeSetup, BridgeState, bridge_state
 from frfdd.io.tables import write_table
 from frfdd.studies.z24_paper import PaperUpdate, run_paper_update
 from frfdd.studies.z24_refinement import CoarseToFine, run_coarse_to_fine
-from frfdd.studies.z24_settings import Z24StudySettings
+from frfdd.studies.z24_settings import Z24StudySettings, check_seed_count
 from frfdd.studies.z24_weights import DISCREPANCY, FIXED, settle_sequential_weight
 from frfdd.studies.z24_stages import (
     FIELD_GRID,
@@ -223,10 +223,13 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
 
     ``seeds > 0`` adds the seeds study (:func:`frfdd.studies.z24_seeds.run_seeds_study`) on that
     many noise realisations: ``z24_seeds`` (per node), ``z24_seeds_peaks`` (per seed) and the
-    band plot ``z24_seeds_bands.png``.
+    band plot ``z24_seeds_bands.png``.  A ``seeds`` that is not an integer >= 0, or whose
+    realisations do not fit in memory, is refused before any work
+    (:func:`~frfdd.studies.z24_settings.check_seed_count`).
     """
     from frfdd.studies import z24_report as report
 
+    check_seed_count(seeds, name="seeds")
     s = settings or Z24StudySettings()
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)

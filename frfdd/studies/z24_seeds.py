@@ -19,7 +19,7 @@ import numpy as np
 
 from frfdd.errors import ModelError
 from frfdd.structures.z24_states import BridgeSetup
-from frfdd.studies.z24_settings import Z24StudySettings
+from frfdd.studies.z24_settings import Z24StudySettings, check_seed_count
 from frfdd.studies.z24_stages import FIELD_GRID, PROPERTIES
 
 __all__ = [
@@ -271,9 +271,13 @@ def run_seeds_study(settings: Z24StudySettings | None = None, n_seeds: int = 10,
     """The simulated study on ``n_seeds`` noise realisations (seeds from :func:`realisation_seeds`).
 
     ``first``: the :class:`~frfdd.studies.z24.SimulatedStudy` of ``settings`` itself, if already
-    run (it is realisation 0; ``frfdd study z24 --seeds N`` passes its single run).
+    run (it is realisation 0; ``frfdd study z24 --seeds N`` passes its single run).  An
+    ``n_seeds`` that is not an integer >= 0, or whose realisations do not fit in memory, is
+    refused before any work (:func:`~frfdd.studies.z24_settings.check_seed_count`).
     """
     from frfdd.studies.z24 import crack_pattern, run_simulated_study
+
+    check_seed_count(n_seeds, name="n_seeds")
 
     s = settings or Z24StudySettings()
     bridge = bridge or BridgeSetup()
