@@ -150,6 +150,7 @@ def test_shape_ratios_are_whitened_at_the_model_shapes():
     np.testing.assert_allclose(np.diag(sigma)[groups["frequencies"][0]], (2 * 0.007) ** 2)
 
 
+@pytest.mark.slow  # two more bridge studies (~20 s): for the suite's time
 def test_posterior_uses_the_misfits_accuracy_when_the_weight_is_estimated():
     """posterior_noise: with the weight from the data the posterior assumes per group the larger
     of the stated accuracy and the misfit's own (default "larger"; seed 1: 0.70 % and 1.96 %
