@@ -101,6 +101,7 @@ def test_the_data_do_not_demand_the_refinement_at_the_stated_accuracy():
         assert support["added"] == k and low < support["delta_chi2"] < high and support["p_value"] > 0.05
 
 
+@pytest.mark.slow  # two bridge studies with refinement (~18 s): for the suite's time
 def test_by_default_a_refinement_the_data_do_not_support_is_dropped():
     """The default keeps a refinement only if its misfit drop beats chance (p < 0.05): on seed 1 it
     does not, so the coarse mesh's fit stands and the report says why."""
