@@ -9,7 +9,8 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from frfdd.catalogue import Baseline, FteCatalogue
+from frfdd.catalogue import Baseline
+from frfdd.structures.fte_catalogue import FteCatalogue
 from frfdd.detect import (
     CurveFitMatcher,
     NearestRegionClassifier,

@@ -2,8 +2,8 @@
 
 Knows nothing of classifiers, nor of particular structures: a model comes in through the
 catalogue-model protocol (``cases``, ``baseline()``, ``delta(case)``, ``case_system(case)``,
-``fingerprint()``), e.g. :class:`TaggedModelCatalogue` for any FE or matrix model, or the truss's
-:class:`frfdd.structures.fte_catalogue.FteCatalogue`.
+``fingerprint()``), e.g. :class:`TaggedModelCatalogue` for any FE or matrix model, or a
+structure's own catalogue model (its adapter in :mod:`frfdd.structures`).
 """
 
 from frfdd.catalogue.build import BuildReport, CatalogueSpec, build_catalogue, run_batch
@@ -53,12 +53,3 @@ __all__ = [
     "load_spec",
 ]
 
-
-def __getattr__(name: str):
-    # frfdd.catalogue.FteCatalogue is an alias of frfdd.structures.fte_catalogue.FteCatalogue, resolved on
-    # first use so that importing frfdd.catalogue never imports a structure
-    if name == "FteCatalogue":
-        from frfdd.structures.fte_catalogue import FteCatalogue
-
-        return FteCatalogue
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -36,8 +36,8 @@ class CatalogueSpec:
     ----------
     model
         A catalogue model (``cases``, ``baseline()``, ``delta(case)``, ``case_system(case)``,
-        ``fingerprint()``), e.g. :class:`~frfdd.structures.fte_catalogue.FteCatalogue` or
-        :class:`~frfdd.catalogue.TaggedModelCatalogue`.
+        ``fingerprint()``), e.g. :class:`~frfdd.catalogue.TaggedModelCatalogue`, or a structure's own
+        catalogue model (its adapter in :mod:`frfdd.structures`).
     freqs
         Spectral lines, Hz.
     inputs, outputs

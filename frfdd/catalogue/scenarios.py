@@ -30,8 +30,7 @@ class Change:
 
     ``stiffness=0, mass=0`` removes them; a stiffness loss that keeps the mass is
     ``stiffness=0.5, mass=1``.  ``kind`` is ``"factor"`` for any model; a structure's own
-    catalogue model may define other kinds (the truss's ``"removed"`` and ``"half-area"``, see
-    :mod:`frfdd.structures.fte_catalogue`).
+    catalogue model may define other kinds (its adapter in :mod:`frfdd.structures` names them).
 
     Raises
     ------

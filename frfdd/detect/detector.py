@@ -33,7 +33,7 @@ from frfdd.detect.severity import SeverityInterpolator
 from frfdd.dofs import format_dof
 from frfdd.dynamics.response import FRF, resample, same_lines
 from frfdd.errors import FrequencyGridError, OptionError
-from frfdd.measure.features import log_magnitude_features, pair_indices
+from frfdd.measure.features import frf_sets, log_magnitude_features, pair_indices
 from frfdd.ties import first_minimum
 
 __all__ = ["TrainedDetector", "Verdict", "Reader", "STATES"]
@@ -195,14 +195,8 @@ class TrainedDetector:
 
     def features(self, data) -> np.ndarray:
         """Log-magnitude features of FRF arrays ``(n_sets, n_freq, n_out, n_in)`` (or one set) on :attr:`freqs`."""
-        data = np.asarray(data)
-        if data.ndim == 3:
-            data = data[None]
-        expected = (self.freqs.size, len(self.outputs), len(self.inputs))
-        if data.ndim != 4 or data.shape[1:] != expected:
-            raise OptionError(f"data: FRF arrays (n_sets, n_freq, n_out, n_in) with (n_freq, n_out, n_in) = {expected} "
-                              f"(the detector's lines, outputs {list(self.outputs)} and inputs {list(self.inputs)}), "
-                              f"got shape {data.shape}")
+        data = frf_sets(data, (self.freqs.size, len(self.outputs), len(self.inputs)), "data",
+                        f"the detector's lines, outputs {list(self.outputs)} and inputs {list(self.inputs)}")
         if not np.all(np.isfinite(data)) or np.any(np.abs(data) == 0):
             raise OptionError("data: FRFs must be finite and non-zero (their log-magnitudes are the features)")
         return log_magnitude_features(data, pair_indices(list(self.outputs), list(self.inputs), list(self.pairs)))

@@ -10,7 +10,7 @@ import numpy as np
 from frfdd.dofs import format_dof
 from frfdd.errors import MatrixError, OptionError
 
-__all__ = ["log_magnitude_features", "pair_indices", "scratch_array"]
+__all__ = ["log_magnitude_features", "pair_indices", "scratch_array", "frf_sets"]
 
 #: FRF values per block of :func:`log_magnitude_features` (a block's temporaries stay within the cache).
 BLOCK_VALUES = 32768
@@ -100,3 +100,22 @@ def log_magnitude_features(data: np.ndarray, pairs: Sequence[tuple[int, int]], d
             raise MatrixError("FRF data hold zeros, NaN or infinities: log-magnitudes are undefined")
         out[start:start + step] = logs.transpose(0, 2, 1)
     return out.reshape(n, -1)
+
+
+def frf_sets(data, shape: tuple[int, int, int], name: str, where: str) -> np.ndarray:
+    """``data`` as FRF sets ``(n_sets, n_freq, n_out, n_in)`` of the given ``(n_freq, n_out, n_in)``
+    (one set ``(n_freq, n_out, n_in)`` becomes one row).
+
+    Raises
+    ------
+    OptionError
+        Naming ``name``, the expected shape and ``where`` it comes from (e.g. "the detector's
+        lines and sensors"), for any other shape.
+    """
+    data = np.asarray(data)
+    if data.ndim == 3:
+        data = data[None]
+    if data.ndim != 4 or data.shape[1:] != tuple(shape):
+        raise OptionError(f"{name}: FRF sets (n_sets, n_freq, n_out, n_in) with (n_freq, n_out, n_in) = "
+                          f"{tuple(shape)} ({where}), got shape {np.shape(data)}")
+    return data

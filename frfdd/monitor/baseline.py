@@ -27,13 +27,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfdd.errors import OptionError
-from frfdd.measure.features import log_magnitude_features
+from frfdd.measure.features import frf_sets, log_magnitude_features
 from frfdd.variants import UNDAMAGED_CASE, Remeasure, VariantDraws, VariantEngine, remeasured_differences
 
 __all__ = ["AssemblyParameters", "BaselineFit", "FeatureNoise", "fit_baseline", "feature_noise", "band_modes",
            "model_form_std", "retest_changes"]
 
 _STEP = 1e-3  # forward-difference step in every log-parameter (the engine's FRFs hold ~1e-7 in log|H|)
+
+
+def engine_shape(engine: VariantEngine) -> tuple[int, int, int]:
+    """``(n_freq, n_out, n_in)`` of the engine's FRFs."""
+    return engine.freqs.size, len(engine.outputs), len(engine.inputs)
 
 
 def band_modes(engine: VariantEngine, margin: float = 1.2) -> int:
@@ -240,13 +245,7 @@ def fit_baseline(engine: VariantEngine, baseline: np.ndarray, pairs, noise: Feat
     -------
     BaselineFit
     """
-    baseline = np.asarray(baseline)
-    if baseline.ndim == 3:
-        baseline = baseline[None]
-    expected = (engine.freqs.size, len(engine.outputs), len(engine.inputs))
-    if baseline.ndim != 4 or baseline.shape[1:] != expected:
-        raise OptionError(f"baseline: FRF sets (n_sets, {', '.join(map(str, expected))}) at the engine's lines and "
-                          f"sensors, got shape {baseline.shape}")
+    baseline = frf_sets(baseline, engine_shape(engine), "baseline", "the engine's lines and sensors")
     parameters = AssemblyParameters.of(engine) if parameters is None else parameters
     y = log_magnitude_features(baseline, pairs).mean(axis=0)
     if not isinstance(noise, FeatureNoise) or noise.scale.shape != y.shape:

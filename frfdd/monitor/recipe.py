@@ -13,9 +13,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from frfdd.errors import OptionError
-from frfdd.measure.features import log_magnitude_features
-from frfdd.monitor.baseline import BaselineFit, feature_noise, fit_baseline, model_form_std, retest_changes
+from frfdd.measure.features import frf_sets, log_magnitude_features
+from frfdd.monitor.baseline import (
+    BaselineFit,
+    engine_shape,
+    feature_noise,
+    fit_baseline,
+    model_form_std,
+    retest_changes,
+)
 from frfdd.monitor.changes import DEFAULT_LOSSES, MemberChanges, member_changes
 from frfdd.monitor.locator import ChangeLocator, Location
 from frfdd.monitor.nuisances import NuisanceFit
@@ -48,8 +54,8 @@ class Monitor:
 
     def features(self, frfs: np.ndarray) -> np.ndarray:
         """The features of measured FRF sets ``(n_sets, n_freq, n_out, n_in)`` (or one set)."""
-        frfs = np.asarray(frfs)
-        return log_magnitude_features(frfs[None] if frfs.ndim == 3 else frfs, self.pairs)
+        return log_magnitude_features(frf_sets(frfs, engine_shape(self.engine), "frfs", "the engine's lines and sensors"),
+                                      self.pairs)
 
     def locate(self, frfs: np.ndarray) -> Location:
         """The :class:`~frfdd.monitor.Location` of a later test (its sets averaged)."""
@@ -90,12 +96,11 @@ def monitor_baseline(engine: VariantEngine, baseline: np.ndarray, members: Seque
     n_jobs
         Worker processes for the change table.
     """
-    baseline = np.asarray(baseline)
-    baseline = baseline[None] if baseline.ndim == 3 else baseline
+    where = "the engine's lines and sensors"
+    baseline = frf_sets(baseline, engine_shape(engine), "baseline", where)
     pairs = [(o, i) for o in range(len(engine.outputs)) for i in range(len(engine.inputs))] if pairs is None \
         else list(pairs)
-    if period is not None and np.asarray(period).ndim not in (3, 4):
-        raise OptionError(f"period: FRF sets (n_sets, n_freq, n_out, n_in), got shape {np.shape(period)}")
+    period = None if period is None else frf_sets(period, engine_shape(engine), "period", where)
     noise = feature_noise(engine, pairs)
     fit = fit_baseline(engine, baseline, pairs, noise)
     changes = member_changes(engine, fit, list(members), pairs, losses=losses, n_jobs=n_jobs,
@@ -107,6 +112,5 @@ def monitor_baseline(engine: VariantEngine, baseline: np.ndarray, members: Seque
     locator.calibrate(retest_changes(engine, fit, pairs, retests, seed), baseline.shape[0], 1)
     features = log_magnitude_features(baseline, pairs)
     if period is not None:
-        period = np.asarray(period)
-        locator.calibrate_retests(features, log_magnitude_features(period[None] if period.ndim == 3 else period, pairs))
+        locator.calibrate_retests(features, log_magnitude_features(period, pairs))
     return Monitor(engine, pairs, fit, changes, locator, features)

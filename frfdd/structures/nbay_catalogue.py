@@ -18,7 +18,7 @@ mid-plate at level ``n_bays // 2``), its damage configurations :func:`~frfdd.str
 
 The catalogue model is :class:`~frfdd.structures.fte_catalogue.FteCatalogue` (``n_bays``,
 ``states``), so a file built from this specification equals one built from Python.  Without
-``[catalogue] inputs``/``outputs`` the sensors are those of the FTE truss moved to the truss's
+``[catalogue] inputs``/``outputs`` the sensors are placed as on the FTE truss, at this truss's
 own levels (:func:`sensors`): inputs ``ux`` at corner 0 and ``uy`` at corner 1 of the top level,
 outputs at the four corners of the mid level ``n_bays // 2`` (when above the base) and of the
 top level.  ``[catalogue] inputs``/``outputs`` may name any DOF of the truss.  The lines are the

@@ -190,7 +190,7 @@ def run_test_sets(trained: TrainedDetectors, draws: Sequence[Draw], n_sets: int,
     progress
         Called with ``"  configurations i/113 (r test sets/s)"`` after each task.
     background
-        A :class:`BackgroundSets` of the same draws and ``n_sets``, started earlier: it is
+        A :class:`BackgroundSets` of the same draws and ``n_sets``, started before this call: it is
         stopped, and the configurations it measured are not measured again (the same numbers).
 
     Returns

@@ -169,10 +169,8 @@ class Z24StudySettings:
         Keep a refinement only if the data support it: its misfit, in units of the stated
         accuracy, drops by more than its added functions give by chance (p < 0.05 for
         ``χ²_k``, :func:`frfdd.studies.z24_refinement.refinement_support`); else the coarser fit
-        stands.  On by default: the model-selection rule (over seeds 1–10 it scores best:
-        bending 9, torsion 8 of 10; with it off the refined fields remove the coarse mesh's
-        noise-free bias, 20.9 → 23.0 % torsion, but at 3.6 m the data leave ~6 points of noise on
-        the torsion peak, and the data rarely tell the refined fields from the coarse ones).
+        stands.  On by default, as the model-selection rule (its measured effect over seeds is in
+        the documentation's benchmarks page).
     data_freq_std, data_shape_std
         The data's stated accuracy, used for the selection, the refinement's test and (see
         ``posterior_noise``) the posterior covariance:

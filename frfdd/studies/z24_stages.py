@@ -5,7 +5,7 @@ state to measured modes by trust-region Gauss–Newton on damage functions.  Bef
 can hold at zero the damage functions the data cannot determine (:func:`select_functions`,
 the criterion of :mod:`frfdd.updating.uncertainty`); after it, :func:`stage_uncertainty` gives
 the posterior covariance of the multipliers from the final Jacobian and the data's stated
-accuracy, with the error of an earlier stage propagated (:func:`upstream_jacobian`).
+accuracy, with the error of a previous stage propagated (:func:`upstream_jacobian`).
 The coarse-to-fine refinement is :mod:`frfdd.studies.z24_refinement`.
 """
 
@@ -319,23 +319,23 @@ def _free(stage: StageResult, settings: Z24StudySettings) -> np.ndarray:
     return (p > lower + BOUND_TOLERANCE) & (p < upper - BOUND_TOLERANCE)
 
 
-def upstream_jacobian(bridge: BridgeSetup, earlier: StageResult, stage: StageResult) -> np.ndarray:
-    """``∂r/∂p_earlier``: how ``stage``'s final residuals move with the earlier stage's parameters.
+def upstream_jacobian(bridge: BridgeSetup, previous: StageResult, stage: StageResult) -> np.ndarray:
+    """``∂r/∂p_previous``: how ``stage``'s final residuals move with the previous stage's parameters.
 
-    ``stage`` starts from ``earlier``'s state, so its element stiffness is
-    ``K₀ (1 − a_start)(1 − N_earlier p_earlier)(1 − d)``; the derivative is that of a correction
-    model at ``stage``'s final state with parts ``K₀ (1 − a_start)(1 − d)`` and the earlier
+    ``stage`` starts from ``previous``'s state, so its element stiffness is
+    ``K₀ (1 − a_start)(1 − N_previous p_previous)(1 − d)``; the derivative is that of a correction
+    model at ``stage``'s final state with parts ``K₀ (1 − a_start)(1 − d)`` and the previous
     stage's functions (and its soil groups).  Prior rows of ``stage`` get zeros.
     """
     final = {prop: stage.fields[prop].corrections(stage.multipliers(prop)) for prop in PROPERTIES}
-    before = earlier.start
+    before = previous.start
     parts = {prop: [ElementMatrices(em.dofs, (1.0 - a0) * (1.0 - d) * em.K, em.M)
                     for em, a0, d in zip(bridge.parts[prop], getattr(before, f"a_{prop}"), final[prop])]
              for prop in PROPERTIES}
-    n_damage = sum(earlier.fields[prop].n_functions for prop in PROPERTIES)
-    soil_names = earlier.names[n_damage:]
+    n_damage = sum(previous.fields[prop].n_functions for prop in PROPERTIES)
+    soil_names = previous.names[n_damage:]
     extra = {key: bridge.soil[key] * (before.soil[key] / getattr(bridge.params, key)) for key in soil_names}
-    linear, names = correction_model(stage.state.system, parts, earlier.fields, extra)
+    linear, names = correction_model(stage.state.system, parts, previous.fields, extra)
     problem = ModalFitProblem(linear, names, bridge.observation, stage.problem.measured, shapes=stage.problem.shapes,
                               shape_weight=stage.problem.w_s, references=stage.problem.references,
                               shape_transforms=stage.problem.shape_transforms)
@@ -365,7 +365,7 @@ def stage_uncertainty(stage: StageResult, settings: Z24StudySettings, *,
     """Posterior covariance of ``stage``'s parameters from its final Jacobian and the data's accuracy
     (:func:`posterior_accuracy`).
 
-    ``upstream``: ``(∂r/∂p_earlier, the earlier stage's uncertainty)`` to add the earlier
+    ``upstream``: ``(∂r/∂p_previous, the previous stage's uncertainty)`` to add the previous
     stage's error (:func:`upstream_jacobian`).
     """
     freq_std, shape_std = posterior_accuracy(stage, settings)
