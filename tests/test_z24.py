@@ -154,7 +154,7 @@ def test_shape_weight_setting_takes_noise_or_a_number():
     assert s.with_values(shape_weight=0.1).shape_weight_value == 0.1
     assert s.with_values(data_freq_std=0.01).shape_weight_value == pytest.approx(1.0)
     for bad in ("nosie", -0.1, float("nan"), True):
-        with pytest.raises(fd.errors.ModelError, match="shape_weight"):
+        with pytest.raises(fd.errors.OptionError, match="shape_weight"):
             s.with_values(shape_weight=bad)
 
 
@@ -275,7 +275,7 @@ def test_paper_reference_fit_keeps_the_mode_identities(cli_output):
 def test_study_override_errors_name_the_setting(tmp_path):
     with pytest.raises(SystemExit, match="shape_wieght"):
         main(["study", "z24", "--output", str(tmp_path), "--set", "shape_wieght=0.2"])
-    with pytest.raises(fd.errors.ModelError, match="shape_wieght"):
+    with pytest.raises(fd.errors.OptionError, match="shape_wieght"):
         study.Z24StudySettings().with_values(shape_wieght=0.2)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from frfdd.errors import ModelError, UpdateError
+from frfdd.errors import OptionError, UpdateError
 from frfdd.studies import z24 as study
 from frfdd.studies.z24_stages import FIELD_GRID, damage_peaks
 from frfdd.updating import DamageFunctions
@@ -38,9 +38,9 @@ def test_bisection_keeps_every_coarse_field_and_can_be_undone():
 
 def test_refinement_settings_are_checked():
     assert study.Z24StudySettings().refine_levels == 1
-    with pytest.raises(ModelError, match="refine_levels"):
+    with pytest.raises(OptionError, match="refine_levels"):
         study.Z24StudySettings(refine_levels=-1)
-    with pytest.raises(ModelError, match="refine_sigma"):
+    with pytest.raises(OptionError, match="refine_sigma"):
         study.Z24StudySettings(refine_sigma=0.0)
 
 

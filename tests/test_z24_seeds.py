@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from frfdd.errors import FrfddError, UpdateError
+from frfdd.errors import FrfddError, OptionError, UpdateError
 from frfdd.studies import z24 as study
-from frfdd.studies.z24_seeds import realisation_seeds, run_seeds_study, secondary_losses
+from frfdd.studies.z24_seeds import realisation_seeds, run_seeds_study, secondary_losses, secondary_test
 from frfdd.updating import MeasuredMode
 from frfdd.updating.uncertainty import (
     gauss_newton_covariance,
@@ -148,3 +148,50 @@ def test_posterior_std_agrees_with_the_spread_over_ten_seeds():
     # target is out of the data's reach: even at the Cramér–Rao std (3.3 points on the coarse
     # mesh, whose noise-free torsion peak is 20.9 %) a ±6-point window holds 81 % of the runs
     assert counts["bending_ok"] >= 8 and counts["torsion_ok"] >= 6 and counts["converged"] == 10
+
+
+def test_seed_and_worker_counts_are_option_errors(tmp_path):
+    with pytest.raises(OptionError, match=r"n_seeds = 0: must be an integer >= 1"):
+        realisation_seeds(1, 0)
+    with pytest.raises(OptionError, match=r"n_seeds = -1: must be an integer >= 0"):
+        run_seeds_study(n_seeds=-1)
+    with pytest.raises(OptionError, match=r"n_jobs = 0: must be an integer >= 1 \(worker processes"):
+        run_seeds_study(n_seeds=2, n_jobs=0)
+    with pytest.raises(OptionError, match=r"n_jobs = 1.5"):
+        study.run_z24_study(tmp_path / "out", seeds=2, n_jobs=1.5)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow  # four realisations (~60 s)
+def test_seeds_study_does_not_depend_on_the_worker_count():
+    """Two realisations in this process and on two loky workers: the same numbers (each runs
+    with one BLAS thread wherever it runs)."""
+    s = study.Z24StudySettings(seed=5, weight_rule="fixed", refine_levels=0, joint=False)
+    one, two = (run_seeds_study(s, 2, n_jobs=n_jobs) for n_jobs in (1, 2))
+    assert [run.seed for run in one.runs] == [run.seed for run in two.runs] == [5, 7]
+    for a, b in zip(one.runs, two.runs):
+        assert a.peaks == b.peaks and a.secondary == b.secondary
+        for prop in ("E", "G"):
+            np.testing.assert_array_equal(a.fields[prop], b.fields[prop])
+            np.testing.assert_array_equal(a.node_std[prop], b.node_std[prop])
+    for ra, rb in zip(one.node_rows(), two.node_rows(), strict=True):
+        assert ra.keys() == rb.keys()
+        for key, value in ra.items():
+            assert value == rb[key] or (isinstance(value, float) and np.isnan(value) and np.isnan(rb[key])), key
+
+
+def test_secondary_test_judges_the_functions_away_from_the_crack(single):
+    """Seed 1 (refined mesh): the family is every free function whose hat lies wholly outside
+    38–50 m, the threshold the posterior's max-z quantile widened by the model error, and no
+    secondary loss is flagged."""
+    s = study.Z24StudySettings()
+    test = secondary_test(single.stage2, single.uncertainty2, s)
+    stage = single.stage2
+    for name in test["tested"]:
+        prop, x = name.split(" at ")[0], float(name.split(" at ")[1].rstrip(" m"))
+        nodes = stage.fields[prop].nodes
+        j = int(np.argmin(np.abs(nodes - x)))
+        assert nodes[j + 1] <= s.crack_centre - s.crack_half_width or nodes[j - 1] >= s.crack_centre + s.crack_half_width
+    assert "E at 7.25 m" in test["tested"] and not any("43.5" in name for name in test["tested"])
+    assert test["model_error"] == 0.4 and test["threshold"] > 2.0 * np.sqrt(1.16)
+    assert not test["rejected"] and test["flagged"] == [] and test["max_z"] < test["threshold"]

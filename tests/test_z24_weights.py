@@ -7,7 +7,7 @@ import pytest
 
 from frfdd.errors import FrfddError
 from frfdd.studies import z24 as study
-from frfdd.studies.z24_weights import linearised_weight
+from frfdd.updating.variance_weights import linearised_weight
 from frfdd.updating.uncertainty import VarianceComponents, variance_components
 
 import z24_runs  # the bridge runs shared by the bridge test modules (once per session)

@@ -25,7 +25,11 @@ loss above ``refine_sigma`` posterior std are halved and stage 2 fitted again, a
 the data cannot determine being taken out again
 (:func:`frfdd.studies.z24_refinement.run_coarse_to_fine`), and the refinement kept only if the data
 support it (``refine_test``, on by default: its misfit drop must beat chance).  With ``joint``
-both stages are finally refined together.
+both stages are finally refined together.  A family-wise test then asks whether any damage
+function away from the crack shows a loss (:func:`frfdd.studies.z24_seeds.secondary_test`).
+The generic pieces (the selection, the coupling of the stages, the weights from the data, the
+refinement's support, the family-wise test) are library code in :mod:`frfdd.updating.staged`,
+:mod:`frfdd.updating.variance_weights` and :mod:`frfdd.updating.familywise`.
 
 Paper data: the five and four frequencies of the paper's Table 2, with no shapes
 (:mod:`frfdd.studies.z24_paper`).  Many realisations of the noise: :mod:`frfdd.studies.z24_seeds`.
@@ -35,188 +39,63 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
 
-import numpy as np
-
 from frfdd.dynamics.modes import normal_modes
+from frfdd.io.tables import write_table
 from frfdd.structures import z24
 from frfdd.structures.z24_states import BridgeSetup, BridgeState, bridge_state
-from frfdd.io.tables import write_table
+from frfdd.studies import z24_report as report
 from frfdd.studies.z24_paper import PaperUpdate, run_paper_update
-from frfdd.studies.z24_refinement import CoarseToFine, run_coarse_to_fine
-from frfdd.studies.z24_settings import Z24StudySettings, check_seed_count
-from frfdd.studies.z24_weights import DISCREPANCY, FIXED, settle_sequential_weight
+from frfdd.studies.z24_seeds import run_seeds_study, secondary_test
+from frfdd.studies.z24_settings import (
+    Z24StudySettings,
+    check_seed_count,
+    check_worker_count,
+)
+from frfdd.studies.z24_simulated import (
+    SimulatedStudy,
+    band_at,
+    crack_pattern,
+    reference_pattern,
+    run_simulated_study,
+)
 from frfdd.studies.z24_stages import (
     FIELD_GRID,
-    PROPERTIES,
     VERTICAL_MODES,
     StageResult,
     damage_peaks,
+    posterior_accuracy,
     run_stage,
     simulated_modes,
-    joint_uncertainty,
-    posterior_accuracy,
-    run_joint,
-    stage_uncertainty,
-    upstream_jacobian,
 )
 from frfdd.updating import UniformFunction
-from frfdd.updating.uncertainty import ParameterUncertainty
 
 __all__ = [
-    "Z24StudySettings",
-    "BridgeSetup",
-    "BridgeState",
-    "StageResult",
-    "reference_pattern",
-    "crack_pattern",
-    "bridge_state",
-    "simulated_modes",
-    "run_stage",
-    "run_simulated_study",
-    "run_paper_update",
-    "run_z24_study",
-    "SimulatedStudy",
-    "PaperUpdate",
-    "UniformFunction",
     "FIELD_GRID",
     "VERTICAL_MODES",
+    "BridgeSetup",
+    "BridgeState",
+    "PaperUpdate",
+    "SimulatedStudy",
+    "StageResult",
+    "UniformFunction",
+    "Z24StudySettings",
+    "bridge_state",
+    "crack_pattern",
+    "reference_pattern",
+    "run_paper_update",
+    "run_simulated_study",
+    "run_stage",
+    "run_z24_study",
+    "simulated_modes",
 ]
 
 
-def _hat(x: np.ndarray, centre: float, half_width: float) -> np.ndarray:
-    return np.clip(1.0 - np.abs(np.asarray(x, dtype=float) - centre) / half_width, 0.0, 1.0)
-
-
-def reference_pattern(x: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-    """Correction factors of the simulated as-built state relative to the initial model.
-
-    ``a_E = −0.05 − 0.12 (hat(14 m) + hat(44 m))`` (bending 5 % stiffer everywhere and up to
-    17 % above the piers, hats of ±7 m) and ``a_G = 0.08`` (torsion 8 % softer).  Negative
-    ``a`` is a stiffening, as ``X = X₀ (1 − a)``.  The uniform parts reach the abutments, where
-    the damage functions are held at zero: the truth is not exactly representable, as a real
-    bridge's would not be, and stage 1 is biased near the ends.
-    """
-    x = np.asarray(x, dtype=float)
-    piers = sum(_hat(x, px, 7.0) for px in z24.PIER_X)
-    return -0.05 - 0.12 * piers, np.full(x.shape, 0.08)
-
-
-def crack_pattern(x: Sequence[float], settings: Z24StudySettings | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Losses of the simulated crack zone relative to the as-built state, ``(d_E, d_G)``."""
-    s = settings or Z24StudySettings()
-    taper = _hat(x, s.crack_centre, s.crack_half_width)
-    return s.bending_loss * taper, s.torsion_loss * taper
-
-
-@dataclass(frozen=True, eq=False)
-class SimulatedStudy:
-    """The simulated two-stage study: truths, measured data, both stages, damage peaks, posteriors.
-
-    Attributes
-    ----------
-    reference_truth, damaged_truth
-        The truths.
-    stage1, stage2
-        The two stages.
-    peaks, true_peaks
-        Identified and true largest losses (fractions) and their positions (m).
-    uncertainty1, uncertainty2
-        Posterior of each stage's parameters (stage 2's with stage 1's error propagated).
-    band
-        ``"E"`` / ``"G"`` → posterior standard deviation of the identified loss on
-        :data:`~frfdd.studies.z24_stages.FIELD_GRID` (fraction).
-    sequential
-        With ``settings.joint``: the two stages as fitted one after the other, before the joint
-        refinement (``stage1``/``stage2`` are then the refined ones); else None.
-    refinement
-        With ``settings.refine_levels``: the coarse-to-fine stage 2 (its coarse fits, the
-        significant losses and the nodes added); ``sequential[1]`` and ``stage2`` are on its
-        final mesh.  Else None.
-    """
-
-    reference_truth: BridgeState
-    damaged_truth: BridgeState
-    stage1: StageResult
-    stage2: StageResult
-    peaks: dict
-    true_peaks: dict
-    uncertainty1: ParameterUncertainty | None = None
-    uncertainty2: ParameterUncertainty | None = None
-    band: dict | None = None
-    sequential: tuple[StageResult, StageResult] | None = None
-    refinement: CoarseToFine | None = None
-
-
-def run_simulated_study(settings: Z24StudySettings | None = None, *, bridge: BridgeSetup | None = None,
-                        progress: Callable[[str], None] | None = None) -> SimulatedStudy:
-    """Stage 1 (reference, 16 unknowns) and stage 2 (damaged, 14 unknowns) on simulated data.
-
-    The damage identified in stage 2 is relative to the stage-1 model; the truth's is relative
-    to the as-built truth, so the two compare directly (``peaks`` vs ``true_peaks``).  ``bridge``
-    defaults to the default bridge model.
-    """
-    s = settings or Z24StudySettings()
-    bridge = bridge or BridgeSetup()
-    x = bridge.centres
-    a_E, a_G = reference_pattern(x)
-    reference = bridge.state(a_E, a_G, {"K_vp": s.true_K_vp, "K_ha": s.true_K_ha}, name="as-built truth")
-    d_E, d_G = crack_pattern(x, s)
-    damaged = bridge.state(1 - (1 - a_E) * (1 - d_E), 1 - (1 - a_G) * (1 - d_G), reference.soil, name="damaged truth")
-    initial = bridge.initial_state()
-    noise = dict(freq_noise=s.freq_noise, shape_noise=s.shape_noise)
-    measured_reference = simulated_modes(reference.system, bridge.observation, 5, rng=np.random.default_rng(s.seed), **noise)
-    measured_damaged = simulated_modes(damaged.system, bridge.observation, VERTICAL_MODES, rng=np.random.default_rng(s.seed + 1),
-                                       **noise)
-    if progress:
-        progress("bridge, simulated stage 1: 5 modes, up to 16 unknowns (7 E + 7 G functions, K_vp, K_ha)")
-    stage1 = run_stage(bridge, initial, measured_reference, update_soil=True, settings=s, name="stage 1",
-                       weight_rule=FIXED, progress=progress)
-    if progress:
-        progress("bridge, simulated stage 2: 4 vertical modes, up to 14 unknowns")
-    stage2 = run_stage(bridge, stage1.state, measured_damaged, update_soil=False, settings=s, name="stage 2",
-                       weight_rule=FIXED, progress=progress)
-    if s.weight_rule == DISCREPANCY:
-        if progress:
-            progress("bridge, simulated stages 1 + 2: the shape weight from the data (variance components)")
-        stage1, stage2 = settle_sequential_weight(bridge, stage1, stage2, measured_reference, measured_damaged, s,
-                                                  progress=progress)
-    refinement = None
-    if s.refine_levels:
-        if progress:
-            progress("bridge, simulated stage 2: coarse-to-fine damage functions where the loss is significant")
-        refinement = run_coarse_to_fine(bridge, stage1, stage2, measured_damaged, s, progress=progress)
-        stage2 = refinement.stage
-    sequential = None
-    if s.joint:
-        if progress:
-            progress("bridge, simulated stages 1 + 2 refined jointly")
-        sequential = (stage1, stage2)
-        stage1, stage2, joint = run_joint(bridge, stage1, stage2, s, progress=progress)
-        uncertainty1, uncertainty2 = joint_uncertainty(stage1, stage2, joint, s)
-    else:
-        uncertainty1 = stage_uncertainty(stage1, s)
-        uncertainty2 = stage_uncertainty(stage2, s, upstream=(upstream_jacobian(bridge, stage1, stage2),
-                                                              uncertainty1))
-    band = {prop: uncertainty2.field_std(stage2.fields[prop].field_matrix(FIELD_GRID), stage2.columns(prop))
-            for prop in PROPERTIES}
-    true_peaks = {"bending_peak_x": s.crack_centre, "bending_peak": s.bending_loss,
-                  "torsion_peak_x": s.crack_centre, "torsion_peak": s.torsion_loss}
-    return SimulatedStudy(reference, damaged, stage1, stage2, damage_peaks(stage2), true_peaks, uncertainty1,
-                          uncertainty2, band, sequential, refinement)
-
-
-def _band_at(study: SimulatedStudy, prop: str) -> float:
-    """The posterior std of the identified loss at its peak (the peak lies on :data:`~frfdd.studies.z24_stages.FIELD_GRID`)."""
-    x = study.peaks[f"{'bending' if prop == 'E' else 'torsion'}_peak_x"]
-    return float(np.interp(x, FIELD_GRID, study.band[prop]))
-
-
 def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = None, *, seeds: int = 0,
-                  progress: Callable[[str], None] | None = None) -> dict:
+                  n_jobs: int = 1, progress: Callable[[str], None] | None = None) -> dict:
     """``frfdd study z24``: the initial-model check, the simulated two-stage study and the
     frequency-only update on the paper's data; writes tables (Markdown, CSV), plots and
     ``z24_report.md`` into ``output_dir``; returns a summary dict.
@@ -225,11 +104,11 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
     many noise realisations: ``z24_seeds`` (per node), ``z24_seeds_peaks`` (per seed) and the
     band plot ``z24_seeds_bands.png``.  A ``seeds`` that is not an integer >= 0, or whose
     realisations do not fit in memory, is refused before any work
-    (:func:`~frfdd.studies.z24_settings.check_seed_count`).
+    (:func:`~frfdd.studies.z24_settings.check_seed_count`).  ``n_jobs``: worker processes of the
+    seeds study (the results do not depend on it).
     """
-    from frfdd.studies import z24_report as report
-
     check_seed_count(seeds, name="seeds")
+    check_worker_count(n_jobs)
     s = settings or Z24StudySettings()
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -261,10 +140,8 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
     seeds_lines: list[str] = []
     seeds_counts = None
     if seeds:
-        from frfdd.studies.z24_seeds import run_seeds_study
-
         say(f"bridge: seeds study, {seeds} realisations")
-        seeds_study = run_seeds_study(s, seeds, bridge=bridge, progress=progress, first=simulated)
+        seeds_study = run_seeds_study(s, seeds, bridge=bridge, progress=progress, first=simulated, n_jobs=n_jobs)
         write_table(seeds_study.node_rows(), out / "z24_seeds",
                     f"Identified loss per damage-mesh node over {seeds} noise seeds")
         write_table(seeds_study.peak_rows(), out / "z24_seeds_peaks", f"Loss peaks per seed ({seeds} seeds)")
@@ -308,9 +185,10 @@ def run_z24_study(output_dir: str | Path, settings: Z24StudySettings | None = No
                       "coarse_peaks": (damage_peaks(simulated.refinement.coarse[0])
                                        if simulated.refinement is not None and simulated.refinement.coarse else None),
                       "refined_nodes": simulated.refinement.refined if simulated.refinement is not None else None,
-                      "bending_peak_std": _band_at(simulated, "E"), "torsion_peak_std": _band_at(simulated, "G"),
+                      "bending_peak_std": band_at(simulated, "E"), "torsion_peak_std": band_at(simulated, "G"),
                       "shape_weight": float(simulated.stage2.problem.w_s),
-                      "posterior_accuracy": posterior_accuracy(simulated.stage2, s)},
+                      "posterior_accuracy": posterior_accuracy(simulated.stage2, s),
+                      "secondary_test": secondary_test(simulated.stage2, simulated.uncertainty2, s)},
         "seeds": seeds_counts,
         "paper": {"P1_max_frequency_error": max(abs(r["after_error"]) for r in paper.reference.comparison),
                   "P2_max_frequency_error": max(abs(r["after_error"]) for r in paper.damaged.comparison),

@@ -16,7 +16,6 @@ import numpy as np
 
 from frfdd.structures.z24_states import BridgeSetup
 from frfdd.studies.z24_settings import Z24StudySettings
-from frfdd.studies.z24_weights import FIXED
 from frfdd.studies.z24_stages import (
     PROPERTIES,
     StageResult,
@@ -24,8 +23,9 @@ from frfdd.studies.z24_stages import (
     stage_uncertainty,
     upstream_jacobian,
 )
-from frfdd.updating import DamageFunctions, MeasuredMode
-from frfdd.updating.uncertainty import ParameterUncertainty, residual_noise_covariance, whitened_chi_square
+from frfdd.updating import DamageFunctions, MeasuredMode, staged
+from frfdd.updating.uncertainty import ParameterUncertainty, residual_noise_covariance
+from frfdd.updating.variance_weights import FIXED
 
 __all__ = ["CoarseToFine", "refine_fields", "refinement_support", "run_coarse_to_fine"]
 
@@ -175,22 +175,18 @@ def run_coarse_to_fine(bridge: BridgeSetup, stage1: StageResult, stage2: StageRe
 def refinement_support(coarse: StageResult, fine: StageResult, settings: Z24StudySettings) -> dict:
     """Do the data support a refinement?  The misfit of the coarse and the refined fit of the
     same data from the same start, in units of the stated accuracy
-    (:func:`~frfdd.updating.uncertainty.whitened_chi_square`): if the added functions only fit
-    noise, the drop ``Δχ²`` is about ``χ²_k`` (``k`` added functions); ``p_value`` is the chance
-    of a drop at least as large then.
+    (:func:`frfdd.updating.staged.refinement_support`): if the added functions only fit noise,
+    the drop ``Δχ²`` is about ``χ²_k`` (``k`` added functions); ``p_value`` is the chance of a
+    drop at least as large then.
 
     Returns
     -------
     dict
         ``delta_chi2``, ``added`` (``k``), ``p_value`` (NaN for ``k < 1``).
     """
-    from scipy.stats import chi2
-
-    misfit = [whitened_chi_square(stage.result.residual[:stage.result.residual.size - stage.n_prior],
-                                  residual_noise_covariance(stage.problem, freq_std=settings.data_freq_std,
-                                                            shape_std=settings.data_shape_std))
-              for stage in (coarse, fine)]
-    k = len(fine.names) - len(coarse.names)
-    delta = misfit[0] - misfit[1]
-    return {"delta_chi2": float(delta), "added": int(k),
-            "p_value": float(chi2.sf(max(delta, 0.0), k)) if k >= 1 else float("nan")}
+    misfits = []
+    for stage in (coarse, fine):
+        misfits += [stage.result.residual[:stage.result.residual.size - stage.n_prior],
+                    residual_noise_covariance(stage.problem, freq_std=settings.data_freq_std,
+                                              shape_std=settings.data_shape_std)]
+    return staged.refinement_support(*misfits, len(fine.names) - len(coarse.names))

@@ -12,16 +12,24 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from frfdd.structures import z24
 from frfdd.io.tables import markdown_table
-from frfdd.studies.z24 import FIELD_GRID
+from frfdd.structures import z24
+from frfdd.studies.z24_refinement import refinement_support
+from frfdd.studies.z24_seeds import TARGETS, secondary_losses, secondary_test
+from frfdd.studies.z24_settings import NOISE_WEIGHT
+from frfdd.studies.z24_simulated import crack_pattern
+from frfdd.studies.z24_stages import FIELD_GRID
+from frfdd.updating.staged import best_representation
 
 if TYPE_CHECKING:
     from frfdd.structures.z24_states import BridgeState
-    from frfdd.studies.z24 import PaperUpdate, SimulatedStudy, StageResult  # noqa: F401
+    from frfdd.studies.z24_paper import PaperUpdate
+    from frfdd.studies.z24_simulated import SimulatedStudy
+    from frfdd.studies.z24_stages import StageResult
 
-__all__ = ["stage_rows", "parameter_rows", "plot_distributions", "plot_modal_bars", "plot_paper_fields",
+__all__ = ["parameter_rows", "plot_distributions", "plot_modal_bars", "plot_paper_fields", "stage_rows",
            "write_report"]
+
 
 def stage_rows(stage: StageResult) -> list[dict]:
     return [{"stage": stage.name, **row} for row in stage.comparison]
@@ -189,8 +197,6 @@ def uncertainty_rows(study: SimulatedStudy) -> list[dict]:
 def findings(study: SimulatedStudy, settings) -> list[str]:
     """Sentences on what the single run finds: where the loss exceeds twice its posterior std,
     secondary losses, the functions the data cannot determine and the fit's discrepancy."""
-    from frfdd.studies.z24_seeds import secondary_losses
-
     lines = []
     stage = study.stage2
     for prop, label in (("E", "bending"), ("G", "torsion")):
@@ -208,6 +214,7 @@ def findings(study: SimulatedStudy, settings) -> list[str]:
                        else "within 2σ: not significant, noise can produce it")
             lines.append(f"  - secondary loss {100 * row['loss']:.0f} % ± {100 * row['std']:.0f} % at "
                          f"{row['peak_x_m']:.1f} m: {verdict}.")
+    lines.append(secondary_sentence(secondary_test(stage, study.uncertainty2, settings)))
     lines += weighting_lines(study, settings)
     lines += refinement_lines(study, settings)
     for stage_ in (study.stage1, study.stage2):
@@ -223,12 +230,23 @@ def findings(study: SimulatedStudy, settings) -> list[str]:
     return lines
 
 
+def secondary_sentence(test: dict) -> str:
+    """One line on the family-wise secondary-loss test (:func:`~frfdd.studies.z24_seeds.secondary_test`)."""
+    if not test["tested"]:
+        return "- family-wise secondary-loss test: no damage function lies wholly outside the crack zone."
+    verdict = (f"a secondary loss at {', '.join(test['flagged'])}" if test["rejected"]
+               else "no secondary loss")
+    return (f"- family-wise secondary-loss test at {100 * test['level']:g} % (max z over the {len(test['tested'])} "
+            f"functions wholly outside the crack zone, {', '.join(test['tested'])}; its null distribution from the "
+            f"posterior correlation, a model error of {test['model_error']:g} posterior std allowed for): "
+            f"max z {test['max_z']:.2f} against {test['threshold']:.2f} "
+            f"(Bonferroni {test['bonferroni']:.2f}), p = {test['p_value']:.3f}: {verdict}.")
+
+
 def mesh_representation(functions, x: np.ndarray, truth: np.ndarray, grid: np.ndarray = FIELD_GRID) -> float:
     """The peak of the best (least-squares over the elements at ``x``) representation of the
     field ``truth`` by ``functions``: what the mesh can show of it at all, noise aside."""
-    N = functions.matrix
-    p = np.linalg.lstsq(N, truth, rcond=None)[0] if N.shape[1] else np.zeros(0)
-    return float(functions.field(p, grid).max())
+    return float(functions.field(best_representation(functions, truth), grid).max())
 
 
 def _peak_std(stage, uncertainty, prop: str, x: float) -> float:
@@ -239,7 +257,6 @@ def refinement_lines(study: SimulatedStudy, settings) -> list[str]:
     """What the coarse-to-fine step did and what it bought: significant losses, nodes added and
     taken out, the peaks and their posterior std on each mesh, and (the truth being known) the
     peak of the true loss the coarse and the refined meshes can represent at all."""
-    from frfdd.studies.z24 import crack_pattern
 
     c2f = study.refinement
     if c2f is None:
@@ -262,7 +279,6 @@ def refinement_lines(study: SimulatedStudy, settings) -> list[str]:
                           f" → new nodes {row['added']} m, kept {row.get('kept', 'all')})" for row in rows)
         lines.append(f"- coarse-to-fine, step {level + 1} (a loss above {settings.refine_sigma:g} posterior std calls "
                      f"for halving the damage elements next to it): {where}.")
-    from frfdd.studies.z24_refinement import refinement_support
 
     coarse, posterior = c2f.coarse[0], c2f.posteriors[0]
     fine_fit = study.sequential[1] if study.sequential is not None else study.stage2  # the stages apart, as coarse
@@ -301,7 +317,6 @@ def weighting_lines(study: SimulatedStudy, settings) -> list[str]:
     """How the residuals were weighted and, for the data's own weights, the discrepancy check:
     the final cost of each stage against ``½ m (2 σ_f)²``, its expected value when the noise
     model holds (chi-square, relative std ``√(2/m)``)."""
-    from frfdd.studies.z24_settings import NOISE_WEIGHT
 
     w = settings.shape_weight_value
     how = (f"the maximum-likelihood weight w_s = 2σ_f/σ_s = {w:.3g} of the stated accuracy"
@@ -406,6 +421,7 @@ def seeds_section(seeds) -> list[str]:
         + ".",
         "",
         *_seeds_comment(seeds, peak),
+        *_judged_lines(seeds, peak, counts),
         "",
         "Per node of the coarse mesh (a refined mesh differs between seeds; the values are those of each seed's "
         "identified field at the node):",
@@ -418,13 +434,36 @@ def seeds_section(seeds) -> list[str]:
     return lines
 
 
+def _judged_lines(seeds, peak: dict, counts: dict) -> list[str]:
+    """The crack node judged against the mesh's best representation (bias in posterior σ, spread
+    against the Cramér–Rao std, coverage of the ±2σ band) and the family-wise secondary test's count."""
+    s, n = seeds.settings, counts["runs"]
+    lines = []
+    for prop, label, true_peak in (("E", "bending", s.bending_loss), ("G", "torsion", s.torsion_loss)):
+        row = peak[prop]
+        if "best" not in row:
+            continue
+        lines.append(f"- {label} at {row['x_m']:g} m against the mesh's best representation {100 * row['best']:.1f} % "
+                     f"(the truth's {100 * true_peak:.0f} % at {s.crack_centre:g} m: representation error "
+                     f"{100 * (true_peak - row['best']):.1f} points; the seeds' mean {100 * row['mean']:.1f} % is "
+                     f"{100 * (row['mean'] - true_peak):+.1f} points from the truth's pattern): bias "
+                     f"{row['bias_sigma']:+.2f} posterior σ, spread {100 * row['std']:.2f} points against the best "
+                     f"achievable (Cramér–Rao) {100 * row['cramer_rao_std']:.2f} (ratio {row['std_over_cr']:.2f}), "
+                     f"the ±2σ band covers it in {100 * row['coverage_2sigma']:.0f} % of the runs.")
+    simulated = (f"a secondary bending loss of {100 * s.secondary_bending_loss:g} % at {s.secondary_centre:g} m "
+                 "simulated: the test's power" if s.secondary_bending_loss else
+                 f"none simulated: at most {100 * s.secondary_level:g} % expected")
+    lines.append(f"- family-wise secondary-loss test ({100 * s.secondary_level:g} %, max z over the functions wholly "
+                 f"outside the crack zone, model error {s.secondary_model_error:g} σ): a loss flagged in "
+                 f"{counts['secondary_flagged']} of {n} runs ({simulated}).")
+    return lines
+
+
 def _seeds_comment(seeds, peak: dict) -> list[str]:
     """What the seeds say about each target: the mean and spread at the crack node against the
     truth there, and the share of runs a ±tolerance window around the true peak could hold
     with that spread even without any bias (normal errors)."""
     from math import erf, sqrt
-
-    from frfdd.studies.z24_seeds import TARGETS
 
     s = seeds.settings
     lines = []

@@ -17,19 +17,31 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from frfdd.errors import ModelError
+from frfdd.errors import OptionError
+from frfdd.parallel import map_tasks
 from frfdd.structures.z24_states import BridgeSetup
-from frfdd.studies.z24_settings import Z24StudySettings, check_seed_count
-from frfdd.studies.z24_stages import FIELD_GRID, PROPERTIES
+from frfdd.studies.z24_refinement import refinement_support
+from frfdd.studies.z24_settings import (
+    Z24StudySettings,
+    check_seed_count,
+    check_worker_count,
+)
+from frfdd.studies.z24_simulated import crack_pattern, run_simulated_study
+from frfdd.studies.z24_stages import FIELD_GRID, PROPERTIES, StageResult
+from frfdd.updating.familywise import familywise_test
+from frfdd.updating.staged import best_representation
+from frfdd.updating.uncertainty import ParameterUncertainty
 
 __all__ = [
     "TARGETS",
     "SeedRun",
     "SeedsStudy",
+    "realisation_run",
     "realisation_seeds",
     "run_seeds_study",
     "run_summary",
     "secondary_losses",
+    "secondary_test",
 ]
 
 #: The issue's targets: (loss tolerance in points, location tolerance in m) per property.
@@ -37,12 +49,20 @@ TARGETS = {"E": (0.05, 3.0), "G": (0.06, 3.0)}
 #: A loss this large (fraction) away from the crack zone is a secondary loss.
 SECONDARY_LOSS = 0.10
 LABELS = {"E": "bending", "G": "torsion"}
+#: The secondary test's alternative: a loss (``a > 0``) of some function away from the crack.
+SECONDARY_ALTERNATIVE = "greater"
 
 
 def realisation_seeds(seed: int, n_seeds: int) -> list[int]:
-    """The seeds of ``n_seeds`` realisations: ``seed, seed + 2, …`` (stage 2 adds 1 to each)."""
-    if int(n_seeds) != n_seeds or n_seeds < 1:
-        raise ModelError(f"the number of seeds must be an integer >= 1, got {n_seeds!r}")
+    """The seeds of ``n_seeds`` realisations: ``seed, seed + 2, …`` (stage 2 adds 1 to each).
+
+    Raises
+    ------
+    OptionError
+        For an ``n_seeds`` that is not an integer >= 1.
+    """
+    if isinstance(n_seeds, bool) or int(n_seeds) != n_seeds or n_seeds < 1:
+        raise OptionError(f"n_seeds = {n_seeds!r}: must be an integer >= 1 (noise realisations)")
     return [int(seed) + 2 * k for k in range(int(n_seeds))]
 
 
@@ -72,6 +92,11 @@ class SeedRun:
     weights
         The final fit's shape weight and, for ``weight_rule = "discrepancy"``, the data's accuracy
         the misfit estimates: ``shape_weight``, ``freq_std``, ``shape_std`` (NaN for a fixed weight).
+    secondary
+        :func:`secondary_test` of stage 2.
+    node_gm_std
+        ``"E"`` / ``"G"`` → at every node the Gauss–Markov (best achievable, Cramér–Rao) standard
+        deviation of the field from the run's Jacobian and the data's accuracy (NaN as ``node_std``).
     """
 
     seed: int
@@ -86,6 +111,8 @@ class SeedRun:
     min_mac: float
     refinement: dict | None = None
     weights: dict | None = None
+    secondary: dict | None = None
+    node_gm_std: dict | None = None
 
 
 def run_summary(study, seed: int, nodes: np.ndarray | None = None,
@@ -103,24 +130,23 @@ def run_summary(study, seed: int, nodes: np.ndarray | None = None,
         first = study.refinement.coarse[0] if study.refinement is not None and study.refinement.coarse else stage
         nodes = first.fields["E"].nodes
     nodes = np.asarray(nodes, dtype=float)
-    node_values, node_std, held = {}, {}, {}
+    node_values, node_std, node_gm_std, held = {}, {}, {}, {}
     for prop in PROPERTIES:
         functions = stage.fields[prop]
         node_values[prop] = stage.field(prop, nodes)
         std = study.uncertainty2.field_std(functions.field_matrix(nodes), stage.columns(prop))
+        gm = study.uncertainty2.field_std(functions.field_matrix(nodes), stage.columns(prop), gauss_markov=True)
         own = study.uncertainty2.std[stage.columns(prop)]
         held_x = [float(functions.nodes[j]) for j in functions.held_zero if 0 < j < functions.nodes.size - 1]
         for i, x in enumerate(nodes):
             at = [k for k, j in enumerate(functions.free_nodes) if abs(functions.nodes[j] - x) <= 1e-9]
             if any(abs(x - h) <= 1e-9 for h in held_x) or (at and not np.isfinite(own[at[0]])) or x in (nodes[0], nodes[-1]):
-                std[i] = np.nan
-        node_std[prop] = std
+                std[i] = gm[i] = np.nan
+        node_std[prop], node_gm_std[prop] = std, gm
         held[prop] = held_x
     rows = study.stage1.comparison + stage.comparison
     refinement = None
     if study.refinement is not None and study.refinement.coarse:
-        from frfdd.studies.z24_refinement import refinement_support
-
         fine = study.sequential[1] if study.sequential is not None else stage
         refinement = {**refinement_support(study.refinement.coarse[0], fine, settings or Z24StudySettings()),
                       "added_nodes": {prop: list(study.refinement.refined[prop]) for prop in PROPERTIES}}
@@ -132,7 +158,8 @@ def run_summary(study, seed: int, nodes: np.ndarray | None = None,
                    dict(study.band), node_values, node_std, held,
                    bool(study.stage1.result.converged and stage.result.converged),
                    max(abs(r["after_error"]) for r in rows), min(r["mac_after"] for r in rows), refinement,
-                   _weights(stage))
+                   _weights(stage), secondary_test(stage, study.uncertainty2, settings or Z24StudySettings()),
+                   node_gm_std)
 
 
 def _weights(stage) -> dict:
@@ -170,6 +197,40 @@ def secondary_losses(x: np.ndarray, loss: np.ndarray, std: np.ndarray, settings:
     return rows
 
 
+def secondary_test(stage: StageResult, uncertainty: ParameterUncertainty, settings: Z24StudySettings) -> dict:
+    """The family-wise test for a secondary loss: does any damage function away from the crack
+    show a loss, at the level ``settings.secondary_level``?
+
+    The family: the free functions of both properties whose support (the hat between its two
+    neighbouring nodes) lies wholly outside the crack zone ``crack_centre ± crack_half_width``;
+    the statistic the largest ``z = p / σ`` among them (one-sided: a loss), against the
+    ``(1 − α)`` quantile of its distribution under the posterior with the model error
+    ``settings.secondary_model_error`` allowed for (:func:`frfdd.updating.familywise.familywise_test`).
+
+    Returns
+    -------
+    dict
+        ``tested`` and ``flagged`` (function names, e.g. ``"E at 14.5 m"``), ``max_z``,
+        ``threshold``, ``bonferroni``, ``p_value``, ``level``, ``model_error`` and ``rejected``
+        (some function flagged).
+    """
+    columns, names = [], []
+    low, high = settings.crack_centre - settings.crack_half_width, settings.crack_centre + settings.crack_half_width
+    for prop in PROPERTIES:
+        functions = stage.fields[prop]
+        for column, node in zip(stage.columns(prop), functions.free_nodes):
+            if functions.nodes[node + 1] <= low or functions.nodes[node - 1] >= high:
+                columns.append(column)
+                names.append(f"{prop} at {functions.nodes[node]:g} m")
+    test = familywise_test(stage.result.p, uncertainty.covariance, columns, level=settings.secondary_level,
+                           alternative=SECONDARY_ALTERNATIVE, model_error=settings.secondary_model_error)
+    label = dict(zip(columns, names))
+    return {"tested": [label[j] for j in test.tested], "flagged": [label[j] for j in test.flagged],
+            "max_z": float(test.z.max()) if test.z.size else float("nan"), "threshold": test.threshold,
+            "bonferroni": test.bonferroni, "p_value": test.p_value, "level": test.level,
+            "model_error": test.model_error, "rejected": test.rejected}
+
+
 @dataclass(frozen=True, eq=False)
 class SeedsStudy:
     """The seeds study: its realisations and their statistics.
@@ -184,22 +245,33 @@ class SeedsStudy:
         The damage-mesh nodes, m.
     truth
         ``"E"`` / ``"G"`` → true loss at :data:`~frfdd.studies.z24_stages.FIELD_GRID` (relative to the as-built truth).
+    best
+        ``"E"`` / ``"G"`` → the coarse mesh's best representation of the true loss at ``nodes``
+        (:func:`frfdd.updating.staged.best_representation` of the truth at the elements): what an
+        unbiased estimate on that mesh would give, the representation error aside.
     """
 
     settings: Z24StudySettings
     runs: list
     nodes: np.ndarray
     truth: dict
+    best: dict | None = None
 
     def node_rows(self) -> list[dict]:
         """Per property and interior node: truth, mean, std, 5 % and 95 % of the identified loss
         over the realisations, the median single-run posterior std and their ratio, and in how
-        many realisations the node was held as not determined."""
+        many realisations the node was held as not determined.  With ``best``: the mesh's
+        best representation there (``best``), the mean's bias against it in median posterior
+        std (``bias_sigma``), the median Gauss–Markov std (``cramer_rao_std``, the best
+        achievable) and the spread's ratio to it (``std_over_cr``), and the share of runs whose
+        ±2σ band covers the best representation (``coverage_2sigma``)."""
         rows = []
         for prop in PROPERTIES:
             true_at_nodes = np.interp(self.nodes, FIELD_GRID, self.truth[prop])
             values = np.array([run.node_values[prop] for run in self.runs])
             stds = np.array([run.node_std[prop] for run in self.runs])
+            gm = np.array([run.node_gm_std[prop] if run.node_gm_std is not None else np.full(self.nodes.size, np.nan)
+                           for run in self.runs])
             for j in range(1, self.nodes.size - 1):
                 held = int(np.sum([self.nodes[j] in run.held[prop] for run in self.runs]))
                 v = values[:, j]
@@ -210,6 +282,15 @@ class SeedsStudy:
                              "p5": float(np.percentile(v, 5)), "p95": float(np.percentile(v, 95)),
                              "posterior_std": predicted, "std_ratio": spread / predicted if predicted > 0 else float("nan"),
                              "held_in": held})
+                if self.best is not None:
+                    best = float(self.best[prop][j])
+                    cr = float(np.nanmedian(gm[:, j])) if np.any(np.isfinite(gm[:, j])) else float("nan")
+                    covered = np.abs(v - best) <= 2.0 * stds[:, j]
+                    rows[-1].update({"best": best, "bias_sigma": (float(v.mean()) - best) / predicted
+                                     if predicted > 0 else float("nan"), "cramer_rao_std": cr,
+                                     "std_over_cr": spread / cr if cr > 0 else float("nan"),
+                                     "coverage_2sigma": float(np.mean(covered)) if np.any(np.isfinite(stds[:, j]))
+                                     else float("nan")})
         return rows
 
     def peak_rows(self) -> list[dict]:
@@ -240,6 +321,10 @@ class SeedsStudy:
                 row["refinement_p"] = run.refinement["p_value"]
             if run.weights is not None:
                 row["shape_weight"] = run.weights["shape_weight"]
+            if run.secondary is not None:
+                row["secondary_max_z"] = run.secondary["max_z"]
+                row["secondary_threshold"] = run.secondary["threshold"]
+                row["secondary_flagged"] = ", ".join(run.secondary["flagged"]) or "none"
             row["converged"] = run.converged
             row["max_frequency_error"] = run.max_frequency_error
             row["min_mac"] = run.min_mac
@@ -251,7 +336,8 @@ class SeedsStudy:
 
         ``torsion_value_ok`` scores the torsion peak wherever it lies (a secondary peak of the
         right size counts); ``torsion_at_crack_ok`` the largest torsion loss within ±3 m of the
-        crack centre; ``torsion_ok`` the peak's value and place."""
+        crack centre; ``torsion_ok`` the peak's value and place; ``secondary_flagged`` the runs in
+        which the family-wise test (:func:`secondary_test`) flags a loss away from the crack."""
         rows = self.peak_rows()
         return {"runs": len(rows), "bending_ok": sum(r["bending_ok"] for r in rows),
                 "torsion_ok": sum(r["torsion_ok"] for r in rows),
@@ -261,36 +347,58 @@ class SeedsStudy:
                                            for r in rows),
                 "no_uncovered_secondary": sum(r["bending_secondary_uncovered"] + r["torsion_secondary_uncovered"] == 0
                                               for r in rows),
+                "secondary_flagged": sum(run.secondary is not None and run.secondary["rejected"] for run in self.runs),
                 "refinement_supported": sum(run.refinement is not None and run.refinement["p_value"] < 0.05
                                             for run in self.runs),
                 "converged": sum(r["converged"] for r in rows)}
 
 
+def realisation_run(settings: Z24StudySettings, nodes: np.ndarray, bridge: BridgeSetup | None = None) -> SeedRun:
+    """One realisation: the simulated study of ``settings`` reduced to its :class:`SeedRun` (per-node
+    values at ``nodes``, m).  What a worker of :func:`run_seeds_study` runs (``bridge``: default
+    the default bridge model, built in the worker)."""
+    study = run_simulated_study(settings, bridge=bridge or BridgeSetup())
+    return run_summary(study, settings.seed, nodes, settings)
+
+
 def run_seeds_study(settings: Z24StudySettings | None = None, n_seeds: int = 10, *, bridge: BridgeSetup | None = None,
-                    progress: Callable[[str], None] | None = None, first=None) -> SeedsStudy:
+                    progress: Callable[[str], None] | None = None, first=None, n_jobs: int = 1) -> SeedsStudy:
     """The simulated study on ``n_seeds`` noise realisations (seeds from :func:`realisation_seeds`).
 
     ``first``: the :class:`~frfdd.studies.z24.SimulatedStudy` of ``settings`` itself, if already
     run (it is realisation 0; ``frfdd study z24 --seeds N`` passes its single run).  An
     ``n_seeds`` that is not an integer >= 0, or whose realisations do not fit in memory, is
     refused before any work (:func:`~frfdd.studies.z24_settings.check_seed_count`).
+    ``n_jobs``: worker processes (:func:`frfdd.parallel.map_tasks`; each realisation runs with
+    one BLAS thread wherever it runs, so the results do not depend on ``n_jobs``); a custom
+    ``bridge`` is sent to every worker, the default one built there.
     """
-    from frfdd.studies.z24 import crack_pattern, run_simulated_study
-
     check_seed_count(n_seeds, name="n_seeds")
+    check_worker_count(n_jobs)
 
     s = settings or Z24StudySettings()
+    custom = bridge
     bridge = bridge or BridgeSetup()
-    runs = []
-    for k, seed in enumerate(realisation_seeds(s.seed, n_seeds)):
-        if k == 0 and first is not None:
-            study = first
-        else:
-            study = run_simulated_study(replace(s, seed=seed), bridge=bridge)
-        runs.append(run_summary(study, seed, bridge.functions(s.n_damage_elements).nodes, replace(s, seed=seed)))
+    nodes = bridge.functions(s.n_damage_elements).nodes
+    seeds = realisation_seeds(s.seed, n_seeds)
+    runs: list[SeedRun] = []
+
+    def keep(run: SeedRun) -> None:
+        runs.append(run)
         if progress:
-            p = study.peaks
-            progress(f"bridge seeds {k + 1}/{n_seeds} (seed {seed}): bending {100 * p['bending_peak']:.1f} % at "
-                     f"{p['bending_peak_x']:.1f} m, torsion {100 * p['torsion_peak']:.1f} % at {p['torsion_peak_x']:.1f} m")
+            p = run.peaks
+            progress(f"bridge seeds {len(runs)}/{n_seeds} (seed {run.seed}): bending {100 * p['bending_peak']:.1f} % "
+                     f"at {p['bending_peak_x']:.1f} m, torsion {100 * p['torsion_peak']:.1f} % at "
+                     f"{p['torsion_peak_x']:.1f} m")
+
+    if first is not None:
+        keep(run_summary(first, seeds[0], nodes, s))
+    shared = bridge if n_jobs == 1 else custom  # a worker builds the default bridge itself
+    tasks = [(replace(s, seed=seed), nodes, shared) for seed in seeds[len(runs):]]
+    for run in map_tasks(realisation_run, tasks, n_jobs):
+        keep(run)
     truth = dict(zip(PROPERTIES, crack_pattern(FIELD_GRID, s)))
-    return SeedsStudy(s, runs, bridge.functions(s.n_damage_elements).nodes, truth)
+    coarse = bridge.functions(s.n_damage_elements)
+    at_elements = dict(zip(PROPERTIES, crack_pattern(coarse.centres, s)))
+    best = {prop: coarse.field(best_representation(coarse, at_elements[prop]), nodes) for prop in PROPERTIES}
+    return SeedsStudy(s, runs, nodes, truth, best)

@@ -6,7 +6,7 @@ import math
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
-from frfdd.errors import ModelError
+from frfdd.errors import ModelError, OptionError
 from frfdd.settings_checks import (
     SettingCheck,
     SettingRelation,
@@ -17,10 +17,10 @@ from frfdd.settings_checks import (
     number_in,
 )
 from frfdd.structures import z24
-from frfdd.studies.z24_weights import DISCREPANCY, WEIGHT_RULES
 from frfdd.updating.uncertainty import maximum_likelihood_shape_weight
+from frfdd.updating.variance_weights import DISCREPANCY, WEIGHT_RULES
 
-__all__ = ["NOISE_WEIGHT", "Z24StudySettings", "check_seed_count", "seeds_bytes"]
+__all__ = ["NOISE_WEIGHT", "SeedCountError", "Z24StudySettings", "check_seed_count", "check_worker_count", "seeds_bytes"]
 
 NOISE_WEIGHT = "noise"
 """The ``shape_weight`` that follows from the data's stated accuracy (maximum likelihood)."""
@@ -58,6 +58,11 @@ _Z24_CHECKS: dict[str, SettingCheck] = {
     "crack_half_width": number_in(0.0, lower_open=True),
     "bending_loss": number_in(0.0, 1.0, upper_open=True),
     "torsion_loss": number_in(0.0, 1.0, upper_open=True),
+    "secondary_bending_loss": number_in(0.0, 1.0, upper_open=True),
+    "secondary_centre": number_in(0.0, sum(z24.SPANS)),
+    "secondary_half_width": number_in(0.0, lower_open=True),
+    "secondary_level": number_in(0.0, 1.0, lower_open=True, upper_open=True),
+    "secondary_model_error": number_in(0.0),
     "true_K_vp": number_in(0.0, lower_open=True),
     "true_K_ha": number_in(0.0, lower_open=True),
     "lower": number_in(upper=1.0, upper_open=True),
@@ -98,7 +103,8 @@ class Z24StudySettings:
         paper's 0.1) overrides it.  With ``weight_rule = "discrepancy"`` (the default) it is
         only the start of the estimate from the data.
     weight_rule
-        How the shape weight of every fit with shapes is chosen (``frfdd.studies.z24_weights``).
+        How the shape weight of every fit with shapes is chosen (:mod:`frfdd.updating.variance_weights`;
+        the two stages together: :mod:`frfdd.studies.z24_weights`).
         ``"discrepancy"`` (default): variance-component estimation from the fit's own misfit —
         refit until the frequencies and the shape ratios each have a weighted sum of squares
         equal to their share of the redundancy (``w_s = σ̂_f/σ̂_s``), starting from
@@ -138,6 +144,21 @@ class Z24StudySettings:
         Damage elements over the girder; the outer nodes are held at zero.
     crack_centre, crack_half_width, bending_loss, torsion_loss
         The simulated crack zone: centre and taper half-width (m), peak losses.
+    secondary_bending_loss, secondary_centre, secondary_half_width
+        A secondary loss of bending stiffness in the simulated damaged state (peak loss, centre
+        and taper half-width, m; 0: none, the default), to measure the power of the secondary test.
+    secondary_level
+        The family-wise level of the secondary-loss test
+        (:func:`frfdd.studies.z24_seeds.secondary_test`): the chance that it flags a loss away
+        from the crack when there is none.
+    secondary_model_error
+        The model error the secondary test allows for in every tested damage function, in its
+        posterior standard deviations (``model_error`` of
+        :func:`frfdd.updating.familywise.familywise_test`): the reference model cannot represent
+        the as-built state near the abutments, and with a crack present the damage fit absorbs
+        part of that error away from the crack, which the posterior, of the noise alone, does not
+        hold.  Its size lies between the root mean square and the largest of the noise-free
+        fit's bias over the tested functions (``scripts/bench_z24_secondary.py``).
     true_K_vp, true_K_ha
         Soil values of the as-built truth, N/m³.
     lower, upper
@@ -179,7 +200,7 @@ class Z24StudySettings:
 
     Raises
     ------
-    ModelError
+    OptionError
         At construction (also by :meth:`with_values` and ``dataclasses.replace``), for a value
         out of its range: the message names the setting, the value and the range.
     """
@@ -198,6 +219,11 @@ class Z24StudySettings:
     crack_half_width: float = 6.0
     bending_loss: float = 0.35
     torsion_loss: float = 0.24
+    secondary_bending_loss: float = 0.0
+    secondary_centre: float = 15.0
+    secondary_half_width: float = 6.0
+    secondary_level: float = 0.05
+    secondary_model_error: float = 0.4
     true_K_vp: float = 157e6
     true_K_ha: float = 145e6
     lower: float = -0.5
@@ -227,8 +253,14 @@ class Z24StudySettings:
         """A copy with some settings replaced."""
         unknown = set(values) - set(asdict(self))
         if unknown:
-            raise ModelError(f"unknown bridge-study setting(s) {sorted(unknown)}; known: {sorted(asdict(self))}")
+            raise OptionError(f"unknown bridge-study setting(s) {sorted(unknown)}; known: {sorted(asdict(self))}")
         return replace(self, **values)
+
+
+class SeedCountError(OptionError, ModelError):
+    """A count of noise realisations (``--seeds``, ``n_seeds``) that is not an integer >= 0, or
+    whose realisations do not fit in memory: an :class:`~frfdd.errors.OptionError`, and a
+    :class:`~frfdd.errors.ModelError` for callers that catch the study's settings errors as such."""
 
 
 #: Grid points of a realisation's identified fields (``frfdd.studies.z24_stages.FIELD_GRID``: 0–58 m by 0.1 m).
@@ -253,14 +285,33 @@ def check_seed_count(n_seeds: int, *, name: str = "seeds") -> None:
 
     Raises
     ------
-    ModelError
+    SeedCountError
         For a count that is not an integer >= 0, or whose realisations do not fit
         (:func:`seeds_bytes`, ``frfdd.resources``); the message names the product and a way down.
     """
     from frfdd.resources import format_count, require_memory
 
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 0:
-        raise ModelError(f"{name} = {n_seeds!r}: must be an integer >= 0 (noise realisations; 0: none)")
+        raise SeedCountError(f"{name} = {n_seeds!r}: must be an integer >= 0 (noise realisations; 0: none)")
     require_memory(seeds_bytes(n_seeds), f"{format_count(n_seeds)} realisations (each a simulated two-stage update) × "
                                          f"2 fields of {_FIELD_POINTS} points", f"use fewer seeds ({name})",
-                   subject=f"{name} {n_seeds}: the seeds study", error=ModelError)
+                   subject=f"{name} {n_seeds}: the seeds study", error=SeedCountError)
+
+
+def check_worker_count(n_jobs: int, *, name: str = "n_jobs") -> None:
+    """Refuse a worker count of the seeds study that is not an integer >= 1.
+
+    Parameters
+    ----------
+    n_jobs
+        Worker processes (1: the realisations run in this process).
+    name
+        How the count is named in the message (the CLI: ``"--n-jobs"``).
+
+    Raises
+    ------
+    OptionError
+        Naming the input and the valid values.
+    """
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
+        raise OptionError(f"{name} = {n_jobs!r}: must be an integer >= 1 (worker processes; 1: none)")

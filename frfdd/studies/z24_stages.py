@@ -22,7 +22,6 @@ from frfdd.errors import UpdateError
 from frfdd.fe.model import ElementMatrices
 from frfdd.structures.z24_states import BridgeSetup, BridgeState
 from frfdd.studies.z24_settings import Z24StudySettings
-from frfdd.studies.z24_weights import FIXED, fit_with_weight_rule, whiten_at
 from frfdd.system import System
 from frfdd.ties import peak_index
 from frfdd.updating import (
@@ -31,15 +30,18 @@ from frfdd.updating import (
     ModalFitProblem,
     TrustRegionResult,
     correction_model,
+    staged,
     trust_region_gauss_newton,
 )
 from frfdd.updating.modal_fit import ProductCorrectionModel
+from frfdd.updating.staged import free_mask
 from frfdd.updating.uncertainty import (
     ParameterUncertainty,
     gauss_newton_covariance,
     residual_noise_covariance,
     shape_whitening,
 )
+from frfdd.updating.variance_weights import FIXED, fit_with_weight_rule, whiten_at
 
 __all__ = [
     "FIELD_GRID",
@@ -47,6 +49,7 @@ __all__ = [
     "VERTICAL_MODES",
     "StageResult",
     "damage_peaks",
+    "free_parameters",
     "posterior_accuracy",
     "run_joint",
     "run_stage",
@@ -60,7 +63,6 @@ VERTICAL_MODES = (0, 2, 3, 4)  # the bending and bending-torsion modes among the
 #: Positions along the girder (m) where damage fields are evaluated and drawn.
 FIELD_GRID = np.linspace(0.0, 58.0, 581)
 PROPERTIES = ("E", "G")
-BOUND_TOLERANCE = 1e-9  # a multiplier this close to a bound is held there (set by the bound)
 
 
 def simulated_modes(system: System, observation, count_or_index, *, freq_noise: float, shape_noise: float,
@@ -103,7 +105,7 @@ class StageResult:
         The functions held at zero because the data cannot determine them: rows ``parameter,
         x_m, gauss_markov_std``.
     weights
-        How the shape weight of the final fit was chosen (``frfdd.studies.z24_weights.WeightEstimate``).
+        How the shape weight of the final fit was chosen (:class:`frfdd.updating.variance_weights.WeightEstimate`).
     """
 
     name: str
@@ -117,7 +119,7 @@ class StageResult:
     start: BridgeState | None = None
     n_prior: int = 0
     dropped: list = field(default_factory=list)
-    weights: object = None  # a z24_weights.WeightEstimate (not in the API pages)
+    weights: object = None  # a WeightEstimate
 
     @property
     def functions(self) -> DamageFunctions:
@@ -148,7 +150,7 @@ def shape_transforms(measured: Sequence[MeasuredMode], settings: Z24StudySetting
     """The whitening of each mode's shape ratios (``settings.whiten_shapes``) at the measured
     shapes, references at the largest measured component (the first of equal ones,
     ``numpy.argmax``), else None.  With ``whiten_from = "model"`` :func:`_setup` replaces it by
-    the model's (``frfdd.studies.z24_weights.whiten_at``)."""
+    the model's (:func:`frfdd.updating.variance_weights.whiten_at`)."""
     if not settings.whiten_shapes:
         return None
     return shape_whitening([m.shape for m in measured], reference_points(measured))
@@ -188,7 +190,7 @@ def select_functions(bridge: BridgeSetup, start: BridgeState, measured: Sequence
     ``refined[prop]``, m) is taken out of the mesh, so the field is interpolated across its node
     as on the coarser mesh (the refinement there is not resolved by the data).  Tie rule:
     among standard deviations within a relative 1e-6 of the largest, the first in parameter
-    order (E before G, along the girder) is held (:func:`frfdd.ties.peak_index`).
+    order (E before G, along the girder) is held (:func:`frfdd.updating.staged.select_functions`).
 
     Returns
     -------
@@ -198,27 +200,25 @@ def select_functions(bridge: BridgeSetup, start: BridgeState, measured: Sequence
         for a refinement taken out) in the order held.
     """
     refined = {prop: list((refined or {}).get(prop, ())) for prop in PROPERTIES}
-    fields = dict(fields)
-    dropped: list[dict] = []
-    while True:
-        problem, names, _ = _setup(bridge, start, measured, fields, update_soil=update_soil, shapes=True,
+
+    def evaluate(current: dict):
+        problem, names, _ = _setup(bridge, start, measured, current, update_soil=update_soil, shapes=True,
                                    settings=settings)
         _, J = problem(np.zeros(len(names)))
         sigma = residual_noise_covariance(problem, freq_std=settings.data_freq_std, shape_std=settings.data_shape_std)
-        std = gauss_newton_covariance(J, sigma, names, resolution=settings.resolution).gauss_markov_std
-        n_damage = sum(fields[prop].n_functions for prop in PROPERTIES)
-        damage_std = np.nan_to_num(std[:n_damage], nan=np.inf)
-        if n_damage == 0 or damage_std.max() <= settings.resolution:
-            return fields, dropped
-        worst = int(peak_index(damage_std))
-        prop = "E" if worst < fields["E"].n_functions else "G"
-        local = worst if prop == "E" else worst - fields["E"].n_functions
-        node = fields[prop].free_nodes[local]
-        x_node = float(fields[prop].nodes[node])
+        return J, sigma, names, range(sum(current[prop].n_functions for prop in PROPERTIES))
+
+    def hold(current: dict, worst: int, std: float):
+        prop = "E" if worst < current["E"].n_functions else "G"
+        local = worst if prop == "E" else worst - current["E"].n_functions
+        node = current[prop].free_nodes[local]
+        x_node = float(current[prop].nodes[node])
         added = any(abs(x_node - x) <= 1e-9 for x in refined[prop])
-        dropped.append({"parameter": f"{prop} at {x_node:g} m", "x_m": x_node, "property": prop,
-                        "gauss_markov_std": float(damage_std[worst]), "held": "coarse" if added else "zero"})
-        fields[prop] = fields[prop].without([node]) if added else fields[prop].holding([node])
+        row = {"parameter": f"{prop} at {x_node:g} m", "x_m": x_node, "property": prop, "gauss_markov_std": std,
+               "held": "coarse" if added else "zero"}
+        return {**current, prop: current[prop].without([node]) if added else current[prop].holding([node])}, row
+
+    return staged.select_functions(dict(fields), evaluate, hold, resolution=settings.resolution)
 
 
 def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[MeasuredMode], *, update_soil: bool,
@@ -241,7 +241,7 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
     the bounds), else it starts at ``p = 0``; the comparison's "before" is then at that start.
     ``refined``: per property the nodes (m) a refinement added (see :func:`select_functions`).
     The shape weight follows ``weight_rule`` (default ``settings.weight_rule``;
-    ``frfdd.studies.z24_weights.fit_with_weight_rule``; a fit without shapes is fixed),
+    :func:`frfdd.updating.variance_weights.fit_with_weight_rule`; a fit without shapes is fixed),
     starting at ``shape_weight`` (default ``settings.shape_weight_value``).  ``p_start``: the
     full start vector (multipliers and soil factors, in this stage's order), instead of
     ``initial``.
@@ -285,7 +285,7 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
         [problem], lambda p: trust_region_gauss_newton(fun, p, lower=lower, upper=upper, radius=0.2, ftol=1e-10,
                                                        max_iter=settings.max_iter, progress=say),
         p0, rule=(weight_rule or settings.weight_rule) if shapes else FIXED, start=problem.w_s,
-        free=lambda p: (p > lower + BOUND_TOLERANCE) & (p < upper - BOUND_TOLERANCE), progress=say)
+        free=lambda p: free_mask(p, lower, upper), progress=say)
     before, after = pairs_at[p0.tobytes()], pairs_at[result.p.tobytes()]
     n_E = fields["E"].n_functions
     d_E = fields["E"].corrections(result.p[:n_E])
@@ -310,22 +310,22 @@ def run_stage(bridge: BridgeSetup, start: BridgeState, measured: Sequence[Measur
                        len(names) if tikhonov > 0.0 else 0, dropped, weights)
 
 
-def _free(stage: StageResult, settings: Z24StudySettings) -> np.ndarray:
-    """Multipliers not held at a bound (soil factors: their own bounds)."""
-    p = stage.result.p
+def free_parameters(stage: StageResult, settings: Z24StudySettings) -> np.ndarray:
+    """Multipliers not held at a bound (soil factors: their own bounds;
+    :func:`frfdd.updating.staged.free_mask`)."""
     n_damage = sum(stage.fields[prop].n_functions for prop in PROPERTIES)
-    lower = np.r_[np.full(n_damage, settings.lower), np.full(p.size - n_damage, settings.soil_bounds[0] - 1.0)]
-    upper = np.r_[np.full(n_damage, settings.upper), np.full(p.size - n_damage, settings.soil_bounds[1] - 1.0)]
-    return (p > lower + BOUND_TOLERANCE) & (p < upper - BOUND_TOLERANCE)
+    lower, upper = _bounds(stage.fields, stage.result.p.size - n_damage, settings)
+    return free_mask(stage.result.p, lower, upper)
 
 
 def upstream_jacobian(bridge: BridgeSetup, previous: StageResult, stage: StageResult) -> np.ndarray:
     """``∂r/∂p_previous``: how ``stage``'s final residuals move with the previous stage's parameters.
 
     ``stage`` starts from ``previous``'s state, so its element stiffness is
-    ``K₀ (1 − a_start)(1 − N_previous p_previous)(1 − d)``; the derivative is that of a correction
-    model at ``stage``'s final state with parts ``K₀ (1 − a_start)(1 − d)`` and the previous
-    stage's functions (and its soil groups).  Prior rows of ``stage`` get zeros.
+    ``K₀ (1 − a_start)(1 − N_previous p_previous)(1 − d)``: the derivative
+    (:func:`frfdd.updating.staged.upstream_jacobian`) is that of a correction model at
+    ``stage``'s final state with parts ``K₀ (1 − a_start)(1 − d)`` and the previous stage's
+    functions (and its soil groups).  Prior rows of ``stage`` get zeros.
     """
     final = {prop: stage.fields[prop].corrections(stage.multipliers(prop)) for prop in PROPERTIES}
     before = previous.start
@@ -335,12 +335,8 @@ def upstream_jacobian(bridge: BridgeSetup, previous: StageResult, stage: StageRe
     n_damage = sum(previous.fields[prop].n_functions for prop in PROPERTIES)
     soil_names = previous.names[n_damage:]
     extra = {key: bridge.soil[key] * (before.soil[key] / getattr(bridge.params, key)) for key in soil_names}
-    linear, names = correction_model(stage.state.system, parts, previous.fields, extra)
-    problem = ModalFitProblem(linear, names, bridge.observation, stage.problem.measured, shapes=stage.problem.shapes,
-                              shape_weight=stage.problem.w_s, references=stage.problem.references,
-                              shape_transforms=stage.problem.shape_transforms)
-    _, J = problem(np.zeros(len(names)))
-    return np.vstack([J, np.zeros((stage.n_prior, J.shape[1]))])
+    return staged.upstream_jacobian(stage.problem, stage.state.system, parts, previous.fields, extra,
+                                    n_prior=stage.n_prior)
 
 
 def posterior_accuracy(stage: StageResult, settings: Z24StudySettings) -> tuple[float, float]:
@@ -371,7 +367,7 @@ def stage_uncertainty(stage: StageResult, settings: Z24StudySettings, *,
     freq_std, shape_std = posterior_accuracy(stage, settings)
     sigma = residual_noise_covariance(stage.problem, freq_std=freq_std, shape_std=shape_std, n_prior=stage.n_prior)
     extra = None if upstream is None else (upstream[0], upstream[1].covariance)
-    return gauss_newton_covariance(stage.result.jacobian, sigma, stage.names, free=_free(stage, settings),
+    return gauss_newton_covariance(stage.result.jacobian, sigma, stage.names, free=free_parameters(stage, settings),
                                    resolution=settings.resolution, upstream=extra)
 
 
@@ -453,7 +449,7 @@ def run_joint(bridge: BridgeSetup, stage1: StageResult, stage2: StageResult, set
         [problem1, problem2], lambda p: trust_region_gauss_newton(fun, p, lower=lower, upper=upper, radius=0.05,
                                                                   max_iter=settings.max_iter, ftol=1e-10, progress=say),
         np.r_[p1, p2], rule=settings.weight_rule, start=problem2.w_s,
-        free=lambda p: (p > lower + BOUND_TOLERANCE) & (p < upper - BOUND_TOLERANCE), progress=say,
+        free=lambda p: free_mask(p, lower, upper), progress=say,
         reweight=(lambda p: (whiten_at(problem1, p[:n1]), whiten_at(problem2, p)))
         if settings.whiten_shapes and settings.whiten_from == "model" else None)
     p = joint.p
@@ -473,7 +469,7 @@ def joint_uncertainty(stage1: StageResult, stage2: StageResult, joint: TrustRegi
     m1 = sigma[0].shape[0]
     total = np.zeros((m1 + sigma[1].shape[0],) * 2)
     total[:m1, :m1], total[m1:, m1:] = sigma
-    free = np.r_[_free(stage1, settings), _free(stage2, settings)]
+    free = np.r_[free_parameters(stage1, settings), free_parameters(stage2, settings)]
     full = gauss_newton_covariance(joint.jacobian, total, stage1.names + [f"d{n}" for n in stage2.names], free=free,
                                    resolution=settings.resolution)
     n1 = len(stage1.names)

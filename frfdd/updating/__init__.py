@@ -1,6 +1,9 @@
 """Model updating: parameters, targets, pairing, the penalty method.
 
-Knows nothing of element types: a model is any callable ``{name: value} → System``.
+Knows nothing of element types: a model is any callable ``{name: value} → System``.  A staged
+modal identification's further pieces are in :mod:`frfdd.updating.staged` (what the data
+determine, the coupling of stages, refinement support), :mod:`frfdd.updating.variance_weights`
+(group weights from the data) and :mod:`frfdd.updating.familywise` (a family-wise test).
 """
 
 from frfdd.updating.damage_functions import DamageFunctions, UniformFunction
