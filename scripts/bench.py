@@ -8,8 +8,14 @@ Sections (ratios measured in one run; medians of repeated runs where cheap):
 2. Catalogue: Woodbury vs re-solve cases/s; full 113-case builds on 1 and 2 workers.
 3. Updating: the truss antiresonant update (wall time, iterations).
 4. Matching: test sets per second for the curve-fit matcher and the pattern classifier.
-5. Scale: the N-bay truss (N = 8, 32, 128) with every double-damage case within a bay:
+5. Study unit costs: a rig configuration's set-up, one test set, one training variant.
+6. Variant engine: variants/s/core on the truss and on a braced frame (a matrices file, not the
+   truss) beside its floor (the reduced eigenproblems alone) and the direct solve (one dense
+   ``eigh`` of the assembled variant and its modal FRF), and its accuracy against the direct solve.
+7. Scale: the N-bay truss (N = 8, 32, 128) with every double-damage case within a bay:
    cases/s and peak memory against N.
+
+The last line of ``bench.md`` is the summary of ratios (each figure against its reference).
 
 Every section runs with one BLAS thread (threadpoolctl) and is also reported in *eigh-times*:
 multiples of one dense ``scipy.linalg.eigh(K, M)`` of the 192-DOF truss, measured in the same run
@@ -218,6 +224,102 @@ def bench_study_parts(repeats: int) -> dict:
             "training_variant_s": t_variants}
 
 
+def _frame_engine(folder: Path):
+    """The variant engine of the braced frame (``tests/frame_truth.py``: 4 storeys, 2 × 2 bays, 64 braces), given
+    to frfdd as a user would, a matrices file with element contributions; its variability as ``bench_frame.py``."""
+    import sys
+
+    from frfdd.io import load_matrices
+    from frfdd.variants import Scatter, Variability, VariantEngine
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import frame_truth as truth  # independent of frfdd
+
+    lines, outputs, inputs = truth.write_frfdd_matrices(folder / "frame.npz")
+    groups = (Scatter("braces", 0.08, per_element=True), *(Scatter(f"columns-storey{s}", 0.02) for s in range(1, 5)),
+              Scatter("beams", 0.02))
+    variability = Variability(groups, boundary="base", boundary_range=(0.2, 5.0), modulus_std=0.003, damping_std=0.2,
+                              noise=0.01, n_avg=20)
+    return VariantEngine(load_matrices(folder / "frame.npz"), variability, fd.ModalDamping(0.015), lines, outputs, inputs)
+
+
+def _direct_variant(engine, draws, row: int) -> tuple:
+    """``(K, M)`` dense of variant ``row`` of the undamaged case, assembled element by element with its factors."""
+    parts, t = engine.parts, draws["modulus"][row]
+    stiffness = {eid: t for eid in parts.rest_elements}
+    for k, ids in enumerate(parts.factor_elements):
+        stiffness.update({eid: t * draws["factors"][row, k] for eid in ids})
+    stiffness.update({eid: draws["boundary"][row] for eid in parts.boundary_elements})
+    system = engine.model.assemble(stiffness_factors=stiffness)
+    return system.K.toarray(), system.M.toarray(), system.dofs.indices(engine.outputs), system.dofs.indices(engine.inputs)
+
+
+def _direct_frf(engine, K, M, out_idx, in_idx, damping: np.ndarray) -> np.ndarray:
+    """The direct solve of one variant: one dense ``eigh(K, M)`` and its modal accelerances, every mode."""
+    import scipy.linalg
+
+    w2, phi = scipy.linalg.eigh(K, M, check_finite=False)
+    w2 = np.maximum(w2, 0.0)
+    zeta = engine.damping.ratios(w2.size)
+    zeta[:min(damping.size, w2.size)] *= damping[:w2.size]
+    omega = 2 * np.pi * engine.freqs
+    denom = w2[None] - omega[:, None] ** 2 + 2j * zeta * np.sqrt(w2) * omega[:, None]
+    return -(omega**2)[:, None, None] * np.einsum("om,im,fm->foi", phi[out_idx], phi[in_idx], 1 / denom, optimize=True)
+
+
+def bench_variants(n_variants: int = 256, n_direct: int = 12, repeats: int = 5,
+                   models: tuple[str, ...] = ("truss", "frame")) -> dict:
+    """The variant engine per core against the direct solve and its own floor, on the truss and a braced frame.
+
+    Per model (undamaged case, its basis formed once beforehand): the engine's noise-free and
+    measured (H1) variants per second; its floor, the batched eigenproblems of the reduced
+    stiffness alone (the one step per variant that cannot be shared); the direct solve, one dense
+    ``eigh`` of the assembled variant and its modal FRF (assembly not timed); and the engine's
+    accuracy against the direct solve, ``|Δ log10|H||`` over every line and FRF of ``n_direct`` variants.
+    """
+    from frfdd.structures.fte_variants import truss_engine
+    from frfdd.variants import UNDAMAGED_CASE
+
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in models:
+            t0 = time.perf_counter()
+            engine = (truss_engine(fte.INITIAL, fd.ModalDamping(0.01), fte.frequency_lines()) if name == "truss"
+                      else _frame_engine(Path(tmp)))
+            basis = engine.basis(UNDAMAGED_CASE)
+            t_setup = time.perf_counter() - t0
+            draws = engine.draw(n_variants, np.random.default_rng(1))
+            t_free = median_time(lambda: engine.noise_free(UNDAMAGED_CASE, draws), repeats)
+            t_measured = median_time(lambda: engine.variants(UNDAMAGED_CASE, n_variants, 1), repeats)
+            columns = [draws["modulus"][:, None] * draws["factors"]]
+            columns += [draws["modulus"][:, None]] * basis.has_rest + [draws["boundary"][:, None]] * basis.has_boundary
+            reduced = basis.stiffness.batch(np.concatenate(columns, axis=1))
+            t_floor = median_time(lambda: np.linalg.eigh(reduced), repeats)
+            fast = engine.noise_free(UNDAMAGED_CASE, draws)
+            errors, t_direct = [], []
+            for row in range(min(n_direct, n_variants)):
+                K, M, o, i = _direct_variant(engine, draws, row)
+                t1 = time.perf_counter()
+                exact = _direct_frf(engine, K, M, o, i, draws["damping"][row])
+                t_direct.append(time.perf_counter() - t1)
+                errors.append(np.abs(np.log10(np.abs(fast[row])) - np.log10(np.abs(exact))).ravel())
+            errors = np.concatenate(errors)
+            rate = {"engine_noise_free": n_variants / t_free, "engine_measured": n_variants / t_measured,
+                    "floor": n_variants / t_floor, "direct": 1.0 / float(np.median(t_direct))}
+            out[name] = {"dofs": int(K.shape[0]), "basis": int(basis.omega2.size), "factors": engine.parts.n_factors,
+                         "lines": int(engine.freqs.size), "frfs": len(engine.outputs) * len(engine.inputs),
+                         "setup_s": t_setup, "variants_per_s": rate,
+                         "speedup_vs_direct": rate["engine_measured"] / rate["direct"],
+                         "fraction_of_floor": rate["engine_measured"] / rate["floor"],
+                         "log10_error_median": float(np.median(errors)),
+                         "log10_error_p95": float(np.percentile(errors, 95))}
+            print(f"  {name}: {rate['engine_measured']:.0f} variants/s/core measured "
+                  f"({rate['engine_noise_free']:.0f} noise-free), floor {rate['floor']:.0f}, direct {rate['direct']:.0f}; "
+                  f"|Δlog10|H|| median {out[name]['log10_error_median']:.1e}, p95 {out[name]['log10_error_p95']:.1e}",
+                  flush=True)
+    return out
+
+
 def bench_scale(bays: tuple[int, ...], lines: np.ndarray) -> dict:
     out = {}
     for n in bays:
@@ -237,6 +339,17 @@ def bench_scale(bays: tuple[int, ...], lines: np.ndarray) -> dict:
         print(f"  N = {n}: {baseline.system.n_dof} DOFs, {len(model.cases)} cases, {len(model.cases) / t_cases:.1f} "
               f"cases/s, prepare {t_prepare:.1f} s, peak {peak / 2**20:.0f} MB", flush=True)
     return out
+
+
+def summary_ratios(results: dict) -> list[str]:
+    """The one line a reader checks: each section's figure as a ratio to its reference (floor or direct path)."""
+    out = []
+    if "catalogue" in results:
+        out.append(f"catalogue Woodbury / re-solve {results['catalogue']['speedup']:.0f}×")
+    for name, v in results.get("variants", {}).items():
+        out.append(f"{name} variants engine / direct {v['speedup_vs_direct']:.1f}×, engine / floor "
+                   f"{v['fraction_of_floor']:.2f}, p95 |Δlog10|H|| {v['log10_error_p95']:.0e}")
+    return out or ["none measured"]
 
 
 def write_outputs(results: dict, out: Path) -> None:
@@ -300,11 +413,25 @@ def write_outputs(results: dict, out: Path) -> None:
                   "The default study measures 678 configurations (113 × 6 draws), 13,560 sets and 3,790 + 1,200 "
                   "variants: " + (f"{(678 * st['rig_setup_s'] + 13560 * st['rig_set_data_s'] + 4990 * st['training_variant_s']) / eigh:,.0f}"
                                   if eigh else "–") + " eigh-times of CPU in these alone."]
+    if "variants" in results:
+        lines += ["", "## Variant engine (undamaged case, per core)", "",
+                  ("The engine's variants beside its floor (the batched eigenproblems of the reduced stiffness "
+                   "alone) and the direct solve (one dense `eigh` of the assembled variant and its modal FRF); "
+                   "accuracy `|Δ log10|H||` of its noise-free FRFs against the direct solve, every line and FRF."), "",
+                  ("| model | DOFs | basis | factors | variants/s measured | noise-free | floor | direct | "
+                   "engine / floor | engine / direct | median | 95th pct |"), "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for name, v in results["variants"].items():
+            r = v["variants_per_s"]
+            lines.append(f"| {name} | {v['dofs']} | {v['basis']} | {v['factors']} | {r['engine_measured']:.0f} | "
+                         f"{r['engine_noise_free']:.0f} | {r['floor']:.0f} | {r['direct']:.0f} | "
+                         f"{v['fraction_of_floor']:.2f} | {v['speedup_vs_direct']:.1f} | "
+                         f"{v['log10_error_median']:.1e} | {v['log10_error_p95']:.1e} |")
     lines += ["", "## Scale (N-bay truss, all double-damage cases within bays)", "",
               "| N | DOFs | cases | cases/s | prepare s | peak MB |", "|---|---|---|---|---|---|"]
     for n, s in results["scale"].items():
         lines.append(f"| {n} | {s['dofs']} | {s['cases']} | {s['cases_per_s']:.1f} | {s['prepare_s']:.1f} | "
                      f"{s['peak_memory_mb']:.0f} |")
+    lines += ["", "**Summary (ratios):** " + "; ".join(summary_ratios(results))]
     (out / "bench.md").write_text("\n".join(lines) + "\n")
     import matplotlib
 
@@ -343,19 +470,21 @@ def main() -> None:
 def run(args: argparse.Namespace, repeats: int) -> dict:
     """Every section, between two measurements of the yardstick."""
     results = {}
-    print("[0/6] yardstick: dense eigh of the truss", flush=True)
+    print("[0/7] yardstick: dense eigh of the truss", flush=True)
     first = yardstick()
-    print("[1/6] FRF synthesis", flush=True)
+    print("[1/7] FRF synthesis", flush=True)
     results["frf"] = bench_frf(repeats)
-    print("[2/6] catalogue", flush=True)
+    print("[2/7] catalogue", flush=True)
     results["catalogue"] = bench_catalogue(6 if args.quick else 12, (1, 2))
-    print("[3/6] updating", flush=True)
+    print("[3/7] updating", flush=True)
     results["update"] = bench_update()
-    print("[4/6] matching", flush=True)
+    print("[4/7] matching", flush=True)
     results["matching"] = bench_matching(2000)
-    print("[5/6] the truss study's unit costs: rig set-up and sets, training variants", flush=True)
+    print("[5/7] the truss study's unit costs: rig set-up and sets, training variants", flush=True)
     results["study"] = bench_study_parts(repeats)
-    print("[6/6] scale", flush=True)
+    print("[6/7] the variant engine: truss and braced frame, beside the direct solve", flush=True)
+    results["variants"] = bench_variants(64 if args.quick else 256, 6 if args.quick else 12, repeats)
+    print("[7/7] scale", flush=True)
     bays = (8, 16) if args.quick else (8, 32, 128)
     results["scale"] = bench_scale(bays, fte.frequency_lines(400))
     last = yardstick()

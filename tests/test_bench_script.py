@@ -24,11 +24,16 @@ def test_bench_sections_run_and_write_their_tables(tmp_path):
         "update": {"seconds": 8.0, "iterations": 9, "paired": 33, "targets": 39},
         "matching": bench.bench_matching(50),
         "scale": bench.bench_scale((8,), np.linspace(2, 56, 40)),
+        "variants": bench.bench_variants(n_variants=8, n_direct=1, repeats=1),
     }
     assert results["scale"]["8"]["dofs"] == 192 and results["scale"]["8"]["cases"] == 48
     bench.write_outputs(results, tmp_path)
     text = (tmp_path / "bench.md").read_text()
     assert "| Woodbury | 80.0 | 40 |" in text and "| 8 | 192 | 48 |" in text
+    for name in ("truss", "frame"):  # the engine beside the direct solve, accurate to its tested level
+        v = results["variants"][name]
+        assert f"| {name} | {v['dofs']} | {v['basis']} |" in text and v["log10_error_p95"] < 0.05
+        assert f"{name} variants engine / direct" in text.splitlines()[-1]
     assert (tmp_path / "bench_scale.png").is_file() and (tmp_path / "bench.json").is_file()
 
 

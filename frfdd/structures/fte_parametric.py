@@ -4,7 +4,8 @@
 its :meth:`~FteParametricModel.derivatives` gives ``∂K/∂θ`` and ``∂M/∂θ`` without finite
 differences.  The system at a point is not rebuilt: it is
 
-``K(θ) = K_fixed + Σ_groups Σ_terms f_t(θ) K_t(arms)``  (and the same for ``M``),
+``K(θ) = K_fixed + Σ_groups Σ_terms f_t(θ) K_t(arms)``  (and the same for ``M``;
+:class:`~frfdd.fe.grouped.GroupScaling` over the pattern's data),
 
 with the masses and base springs as the fixed part (formed again only when ``d_M`` moves), and
 the members in three groups (longerons, battens, diagonals), each formed in one vectorised pass
@@ -43,6 +44,7 @@ import scipy.sparse as sp
 from frfdd.errors import PropertyError
 from frfdd.fe import Model
 from frfdd.fe.elements import Beam, BeamSet, beam_local_batch, local_length_derivatives
+from frfdd.fe.grouped import GroupScaling
 from frfdd.sensitivity import MatrixDerivative
 from frfdd.structures import fte
 from frfdd.system import System
@@ -211,11 +213,10 @@ class _Group:
                     np.zeros(self.arm_scatter.shape[0]) if a is None
                     else self.arm_scatter @ self.beams.arm_derivatives(formed["t"], a, da, at).ravel()
                     for a, da, at in ((parts["k"], dk, parts["kt"]), (parts["m"], dm, parts["mt"])))
-        k_data, m_data = 0.0, 0.0
-        for term, (dk, dm) in formed["arm"].items():
-            f = _factor(params, term)
-            k_data, m_data = k_data + f * dk, m_data + f * dm
-        return k_data, m_data
+        factors = [_factor(params, term) for term in formed["arm"]]
+        size = self.arm_scatter.shape[0]
+        return tuple(GroupScaling(np.zeros(size), [d[which] for d in formed["arm"].values()])(factors)
+                     for which in (0, 1))
 
 
 def _factor(params: fte.Parameters, term: str | None) -> float:
@@ -315,12 +316,11 @@ class FteParametricModel:
     def __call__(self, values: Mapping[str, float]) -> System:
         params = self.parameters(values)
         layout = self.layout()
-        k_data, m_data = (d.copy() for d in self._fixed_data(params))
-        for group in layout["groups"].values():
-            for term, parts in group.formed(params)["terms"].items():
-                f = _factor(params, term)
-                k_data += f * parts["K"]
-                m_data += f * parts["M"]
+        terms = [(term, parts) for group in layout["groups"].values()
+                 for term, parts in group.formed(params)["terms"].items()]
+        factors = [_factor(params, term) for term, _ in terms]
+        k_data, m_data = (GroupScaling(fixed, [parts[key] for _, parts in terms])(factors)
+                          for fixed, key in zip(self._fixed_data(params), ("K", "M")))
         pattern = layout["pattern"]
         return System(M=pattern.matrix(m_data), K=pattern.matrix(k_data), dofs=layout["dofs"], name=layout["name"])
 

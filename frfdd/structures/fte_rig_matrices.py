@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frfdd.fe.elements import Spring
+from frfdd.fe.grouped import GroupScaling
 from frfdd.structures import fte
 
 __all__: list[str] = []
@@ -25,28 +26,20 @@ class _Template:
 
     A beam's stiffness is linear in its Young's modulus (``G = E / (2 (1 + ν))`` follows it) and its
     mass does not depend on it, so the elastic stiffness with diagonal factors ``f_d`` is
-    ``K_E(1) + Σ_d (f_d − 1) K_d`` exactly: one model build per configuration serves every
+    ``K_E(1) + Σ_d (f_d − 1) K_d`` exactly (``elastic``, a :class:`~frfdd.fe.grouped.GroupScaling`
+    at factors 1 over the diagonals ``names``): one model build per configuration serves every
     scatter and re-assembly draw (held to the direct build in ``tests/test_realisations.py``).
-    ``K_d`` are kept as the flat positions of their entries in the dense matrix (``positions``,
-    ``values``) and each diagonal's slice of them (``names``, ``bounds``).
     """
 
-    elastic: np.ndarray   # dense, N/m (diagonals at factor 1, springs out)
-    springs: np.ndarray   # dense, the base springs, N/m and N·m/rad
-    mass: np.ndarray      # dense, kg and kg·m²
+    elastic: GroupScaling   # dense, N/m (diagonals at factor 1, springs out) and each diagonal's part
+    springs: np.ndarray     # dense, the base springs, N/m and N·m/rad
+    mass: np.ndarray        # dense, kg and kg·m²
     dofs: object
     names: tuple[str, ...]
-    bounds: np.ndarray    # diagonal i owns positions[bounds[i]:bounds[i + 1]]
-    positions: np.ndarray
-    values: np.ndarray
 
     def stiffness(self, factors: dict[str, float]) -> np.ndarray:
         """Dense elastic stiffness with diagonal ``name`` at ``factors[name]`` × its nominal modulus."""
-        scale = np.array([factors[name] - 1.0 for name in self.names])
-        out = self.elastic.copy().ravel()
-        out += np.bincount(self.positions, weights=np.repeat(scale, np.diff(self.bounds)) * self.values,
-                           minlength=out.size)
-        out = out.reshape(self.elastic.shape)
+        out = self.elastic(np.array([factors[name] for name in self.names]))
         return 0.5 * (out + out.T)
 
 
@@ -88,8 +81,8 @@ def _intact(as_built: fte.Parameters, base: fte.FlexibleBase | None) -> _Intact:
                 end_masses.setdefault(tag, []).append(eid)
         while len(_INTACT) >= _INTACT_KEPT:
             _INTACT.pop(next(iter(_INTACT)))
-        template = _Template(elastic.K.toarray(), spring_k, elastic.M.toarray(), elastic.dofs, (), np.zeros(1, int),
-                             np.zeros(0, int), np.zeros(0))
+        template = _Template(GroupScaling(elastic.K.toarray(), np.zeros((0, n, n))), spring_k, elastic.M.toarray(),
+                             elastic.dofs, ())
         _INTACT[key] = _Intact(template, model, {name: model.element_matrices(eid) for name, eid in ids.items()},
                                ids, end_masses)
     return _INTACT[key]
@@ -106,8 +99,7 @@ def _template(as_built: fte.Parameters, base: fte.FlexibleBase | None, damage: f
     if key not in _TEMPLATES:
         truss = _intact(as_built, base)
         intact, model, parts = truss.template, truss.model, truss.tubes
-        elastic, mass = intact.elastic.copy(), intact.mass.copy()
-        n = elastic.shape[0]
+        elastic, mass = intact.elastic.reference.copy(), intact.mass.copy()
         tubes = {}
         for name in damage.members:
             if name in damage.removed:
@@ -119,20 +111,12 @@ def _template(as_built: fte.Parameters, base: fte.FlexibleBase | None, damage: f
             tubes[name] = new = fte.thinner_tube_part(model, truss.ids[name], damage.area_fraction(name))
             elastic[np.ix_(old.dofs, old.dofs)] += new.K - old.K
             mass[np.ix_(old.dofs, old.dofs)] += new.M - old.M
-        names, positions, values, bounds = [], [], [], [0]
-        for name in fte.diagonal_names():
-            if name in damage.removed:
-                continue
-            part = tubes.get(name, parts[name])
-            dofs = np.asarray(part.dofs)
-            names.append(name)
-            positions.append((dofs[:, None] * n + dofs[None, :]).ravel())
-            values.append(np.asarray(part.K).ravel())
-            bounds.append(bounds[-1] + dofs.size**2)
+        names = [name for name in fte.diagonal_names() if name not in damage.removed]
+        scaling = GroupScaling.from_elements([[tubes.get(name, parts[name])] for name in names],
+                                             0.5 * (elastic + elastic.T), at=1.0, names=names)
         while len(_TEMPLATES) >= _TEMPLATES_KEPT:
             _TEMPLATES.pop(next(iter(_TEMPLATES)))
-        _TEMPLATES[key] = _Template(0.5 * (elastic + elastic.T), intact.springs, 0.5 * (mass + mass.T), intact.dofs,
-                                    tuple(names), np.array(bounds), np.concatenate(positions), np.concatenate(values))
+        _TEMPLATES[key] = _Template(scaling, intact.springs, 0.5 * (mass + mass.T), intact.dofs, tuple(names))
     else:
         _TEMPLATES[key] = _TEMPLATES.pop(key)  # most recently used last
     return _TEMPLATES[key]

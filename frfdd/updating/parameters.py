@@ -11,6 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from frfdd.errors import UpdateError
+from frfdd.fe.grouped import GroupScaling
 from frfdd.sensitivity import MatrixDerivative
 from frfdd.system import System
 
@@ -67,6 +68,9 @@ class ParametricModel(Protocol):
 class LinearMatrixModel:
     """``K(θ) = K₀ + Σ θ_j K_j`` and ``M(θ) = M₀ + Σ θ_j M_j``: group scaling with exact derivatives.
 
+    Both matrices are :class:`~frfdd.fe.grouped.GroupScaling` at θ = 0 (sparse, summed in the
+    order the parts are given); a parameter left out of a call is 0.
+
     Parameters
     ----------
     base
@@ -97,6 +101,9 @@ class LinearMatrixModel:
         for name, part in {**self.stiffness_parts, **self.mass_parts}.items():
             if part.shape != base.M.shape:
                 raise UpdateError(f"LinearMatrixModel: part {name!r} has shape {part.shape}, system is {base.M.shape}")
+        # K(θ) and M(θ): each a GroupScaling at θ = 0 over the parameters that scale it
+        self._scalings = tuple(GroupScaling(matrix, list(parts.values()), names=list(parts))
+                               for matrix, parts in ((base.K, self.stiffness_parts), (base.M, self.mass_parts)))
 
     @classmethod
     def from_groups(cls, model, stiffness_groups: Mapping[str, str]) -> "LinearMatrixModel":
@@ -133,12 +140,7 @@ class LinearMatrixModel:
         unknown = set(values) - set(self.names)
         if unknown:
             raise UpdateError(f"LinearMatrixModel: unknown parameter(s) {sorted(unknown)}")
-        K, M = self.base.K.copy(), self.base.M.copy()
-        for name, value in values.items():
-            if name in self.stiffness_parts:
-                K = K + value * self.stiffness_parts[name]
-            if name in self.mass_parts:
-                M = M + value * self.mass_parts[name]
+        K, M = (scaling([float(values.get(name, 0.0)) for name in scaling.names]) for scaling in self._scalings)
         return System(M=M, K=K, dofs=self.base.dofs, name=self.base.name)
 
     def derivatives(self, values: Mapping[str, float], names: Sequence[str]) -> list[MatrixDerivative]:

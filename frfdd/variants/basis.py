@@ -12,7 +12,8 @@ Stiffness is linear in every factor, so a variant's projected stiffness is
     ``ΨᵀK(f, t, s)Ψ = Λ + Σ_g (t f_g − 1) Ψᵀ K_g Ψ + (t − 1) Ψᵀ K_rest Ψ + (s − 1) Ψᵀ K_b Ψ``
 
 (``f_g`` the factors, ``t`` the common modulus, ``s`` the boundary factor; mass fixed): the
-:class:`CaseBasis` holds the terms.  The modes outside the basis enter every variant through
+:class:`CaseBasis` holds it as a :class:`~frfdd.fe.grouped.GroupScaling` at factors 1 whose
+factors are ``(t f_g, t, s)``.  The modes outside the basis enter every variant through
 the exact complement of the basis's flexibility at the sensors, ``K⁻¹ − Σ_basis ψψᵀ/λ`` and
 ``K⁻¹MK⁻¹ − Σ_basis ψψᵀ/λ²``, scaled by the modulus.
 """
@@ -23,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+
+from frfdd.fe.grouped import GroupScaling
 
 __all__ = ["CaseBasis", "case_basis", "stiffest_deformations"]
 
@@ -35,9 +38,11 @@ class CaseBasis:
     ----------
     omega2
         ``(n_basis,)`` eigenvalues of the projected nominal case, (rad/s)².
-    terms
-        ``(n_terms, n_basis, n_basis)``: ``Ψᵀ K_g Ψ`` per factor, then the rest's and the
-        boundary's when the model has them (see ``has_rest``, ``has_boundary``).
+    stiffness
+        The projected stiffness ``ΨᵀKΨ`` as a :class:`~frfdd.fe.grouped.GroupScaling` at factors 1
+        (reference ``diag(omega2)``): its parts ``Ψᵀ K_g Ψ`` per factor, then the rest's and the
+        boundary's when the model has them (see ``has_rest``, ``has_boundary``), in N/m per
+        unit factor (the basis is M-orthonormal).
     phi_out, phi_in
         ``(n_out, n_basis)``, ``(n_in, n_basis)`` the vectors at the sensors.
     residual, residual2, residual3
@@ -48,7 +53,7 @@ class CaseBasis:
     """
 
     omega2: np.ndarray
-    terms: np.ndarray
+    stiffness: GroupScaling
     phi_out: np.ndarray
     phi_in: np.ndarray
     residual: np.ndarray
@@ -56,6 +61,11 @@ class CaseBasis:
     has_rest: bool
     has_boundary: bool
     residual3: np.ndarray | None = None
+
+    @property
+    def terms(self) -> np.ndarray:
+        """``(n_terms, n_basis, n_basis)`` the projected parts ``Ψᵀ K_g Ψ`` (``stiffness.parts``)."""
+        return self.stiffness.parts
 
 
 def stiffest_deformations(K_e: np.ndarray, count: int | None = None) -> np.ndarray:
@@ -99,13 +109,7 @@ def case_basis(K: np.ndarray, M: np.ndarray, modes: np.ndarray, loads: np.ndarra
                                  check_finite=False)
     psi = trial @ rot  # M-orthonormal Ritz vectors, ψᵀ K ψ = diag(λ)
     groups = [*factor_parts, *([rest_parts] if rest_parts else []), *([boundary_parts] if boundary_parts else [])]
-    terms = np.zeros((len(groups), psi.shape[1], psi.shape[1]))
-    for g, parts in enumerate(groups):
-        for part in parts:
-            p = psi[np.asarray(part.dofs)]
-            terms[g] += p.T @ part.K @ p
-    for term in terms:  # symmetric parts, in place (no whole-array temporaries)
-        np.multiply(np.add(term, term.T, out=term), 0.5, out=term)
+    stiffness = GroupScaling.from_elements(groups, np.diag(lam), at=1.0, basis=psi)
     n = K.shape[0]
     # the complement of the basis: K⁻¹ = Σ φφᵀ/ω², K⁻¹ M K⁻¹ = Σ φφᵀ/ω⁴ over all modes, minus the basis's part
     flex = scipy.linalg.cho_solve(factor, np.eye(n)[:, in_idx], check_finite=False)  # (n, n_in)
@@ -117,4 +121,4 @@ def case_basis(K: np.ndarray, M: np.ndarray, modes: np.ndarray, loads: np.ndarra
     if n_terms == 3:
         flex3 = scipy.linalg.cho_solve(factor, M @ flex2, check_finite=False)
         residual3 = flex3[out_idx] - (po / lam**3) @ pi.T
-    return CaseBasis(lam, terms, po, pi, residual, residual2, bool(rest_parts), bool(boundary_parts), residual3)
+    return CaseBasis(lam, stiffness, po, pi, residual, residual2, bool(rest_parts), bool(boundary_parts), residual3)

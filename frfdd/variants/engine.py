@@ -300,15 +300,12 @@ class VariantEngine:
         ``draws``) are damped."""
         c, n = self._case(case), draws.n
         nb = c.omega2.size
-        scale = draws["modulus"][:, None] * draws["factors"] - 1.0
-        columns = [scale]
+        columns = [draws["modulus"][:, None] * draws["factors"]]  # each term's factor: t f_g, then t and s
         if c.has_rest:
-            columns.append(draws["modulus"][:, None] - 1.0)
+            columns.append(draws["modulus"][:, None])
         if c.has_boundary:
-            columns.append(draws["boundary"][:, None] - 1.0)
-        coefficients = np.concatenate(columns, axis=1)
-        stiffness = np.tensordot(coefficients, c.terms, axes=(1, 0))  # one product: its bits do not depend on blocks
-        stiffness[:, np.arange(nb), np.arange(nb)] += c.omega2
+            columns.append(draws["boundary"][:, None])
+        stiffness = c.stiffness.batch(np.concatenate(columns, axis=1))  # one product: its bits do not depend on blocks
         omega2, phi_out, phi_in = np.empty((n, nb)), np.empty((n, c.phi_out.shape[0], nb)), np.empty((n, c.phi_in.shape[0], nb))
         for rows in _blocks(n):
             values, rotation = np.linalg.eigh(stiffness[rows])  # batched, ascending
