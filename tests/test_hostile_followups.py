@@ -4,6 +4,7 @@ file is made, and the seeds and training entry points check their counts before 
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -84,3 +85,24 @@ def test_train_detector_checks_its_rows_against_the_memory_before_loading(monkey
                                        SimpleNamespace(label="B1", category="100%")])
     with pytest.raises(OptionError, match=r"training.*n_per_case"):
         train_detector(catalogue, n_per_case=10**9, n_healthy=10**9)
+
+
+@pytest.mark.parametrize("study", ["fte", "fte-update", "fte-robustness", "fte-monitor", "z24"])
+def test_a_study_refuses_an_output_folder_it_cannot_write_before_any_work(study, tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    for folder, message in (("/proc/frfdd-x", "cannot be written"), (str(tmp_path / "file"), "is a file")):
+        with pytest.raises(SystemExit) as refused:
+            main(["study", study, "-o", folder])
+        err = capsys.readouterr().err
+        assert refused.value.code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_huge_batch_size_is_not_refused_by_the_spec_a_batch_holds_at_most_every_case(tmp_path):
+    from frfdd.catalogue import load_spec
+
+    spec = Path(__file__).resolve().parent.parent / "catalogues" / "fte.toml"
+    text = spec.read_text().replace("batch_size = 8", "batch_size = 1000000000")
+    assert "batch_size = 1000000000" in text
+    (tmp_path / "big.toml").write_text(text)
+    _, _, options = load_spec(tmp_path / "big.toml")
+    assert options["batch_size"] == 10**9

@@ -113,6 +113,20 @@ def _fingerprint(path: Path) -> tuple:
     return st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns
 
 
+def _check_replaceable(path: Path) -> None:
+    """Refuse a build whose finished file would replace a file that is not a catalogue (a model, a spec)."""
+    if not path.exists() or path.is_dir():
+        return
+    try:
+        with h5py.File(path, "r") as f:
+            if "schema_version" in f.attrs:
+                return
+    except OSError:
+        pass
+    raise CatalogueError(f"cannot build {path}: the file exists and is not a frfdd catalogue, and the build would "
+                         f"replace it; choose another output path (-o) or delete the file; nothing was written")
+
+
 class CatalogueWriter:
     """Create or resume ``NAME.partial`` and stream batches of cases into it.
 
@@ -134,6 +148,13 @@ class CatalogueWriter:
         place whole, so a killed build never leaves one half made) rather than resuming one.
     n_written
         Cases this writer has stored.
+
+    Raises
+    ------
+    CatalogueError
+        Before any file is made, when ``path`` is a file that is not a catalogue (the finished build
+        would replace it: a model or a specification given as the output); when the partial file
+        cannot be opened or belongs to another specification.
     """
 
     def __init__(self, path: str | Path, header: dict, freqs: np.ndarray, outputs: list[str], inputs: list[str],
@@ -143,6 +164,7 @@ class CatalogueWriter:
         self.n_case = len(cases)
         self.created = False  # this writer made the partial file (it did not resume one)
         self.n_written = 0    # cases stored by this writer
+        _check_replaceable(self.path)
         if self.partial.exists():
             try:
                 self.file = h5py.File(self.partial, "r+")

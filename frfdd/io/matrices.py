@@ -81,12 +81,14 @@ class MatrixModel:
             except (TypeError, ValueError):
                 raise MatrixError(f"element {name_e!r}: K_e and M_e must be numeric matrices") from None
             if k_e.shape != (idx.size, idx.size) or m_e.shape != (idx.size, idx.size):
-                raise MatrixError(f"element {name_e!r}: matrices {k_e.shape}/{m_e.shape} for {idx.size} DOFs")
+                raise MatrixError(f"element {name_e!r}: K_e {k_e.shape} and M_e {m_e.shape} on its {idx.size} DOFs "
+                                  f"(both must be {idx.size} × {idx.size})")
             tags = frozenset([tags] if isinstance(tags, str) else tags)
             self._elements.append((str(name_e), tags, idx, k_e, m_e))
         names = [e[0] for e in self._elements]
         if len(set(names)) != len(names):
-            raise ModelError("element names repeat in the matrix model")
+            twice = sorted({x for x in names if names.count(x) > 1})
+            raise ModelError(f"element names repeat in the matrix model (element_names): {', '.join(map(repr, twice[:4]))}")
         self._keys = [""] * len(self._elements)  # (a file's array index of each element, for messages)
         self.rest_K, self.rest_M = (None if rest is None else _rest(rest, key, self.system.n_dof)
                                     for rest, key in ((rest_K, "rest_K"), (rest_M, "rest_M")))
@@ -172,12 +174,20 @@ def _labels(values, where: str = "") -> list[str]:
     arr = np.asarray(values)
     lead = f"{where}: " if where else ""
     try:
+        labels = None
         if arr.dtype == object:  # MATLAB cell arrays
-            return [format_dof(str(np.asarray(v).ravel()[0]).strip()) for v in arr.ravel()]
-        if arr.dtype.kind in "US":
-            return [format_dof(str(v).strip()) for v in arr.ravel()]
+            labels = [format_dof(str(np.asarray(v).ravel()[0]).strip()) for v in arr.ravel()]
+        elif arr.dtype.kind in "US":
+            labels = [format_dof(str(v).strip()) for v in arr.ravel()]
     except (IndexError, ValueError) as error:  # (UnknownDofError is a ValueError)
         raise MatrixError(f"{lead}{error}") from None
+    if labels is not None:
+        seen: set[str] = set()
+        twice = [x for x in labels if x in seen or seen.add(x)]
+        if twice:
+            raise MatrixError(f"{lead}the DOF label{'s' if len(twice) > 1 else ''} {', '.join(twice[:4])} "
+                              f"appear{'' if len(twice) > 1 else 's'} more than once (one label per row)")
+        return labels
     raise MatrixError(f"{lead}DOF labels must be strings like '12:uz', got an array of {arr.dtype}")
 
 
@@ -226,7 +236,17 @@ def _read_npz(path: Path) -> tuple[dict, list[tuple], list[str]]:
     with data:
         arrays = {key: (_npz_entry(data, path, key) if key in data.files or key in ("K", "M") else None)
                   for key in ("K", "M", "C", "dofs", "rest_K", "rest_M")}
+        for key in ("K", "M", "C", "rest_K", "rest_M"):
+            if arrays[key] is not None and arrays[key].dtype.kind not in "iufc":
+                raise MatrixError(f"{path}: array {key!r} holds {arrays[key].dtype} values, not numbers "
+                                  f"({_NPZ_ENTRIES[key]})")
         elements, keys = [], []
+        orphans = sorted(k for k in data.files if k.startswith(("element_dofs_", "element_K_", "element_M_",
+                                                                 "element_tags")))
+        if orphans and "element_names" not in data.files:  # element arrays that would be read and not used
+            raise MatrixError(f"{path}: element arrays ({', '.join(orphans[:4])}{', …' if len(orphans) > 4 else ''}) "
+                              f"without 'element_names' (element names, one string per element): store the names, "
+                              f"or leave the element arrays out")
         if "element_names" in data.files:
             names = np.atleast_1d(_npz_entry(data, path, "element_names"))
             tags = np.atleast_1d(_npz_entry(data, path, "element_tags")) if "element_tags" in data.files \
@@ -234,6 +254,11 @@ def _read_npz(path: Path) -> tuple[dict, list[tuple], list[str]]:
             if tags.size != names.size:
                 raise MatrixError(f"{path}: 'element_tags' holds {tags.size} entries for {names.size} element names "
                                   f"(one ';'-separated string per element)")
+            numbers = {k: k.rsplit("_", 1)[1] for k in orphans if k != "element_tags"}
+            unused = [k for k, n in numbers.items() if not n.isdigit() or int(n) >= names.size]
+            if unused:
+                raise MatrixError(f"{path}: arrays {', '.join(unused[:4])} belong to no element: 'element_names' "
+                                  f"holds {names.size} names (elements 0 … {names.size - 1})")
             for k, name_e in enumerate(names.ravel()):
                 labels = _labels(_npz_entry(data, path, f"element_dofs_{k}"), f"{path}, array 'element_dofs_{k}'")
                 elements.append((str(name_e), [t for t in str(tags.ravel()[k]).split(";") if t], labels,
@@ -318,6 +343,12 @@ def load_matrices(path: str | Path | Mapping[str, str | Path], dofs: str | Path 
             shape = np.shape(arrays[key])
             if len(shape) != 2 or shape[0] != shape[1]:
                 raise MatrixError(f"{key} is not square: shape {shape}")
+        if np.shape(arrays["K"]) != np.shape(arrays["M"]):
+            raise MatrixError(f"K and M differ in size: {np.shape(arrays['K'])} and {np.shape(arrays['M'])}")
+        if len(labels) != np.shape(arrays["K"])[0]:
+            given = "the DOF table" if dofs is not None else "array 'dofs'"
+            raise MatrixError(f"{given}: {len(labels)} DOF labels given for matrices of size "
+                              f"{np.shape(arrays['K'])[0]} (K and M: one label per row)")
         matrices = {key: None if arrays.get(key) is None else as_sparse_matrix(arrays[key], key)
                     for key in ("K", "M", "C", "rest_K", "rest_M")}
         model = MatrixModel(matrices["K"], matrices["M"], labels, matrices["C"], elements, name=name,

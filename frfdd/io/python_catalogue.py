@@ -309,7 +309,11 @@ def _call(target: str, folder: Path, source: str, name: str, arguments: Mapping[
         try:
             model = function(**dict(arguments or {}))
         except (Exception, SystemExit) as error:  # the user's code may raise anything
-            raise _raised(target, f"{name}()", error, origin) from None
+            refused = _raised(target, f"{name}()", error, origin)
+            if arguments:
+                given = ", ".join(f"{k} = {v!r}" for k, v in dict(arguments).items())
+                refused = SpecError(f"{refused}; called with [python] arguments = {{ {given} }}")
+            raise refused from None
     finally:
         if loaded is not None:
             sys.modules.pop(loaded, None)

@@ -54,7 +54,7 @@ from frfdd.variants.ladders import ladder_variants
 from frfdd.studies.fte_realisations import Draw, realisation_draws
 from frfdd.studies.fte_test_sets import baseline_features, run_test_sets
 
-__all__ = ["RobustnessSettings", "NuisanceLevel", "SeverityResult", "RobustnessResult", "nuisance_levels",
+__all__ = ["RobustnessSettings", "robustness_bytes", "NuisanceLevel", "SeverityResult", "RobustnessResult", "nuisance_levels",
            "test_nuisances", "severity_ladders", "test_unseen_severities", "compute_robustness", "LADDER_GRID"]
 
 #: Interpolation points of each member's ladder between the catalogue's severities (area lost).
@@ -93,6 +93,55 @@ _CHECKS: dict[str, SettingCheck] = {
 }
 
 
+#: The FRFs of every truss test set (8 outputs × 2 inputs) and its default lines (``RigSettings().n_lines``).
+_FRFS, _LINES = len(fte.OUTPUTS) * len(fte.INPUTS), 400
+#: A lower bound of the memory one unseen-severity estimate (a small dict) holds, bytes.
+_ESTIMATE_BYTES = 200.0
+
+
+def robustness_bytes(settings: "RobustnessSettings", n_lines: int = _LINES, realisations: int = 5) -> list[tuple]:
+    """Lower bounds of what the study holds at once, bytes, each with its product and a way down.
+
+    * the nuisance test: one configuration's test sets (complex H1 estimates, 16 B per value) and
+      every detector's label of every set at every level (8 B each);
+    * the unseen severities: one state's sets on one realisation, and every set's estimate under
+      both rules;
+    * the ladders: one member's physics variants (features, 8 B each) at every ladder step.
+    """
+    from frfdd.resources import format_count
+    from frfdd.studies.fte_detect_settings import DETECTORS_PER_SENSOR_SET, SENSOR_SETS
+
+    n_sets, n_severity, n_variants = (int(settings.sets_per_configuration), int(settings.severity_sets),
+                                      int(settings.ladder_variants))
+    levels = len(settings.noise) + len(settings.reassembly_std) + len(settings.base_translational) + \
+        len(settings.temperature_std)
+    detectors, configurations = DETECTORS_PER_SENSOR_SET * len(SENSOR_SETS), len(fte.damage_states())
+    diagonals, features = len(fte.diagonal_names()), _FRFS * n_lines
+    states = diagonals * len(settings.severities)
+    return [
+        (16.0 * n_sets * features + 8.0 * configurations * n_sets * (levels * detectors + 1),
+         f"{format_count(n_sets)} sets × {configurations} configurations × {levels} nuisance levels × {detectors} "
+         f"detectors (and one configuration's {format_count(n_sets)} sets × {n_lines} lines × {_FRFS} FRFs)",
+         "use fewer sets (--sets, robustness.sets_per_configuration)",
+         f"robustness.sets_per_configuration = {n_sets}: the nuisance test"),
+        (16.0 * n_severity * features + _ESTIMATE_BYTES * 2 * states * realisations * n_severity,
+         f"{format_count(n_severity)} sets × {states} (diagonal, loss) states × {realisations} realisations × 2 rules",
+         "use fewer severity sets (robustness.severity_sets)",
+         f"robustness.severity_sets = {n_severity}: the unseen-severity test"),
+        (8.0 * n_variants * len(LADDER_GRID) * features,
+         f"{format_count(n_variants)} variants × {len(LADDER_GRID)} ladder steps × {n_lines} lines × {_FRFS} FRFs",
+         "use fewer ladder variants (robustness.ladder_variants)",
+         f"robustness.ladder_variants = {n_variants}: one member's ladder")]
+
+
+def _check_memory(settings: "RobustnessSettings") -> None:
+    from frfdd.errors import ModelError
+    from frfdd.resources import require_memory
+
+    for nbytes, product, way_down, subject in robustness_bytes(settings):
+        require_memory(nbytes, product, way_down, subject=subject, error=ModelError)
+
+
 @dataclass(frozen=True)
 class RobustnessSettings:
     """What the robustness study varies (ratios as fractions, SI units).
@@ -118,8 +167,12 @@ class RobustnessSettings:
 
     Raises
     ------
-    ModelError
+    OptionError
         At construction, for a value out of its range (named ``robustness.<name>``).
+    ModelError
+        At construction, when the test sets, severity sets or ladder variants multiply out beyond
+        the memory (:func:`robustness_bytes`, :mod:`frfdd.resources`), before anything is trained
+        or drawn.
     """
 
     sets_per_configuration: int = 3
@@ -135,6 +188,7 @@ class RobustnessSettings:
 
     def __post_init__(self) -> None:
         check_settings(self, "robustness", _CHECKS)
+        _check_memory(self)
 
     def with_values(self, **values) -> "RobustnessSettings":
         """A copy with some settings replaced (validated like a new instance)."""
