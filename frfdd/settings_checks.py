@@ -3,7 +3,7 @@
 A study's settings (:class:`~frfdd.structures.fte_rig.RigSettings`,
 :class:`~frfdd.studies.fte_detect.DetectionSettings`, …) name a :class:`SettingCheck` for every
 field and relations between fields (:class:`SettingRelation`); :func:`check_settings` (called from
-``__post_init__``) raises one :class:`~frfdd.errors.ModelError` naming the setting, its value and
+``__post_init__``) raises one :class:`~frfdd.errors.OptionError` naming the setting, its value and
 the valid range before any work is done.
 """
 
@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from frfdd.errors import ModelError
+from frfdd.errors import OptionError
 
 __all__ = ["SettingCheck", "SettingRelation", "check_settings", "integer_at_least", "number_in", "ratios",
            "instance_of", "increasing_pair", "is_sequence"]
@@ -148,7 +148,7 @@ def check_settings(settings: Any, section: str, checks: Mapping[str, SettingChec
 
     Raises
     ------
-    ModelError
+    OptionError
         The first bad setting: ``"<section>.<name> = <value>: must be <valid>"``.
     """
     prefix = f"{section}." if section else ""
@@ -159,10 +159,10 @@ def check_settings(settings: Any, section: str, checks: Mapping[str, SettingChec
         except (TypeError, ValueError):
             good = False
         if not good:
-            raise ModelError(f"{prefix}{name} = {value!r}: must be {check.valid}")
+            raise OptionError(f"{prefix}{name} = {value!r}: must be {check.valid}")
         if check.normalise is not None:
             object.__setattr__(settings, name, check.normalise(value))
     for relation in relations:
         if not relation.test(settings):
             shown = ", ".join(f"{prefix}{name} = {getattr(settings, name)!r}" for name in relation.names)
-            raise ModelError(f"{shown}: must satisfy {relation.valid}")
+            raise OptionError(f"{shown}: must satisfy {relation.valid}")

@@ -174,10 +174,10 @@ def test_every_setting_can_be_overridden_from_the_command_line():
 
 
 def test_sets_and_realisations_options_reach_the_study(monkeypatch, tmp_path):
-    import frfdd.studies.fte as fte_study
+    import frfdd.studies.fte_report as fte_report
 
     seen = {}
-    monkeypatch.setattr(fte_study, "run_fte_study", lambda output, settings, progress=None: seen.update(s=settings))
+    monkeypatch.setattr(fte_report, "run_fte_study", lambda output, settings, progress=None: seen.update(s=settings))
     assert main(["study", "fte", "--realisations", "3", "--sets", "7", "-o", str(tmp_path / "out")]) == 0
     assert seen["s"].detection.realisations == 3 and seen["s"].detection.sets_per_configuration == 7
     assert main(["study", "fte", "--quick", "--realisations", "4", "-o", str(tmp_path / "out")]) == 0

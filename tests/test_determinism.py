@@ -286,7 +286,8 @@ def test_detection_study_is_the_same_on_one_and_two_workers(tmp_path):
 
     from frfdd.structures import fte
     from frfdd.structures.fte_rig import RigSettings, VirtualRig
-    from frfdd.studies.fte_detect import DetectionSettings, run_detection_study
+    from frfdd.studies.fte_detect import DetectionSettings
+    from frfdd.studies.fte_detect_report import run_detection_study
 
     rig_settings = RigSettings()
     baseline_set = VirtualRig(rig_settings).measure(fte.UNDAMAGED, 1, seed=1)[0]

@@ -3,7 +3,8 @@ each: 13,560 test sets): `python -m pytest -m slow`."""
 
 import pytest
 
-from frfdd.studies.fte import FteStudySettings, run_fte_study
+from frfdd.studies.fte import FteStudySettings
+from frfdd.studies.fte_report import run_fte_study
 
 
 @pytest.mark.slow

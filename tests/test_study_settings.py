@@ -9,7 +9,7 @@ from dataclasses import fields, replace
 import pytest
 
 from frfdd.cli import main
-from frfdd.errors import FrfddError, ModelError
+from frfdd.errors import FrfddError, OptionError
 from frfdd.structures import fte, fte_rig
 from frfdd.structures.fte_rig import RigSettings
 from frfdd.studies import fte as fte_study
@@ -108,7 +108,7 @@ def _case_id(case) -> str:
 
 @pytest.mark.parametrize("kind, values, fragment", MALFORMED, ids=[_case_id(c) for c in MALFORMED])
 def test_a_malformed_setting_is_refused_at_construction(kind, values, fragment):
-    with pytest.raises(ModelError) as refused:
+    with pytest.raises(OptionError) as refused:
         kind(**values)
     assert fragment in str(refused.value)
     assert isinstance(refused.value, FrfddError) and isinstance(refused.value, ValueError)
@@ -122,9 +122,9 @@ SOME = [case for kind in (RigSettings, UpdateStudySettings, DetectionSettings, Z
 @pytest.mark.parametrize("kind, values, fragment", SOME, ids=[_case_id(c) for c in SOME])
 def test_replace_and_with_values_are_checked_too(kind, values, fragment):
     valid = kind()
-    with pytest.raises(ModelError, match="must"):
+    with pytest.raises(OptionError, match="must"):
         replace(valid, **values)
-    with pytest.raises(ModelError) as refused:
+    with pytest.raises(OptionError) as refused:
         valid.with_values(**values)
     assert fragment in str(refused.value)
 

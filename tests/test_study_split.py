@@ -13,22 +13,20 @@ from frfdd.dynamics import ModalDamping
 from frfdd.errors import OptionError
 from frfdd.structures import fte
 from frfdd.structures.fte_rig import RigSettings, VirtualRig
-from frfdd.studies import fte_detect, fte_update
+from frfdd.studies import fte_detect_report, fte_update_report
 from frfdd.studies.fte_detect import (
     DetectionSettings,
     DetectionStudyResult,
     compute_detection,
-    run_detection_study,
     run_test_sets,
-    write_detection_report,
 )
+from frfdd.studies.fte_detect_report import run_detection_study, write_detection_report
 from frfdd.studies.fte_update import (
     UpdateStudyResult,
     UpdateStudySettings,
     compute_update,
-    run_update_study,
-    write_update_report,
 )
+from frfdd.studies.fte_update_report import run_update_study, write_update_report
 
 @pytest.fixture(scope="module")
 def detection(tmp_path_factory):
@@ -72,7 +70,7 @@ def test_the_report_of_a_result_is_what_the_wrapper_writes(detection, tmp_path, 
         seen.update(kwargs)
         return result
 
-    monkeypatch.setattr(fte_detect, "compute_detection", computed)
+    monkeypatch.setattr(fte_detect_report, "compute_detection", computed)
     summary = run_detection_study(tmp_path / "wrapper", RigSettings(), fte.INITIAL, ModalDamping(0.01), baseline,
                                   result.settings)
     assert seen["catalogue_dir"] == tmp_path / "wrapper"
@@ -142,7 +140,7 @@ def test_compute_update_writes_nothing_and_its_report_is_the_wrappers(tmp_path, 
     summary_json = (tmp_path / "report" / "update_summary.json").read_text()
     assert json.loads(summary_json) == json.loads(json.dumps(written.summary, default=float))
 
-    monkeypatch.setattr(fte_update, "compute_update", lambda settings=None, progress=None: result)
+    monkeypatch.setattr(fte_update_report, "compute_update", lambda settings=None, progress=None: result)
     outcome = run_update_study(tmp_path / "wrapper", result.settings)
     assert (tmp_path / "wrapper" / "update_summary.json").read_text() == summary_json
     assert json.dumps(outcome.summary, default=float) == json.dumps(written.summary, default=float)

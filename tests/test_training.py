@@ -17,7 +17,7 @@ from frfdd.detect import (
     NearestRegionClassifier,
 )
 from frfdd.dynamics import ModalDamping
-from frfdd.errors import ModelError, OptionError
+from frfdd.errors import OptionError
 from frfdd.fe.elements import Spring
 from frfdd.structures import fte
 from frfdd.structures.fte_catalogue import case_of
@@ -184,7 +184,7 @@ def test_healthy_first_without_a_healthy_class_is_the_nearest_region_rule_and_wo
 def test_detection_settings_refuse_bad_training_values(values, message):
     from frfdd.studies.fte_detect import DetectionSettings
 
-    with pytest.raises(ModelError, match=message.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(OptionError, match=message.replace("(", r"\(").replace(")", r"\)")):
         DetectionSettings(**values)
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from frfdd._version import __version__
 from frfdd.catalogue.store import CatalogueWriter, lock_path, partial_path
 from frfdd.catalogue.synthesis import Baseline
 from frfdd.dofs import format_dof
@@ -275,8 +276,6 @@ def build_catalogue(spec: CatalogueSpec, path: str | Path, *, n_jobs: int | str 
         raise CatalogueError(f"n_jobs must be an integer >= 1 or 'auto', got {n_jobs!r}")
     if not (isinstance(batch_size, int) and not isinstance(batch_size, bool) and batch_size >= 1):
         raise CatalogueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
-    from frfdd import __version__
-
     with sigint_guard():
         _check_inputs(spec, path, n_jobs, batch_size)
         header = {"spec_hash": spec.spec_hash(), "model_hash": spec.model.fingerprint()["model"],
@@ -296,19 +295,15 @@ def _check_inputs(spec: CatalogueSpec, path: Path, n_jobs: int | str, batch_size
     if not _writable(folder):
         raise CatalogueError(f"cannot build {path}: the folder {folder} is not writable (choose another output "
                              f"path with -o); nothing was written")
-    from frfdd.io.matrices import MatrixModel
-    from frfdd.io.matrix_checks import check_matrix_model
-
-    inner = getattr(spec.model, "model", None)  # a TaggedModelCatalogue of a MatrixModel (Python callers)
-    if isinstance(inner, MatrixModel):
-        check_matrix_model(inner, f"the catalogue's MatrixModel (build of {path})")
+    _check_matrix_model(getattr(spec.model, "model", None), path)  # a TaggedModelCatalogue's model (Python callers)
     system = spec.model.baseline()
     n_freq, n_out, n_in, n_case = len(spec.freqs), len(spec.outputs), len(spec.inputs), len(spec.cases)
     n_dof = system.n_dof
     workers = n_jobs if isinstance(n_jobs, int) and n_jobs > 1 else 1
     # per process: K and M dense and the modes (8 B · n_dof² each), the modal inverse at the lines (16 B ·
     # n_freq · n_dof), the baseline FRFs and a batch's (16 B · n_freq · n_out · n_in each case)
-    per_process = 8.0 * 3 * n_dof ** 2 + 16.0 * n_freq * n_dof + 16.0 * n_freq * n_out * n_in * (1 + 2 * batch_size)
+    batch = min(batch_size, max(n_case, 1))  # a batch holds at most every case
+    per_process = 8.0 * 3 * n_dof ** 2 + 16.0 * n_freq * n_dof + 16.0 * n_freq * n_out * n_in * (1 + 2 * batch)
     require_memory(workers * per_process,
                    f"{format_count(n_freq)} lines × {n_out * n_in} FRFs on a model of {n_dof:,} DOFs"
                    f"{f' in each of {workers} workers' if workers > 1 else ''}",
@@ -324,6 +319,18 @@ def _check_inputs(spec: CatalogueSpec, path: Path, n_jobs: int | str, batch_size
                              f"free: use fewer lines or cases, or another output path (-o)")
     system.check_mass()
     system.indices(list(spec.outputs) + list(spec.inputs))
+
+
+def _check_matrix_model(model: object, path: Path) -> None:
+    """Check a :class:`frfdd.io.MatrixModel`'s element contributions against its K and M
+    (:func:`frfdd.io.matrix_checks.check_matrix_model`) before a build of it takes the lock.
+
+    The catalogue layer sits below :mod:`frfdd.io` and never imports it: a MatrixModel exists only
+    once its module is loaded, so the check is looked up among the loaded modules.
+    """
+    matrices = sys.modules.get("frfdd.io.matrices")
+    if matrices is not None and isinstance(model, matrices.MatrixModel):
+        sys.modules["frfdd.io.matrix_checks"].check_matrix_model(model, f"the catalogue's MatrixModel (build of {path})")
 
 
 def _writable(folder: Path) -> bool:

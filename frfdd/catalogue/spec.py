@@ -27,8 +27,14 @@ Example (``catalogues/fte.toml``)::
 (your own structure: a matrix file with element contributions, ``inputs``, ``outputs`` and a
 ``[scenarios]`` section; see :mod:`frfdd.io.matrix_catalogue`) or ``"python"`` (a function
 ``model = "file.py:function"`` returning an frfdd model or a matrix model, with the same
-``[scenarios]``; :mod:`frfdd.io.python_catalogue`).  The structures
-are adapters outside the catalogue layer (:data:`STRUCTURES`), imported when a file names them.
+``[scenarios]``; :mod:`frfdd.io.python_catalogue`).  The structures are adapters outside the
+catalogue layer, registered as entry points of the group ``frfdd.structures``
+(``ENTRY_POINT_GROUP``; :data:`STRUCTURES` lists them) and imported when a file names
+them.  frfdd's own structures are registered the same way as a user's package registers one,
+in its ``pyproject.toml``::
+
+    [project.entry-points."frfdd.structures"]
+    plate = "mypackage.plate_catalogue"     # a module with SPEC_SECTIONS and from_spec(values, path)
 
 Every section, key and value is checked by :func:`check_spec` before anything is built:
 the rules live in one table (:data:`SPEC_FIELDS`, one :class:`Field` per key) and a short
@@ -41,9 +47,9 @@ the values that are valid, so a bad file never gets as far as ``NAME.partial``.
 from __future__ import annotations
 
 import difflib
-import importlib
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 
 from frfdd.catalogue.build import CatalogueSpec
@@ -67,24 +73,67 @@ from frfdd.dynamics.response import QUANTITIES
 from frfdd.errors import FrfddError, SpecError
 from frfdd.resources import format_count, memory_problem
 
-__all__ = ["load_spec", "spec_values", "check_spec", "SpecError", "Field", "SPEC_FIELDS", "STRUCTURES", "structure_fields"]
+__all__ = ["load_spec", "spec_values", "check_spec", "SpecError", "Field", "SPEC_FIELDS", "STRUCTURES",
+           "ENTRY_POINT_GROUP", "structure_fields"]
 
-#: ``structure = NAME`` → the module that turns a checked specification into a catalogue model.
-#: Each such module has ``SPEC_SECTIONS`` (its own sections, like :data:`SPEC_FIELDS`) and
-#: ``from_spec(values, path)`` returning ``model``, ``freqs``, ``inputs`` and ``outputs``.  They
-#: live outside the catalogue layer and are imported only when a specification names them.
-STRUCTURES: dict[str, str] = {
-    "fte": "frfdd.structures.fte_catalogue",      # the FTE truss and its 113 configurations
-    "matrices": "frfdd.io.matrix_catalogue",      # a matrix file with element contributions and [scenarios]
-    "nbay": "frfdd.structures.nbay_catalogue",    # the truss with [nbay] n_bays and a choice of its configurations
-    "python": "frfdd.io.python_catalogue",        # a function returning a frfdd.fe.Model or MatrixModel, and [scenarios]
-}
+#: The entry-point group that registers structures: ``NAME = "package.module"``, where the module has
+#: ``SPEC_SECTIONS`` (its own sections, like :data:`SPEC_FIELDS`) and ``from_spec(values, path)``
+#: returning ``model``, ``freqs``, ``inputs`` and ``outputs``.
+ENTRY_POINT_GROUP = "frfdd.structures"
+
+
+def _entry_points() -> dict[str, list[EntryPoint]]:
+    """The registered structures by name (a name that two distributions register holds both)."""
+    found: dict[str, list[EntryPoint]] = {}
+    for point in entry_points(group=ENTRY_POINT_GROUP):
+        found.setdefault(point.name, [])
+        if all(point.value != other.value for other in found[point.name]):
+            found[point.name].append(point)
+    return dict(sorted(found.items()))
+
+
+class _Structures(Mapping[str, str]):
+    """``structure = NAME`` → the module registered for it, read from the installed entry points on
+    every access (so a package installed into a running session is seen)."""
+
+    def __getitem__(self, name: str) -> str:
+        return ", ".join(point.value for point in _entry_points()[name])
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_entry_points())
+
+    def __len__(self) -> int:
+        return len(_entry_points())
+
+    def __repr__(self) -> str:
+        return repr(dict(self))
+
+
+#: ``structure = NAME`` → the module that turns a checked specification into a catalogue model:
+#: every entry point of the group ``"frfdd.structures"`` (frfdd's own ``fte``, ``matrices``,
+#: ``nbay`` and ``python``, and any installed package's).  The modules live outside the catalogue
+#: layer and are imported only when a specification names them.
+STRUCTURES: Mapping[str, str] = _Structures()
+
+
+def _structure_name(value: object) -> str:
+    """The ``[catalogue] structure`` check: a registered structure's name."""
+    valid = list(STRUCTURES)
+    listed = ", ".join(repr(v) for v in valid) or f"none (no package registers a {ENTRY_POINT_GROUP!r} entry point)"
+    if not isinstance(value, str):
+        raise SpecValueError(f"must be a string; supported: {listed}")
+    if value not in valid:
+        close = difflib.get_close_matches(value, valid, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise SpecValueError(f"not supported{hint}; supported: {listed}")
+    return value
+
 
 #: The keys every specification may have, and how their values are checked.  ``None`` defaults
 #: are filled in by :func:`load_spec` (the name and file of the spec) or by the structure.
 SPEC_FIELDS: dict[str, dict[str, Field]] = {
     "catalogue": {
-        "structure": Field(choice(*STRUCTURES), required=True),
+        "structure": Field(_structure_name, required=True),
         "name": Field(text),
         "output": Field(text),
         "model": Field(text),
@@ -111,7 +160,30 @@ SPEC_FIELDS: dict[str, dict[str, Field]] = {
 
 
 def _structure_module(name: str):
-    return importlib.import_module(STRUCTURES[name])
+    """The module registered as structure ``name``, loaded from its entry point and checked for the protocol."""
+    points = _entry_points().get(name)
+    if not points:
+        raise SpecError(f"unknown structure {name!r}; registered structures ({ENTRY_POINT_GROUP!r} entry points): "
+                        f"{', '.join(map(repr, STRUCTURES)) or 'none'}")
+    if len(points) > 1:
+        raise SpecError(f"structure {name!r} is registered twice, as {' and '.join(repr(p.value) for p in points)} "
+                        f"({ENTRY_POINT_GROUP!r} entry points of {_distributions(points)}); uninstall one")
+    point = points[0]
+    try:
+        module = point.load()
+    except Exception as error:  # a third party's module: any failure to import it is named, with its cause
+        raise SpecError(f"structure {name!r}: its entry point {point.value!r} ({_distributions(points)}) cannot be "
+                        f"loaded: {type(error).__name__}: {error}") from error
+    missing = [attr for attr in ("SPEC_SECTIONS", "from_spec") if not hasattr(module, attr)]
+    if missing:
+        raise SpecError(f"structure {name!r}: {point.value!r} lacks {' and '.join(missing)}; a structure's module "
+                        f"has SPEC_SECTIONS and from_spec(values, path)")
+    return module
+
+
+def _distributions(points: list[EntryPoint]) -> str:
+    names = sorted({p.dist.name for p in points if getattr(p, "dist", None) is not None})
+    return f"distribution {', '.join(names)}" if names else "an unnamed distribution"
 
 
 def structure_fields(name: str) -> dict[str, dict[str, Field]]:
@@ -139,14 +211,15 @@ def _scheduler_needs_dask(values: dict[str, dict[str, object]]) -> str | None:
 def _lines_fit_in_memory(values: dict[str, dict[str, object]]) -> str | None:
     """``[lines] n`` multiplied out before any line is made (``frfdd.resources``; the build checks again
     with the model's size).  Per line at least: the line, ω², the quantity's factor and one mode's modal
-    inverse (8 + 8 + 16 + 16 B), and the baseline's FRFs and a batch's (16 B per FRF each); the sensors
+    inverse (8 + 8 + 16 + 16 B), and the baseline's FRFs and one case's (16 B per FRF each; a batch of
+    ``batch_size`` cases is checked by the build, which knows how many cases there are); the sensors
     count one each when the structure chooses them."""
     head, n = values["catalogue"], values["lines"]["n"]
     n_frf = len(head["outputs"] or ("",)) * len(head["inputs"] or ("",))
-    per_line = 48.0 + 16.0 * n_frf * (1 + head["batch_size"])
+    per_line = 48.0 + 16.0 * n_frf * 2  # the baseline's FRFs and one case's; a batch is checked by the build
     frfs = f"{n_frf} FRFs" if head["outputs"] and head["inputs"] else "at least 1 FRF"
-    problem = memory_problem(n * per_line, f"{format_count(n)} lines × {frfs} (batch_size {head['batch_size']})",
-                             "use fewer lines", subject="the catalogue")
+    problem = memory_problem(n * per_line, f"{format_count(n)} lines × {frfs}", "use fewer lines",
+                             subject="the catalogue")
     return None if problem is None else f"[lines] n = {n}: {problem}"
 
 

@@ -8,15 +8,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from frfdd.dofs import format_dof, parse_dof
-from frfdd.errors import FrfddError
+from frfdd.errors import FrfddError, SpecValueError
 
 __all__ = ["Field", "SpecValueError", "integer", "number", "choice", "text", "ratios", "boolean", "strings",
            "groups", "combination_groups", "factors", "dof_labels", "workers", "toml_text", "type_name"]
-
-
-class SpecValueError(Exception):
-    """Raised by a value check; its text says what is valid and what was given (internal to the
-    checks: :func:`~frfdd.catalogue.spec.check_spec` turns it into a :class:`~frfdd.errors.SpecError`)."""
 
 
 Check = Callable[[object], object]

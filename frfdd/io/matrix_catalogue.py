@@ -34,6 +34,10 @@ combinations ``E1+E7`` (or ``E1+E7@s``); the category is the stiffness loss in p
 ``50%``), pairs ``double`` (or ``double 50%``), combinations ``combination`` (or ``combination
 50%``).  The undamaged case comes first unless ``undamaged = false``.  Labels must not repeat
 (e.g. an element in ``targets`` and in a tag of ``each``).
+
+This module is the structure ``"matrices"`` of the ``frfdd.structures`` entry-point group (frfdd's
+``pyproject.toml``), registered the way a user's package registers its own; it builds on the
+catalogue layer, which never imports it.
 """
 
 from __future__ import annotations

@@ -10,8 +10,9 @@ Table 3).
 
 The study is a compute step and a report: :func:`compute_fte` returns an
 :class:`FteStudyResult` (holding the update's and the detection's results) and writes
-nothing; :func:`write_fte_report` writes every table, plot, catalogue and summary of the three
-stages; :func:`run_fte_study` does both.
+nothing; :func:`~frfdd.studies.fte_report.write_fte_report` writes every table, plot, catalogue
+and summary of the three stages; :func:`~frfdd.studies.fte_report.run_fte_study` does both.
+This module never imports its report.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from frfdd.moved import moved_names
 from frfdd.dynamics import FRF, Antiresonances, ModalDamping, ModePairing, Modes, antiresonances, frf, modes, pair_modes
 from frfdd.studies.fte_detect import (
     DetectionSettings,
@@ -29,7 +31,6 @@ from frfdd.studies.fte_detect import (
     fit_longeron_modulus,
     study_draws,
 )
-from frfdd.studies.fte_report import SPEC_FREQUENCIES_HZ, fte_summary, write_fte_report
 from frfdd.studies.fte_test_sets import BackgroundSets
 from frfdd.studies.fte_update import UpdateStudyResult, UpdateStudySettings, compute_update, frf_cost
 from frfdd.studies.study_report import StudyReport
@@ -41,8 +42,7 @@ from frfdd.settings_checks import (
 )
 from frfdd.structures.fte_rig import AS_BUILT_DAMPING, RigSettings, member_scatter
 
-__all__ = ["FteStudySettings", "FteStudyResult", "compute_fte", "write_fte_report", "fte_summary", "run_fte_study",
-           "StudyReport", "SPEC_FREQUENCIES_HZ"]
+__all__ = ["FteStudySettings", "FteStudyResult", "compute_fte", "StudyReport"]
 
 #: The rules of :class:`FteStudySettings`: its sections validate their own values.
 _FTE_CHECKS: dict[str, SettingCheck] = {
@@ -64,7 +64,7 @@ class FteStudySettings:
 
     Raises
     ------
-    ModelError
+    OptionError
         At construction, if a section is not of its settings class (each section refuses its
         own bad values when it is built).
     """
@@ -143,7 +143,7 @@ def compute_fte(settings: FteStudySettings | None = None, progress: Callable[[st
     """The truss study's numbers: spec check, as-built modes and antiresonances, update, detection.
 
     Nothing is written (unless ``catalogue_dir`` is given) and nothing is plotted; the numbers
-    are those of :func:`run_fte_study`.
+    are those of :func:`~frfdd.studies.fte_report.run_fte_study`.
 
     Parameters
     ----------
@@ -207,32 +207,6 @@ def compute_fte(settings: FteStudySettings | None = None, progress: Callable[[st
                           update, calibration, detection, time.perf_counter() - started)
 
 
-def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = None,
-                  progress: Callable[[str], None] | None = None) -> dict:
-    """Run the stages of the truss study built so far and write tables, plots and a report.
-
-    :func:`compute_fte` (the detection's catalogues built in ``output_dir`` directly) then
-    :func:`write_fte_report`.
-
-    Parameters
-    ----------
-    output_dir
-        Folder for ``report.md``, ``*.csv``/``*.md`` tables, ``*.png`` plots and ``summary.json``.
-    settings
-        :class:`FteStudySettings` (defaults from the spec).
-    progress
-        Called with a short message at each stage.
-
-    Returns
-    -------
-    dict
-        The summary written to ``summary.json``.
-    """
-    say = progress or (lambda message: None)
-    started = time.perf_counter()
-    out = Path(output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    result = compute_fte(settings, progress, catalogue_dir=out)
-    summary = write_fte_report(out, result).summary
-    say(f"done in {time.perf_counter() - started:.1f} s; report in {out / 'report.md'}")
-    return summary
+#: Names that moved to the report module, still readable here (deprecated, for one release).
+__getattr__ = moved_names(__name__, ("run_fte_study", "write_fte_report", "fte_summary", "SPEC_FREQUENCIES_HZ"),
+                          "frfdd.studies.fte_report")

@@ -9,8 +9,10 @@ and the same regions with a healthy test first at a stated false-alarm rate
 (:class:`~frfdd.detect.HealthyFirstClassifier`) → Table 3, confusions and plots.
 
 The study is a compute step and a report: :func:`compute_detection` returns a
-:class:`DetectionStudyResult` and writes nothing; :func:`write_detection_report` writes its
-tables, plots, catalogues and ``detection_summary.json``; :func:`run_detection_study` does both.
+:class:`DetectionStudyResult` and writes nothing;
+:func:`~frfdd.studies.fte_detect_report.write_detection_report` writes its tables, plots, catalogues
+and ``detection_summary.json``; :func:`~frfdd.studies.fte_detect_report.run_detection_study` does
+both.  This module never imports its report.
 The compute step is two library calls another study can make on its own:
 :func:`train_detectors` and :func:`run_test_sets` (``frfdd.studies.fte_detectors``).
 """
@@ -22,11 +24,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from frfdd.moved import moved_names
 from frfdd.dynamics import ModalDamping
 from frfdd.measure import MeasuredFRF
 from frfdd.structures import fte
 from frfdd.structures.fte_rig import RigSettings
-from frfdd.studies.fte_detect_report import detection_study_summary, write_detection_report
 from frfdd.studies.fte_detect_settings import (  # noqa: F401  (_DETECTION_CHECKS: the settings' rules, also here)
     _DETECTION_CHECKS,
     CATEGORIES,
@@ -45,8 +47,7 @@ from frfdd.studies.fte_detectors import (
 from frfdd.studies.fte_test_sets import BackgroundSets, EvaluatedDraws, run_test_sets
 from frfdd.studies.fte_realisations import Outcome, default_draw, realisation_draws, summarise
 
-__all__ = ["DetectionSettings", "DetectionStudyResult", "study_draws", "compute_detection", "write_detection_report",
-           "detection_study_summary", "run_detection_study", "train_detectors", "run_test_sets", "TrainedDetectors",
+__all__ = ["DetectionSettings", "DetectionStudyResult", "study_draws", "compute_detection", "train_detectors", "run_test_sets", "TrainedDetectors",
            "EvaluatedDraws", "Detector", "BuiltCatalogue", "build_detection_catalogue", "sensor_features",
            "fit_longeron_modulus", "CATEGORIES", "PAPER_TABLE3", "SENSOR_SETS"]
 
@@ -117,7 +118,7 @@ def compute_detection(rig_settings: RigSettings, params: fte.Parameters, damping
     """Train every detector on the catalogue of ``params`` and test them on the default draw and K realisations.
 
     Nothing is written (unless ``catalogue_dir`` is given) and nothing is plotted; the numbers
-    are those of :func:`run_detection_study` with the same arguments.
+    are those of :func:`~frfdd.studies.fte_detect_report.run_detection_study` with the same arguments.
 
     Parameters
     ----------
@@ -167,54 +168,6 @@ def compute_detection(rig_settings: RigSettings, params: fte.Parameters, damping
     return DetectionStudyResult(settings, rig_settings, params, calibration_params, trained, tests, outcome, times)
 
 
-def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, params: fte.Parameters,
-                        damping: ModalDamping, baseline_set, settings: DetectionSettings | None = None,
-                        progress: Callable[[str], None] | None = None,
-                        calibration_params: fte.Parameters | None = None) -> dict:
-    """Build the catalogue of ``params``, test every detector on K realisations of the structure, write Table 3.
-
-    :func:`compute_detection` then :func:`write_detection_report`.  Test sets come from the
-    default draw (``rig_settings`` as given) and from ``settings.realisations`` realisations
-    (``frfdd.studies.fte_realisations``), each with ``settings.sets_per_configuration`` sets per
-    configuration; every figure of Table 3 is reported as mean, min, max and a 95 % interval
-    over the realisations (``frfdd.detect.intervals``), the default draw's table beside it as a detail.
-    Outputs: ``table3`` (over the realisations), ``table3_spread`` (every figure, numbers),
-    ``table3_per_realisation``, ``table3_default_draw``, ``confusions`` (over the realisations,
-    with the count in each), ``confusions_default_draw`` (CSV and Markdown each),
-    ``accuracy_by_category.png``, ``confusion_curve_fit_2dp.png``, ``truss_<shown>.png``,
-    ``detection_report.md`` and ``detection_summary.json``.
-
-    Parameters
-    ----------
-    output_dir
-        Folder for ``fte_catalogue.h5``, ``table3.*``, plots and ``detection_summary.json``
-        (the catalogues are built there directly).
-    rig_settings
-        The virtual test (the same rig as the update's).
-    params, damping
-        The updated model and its identified damping (catalogue).
-    baseline_set
-        A measured undamaged set (:class:`~frfdd.measure.MeasuredFRF`) of the default draw, the shift
-        method's baseline there (each realisation measures its own).
-    settings
-        :class:`DetectionSettings`.
-    progress
-        Called with a short message at each stage.
-    calibration_params
-        If given, a second catalogue of this model (the spec's calibration: clamped, ``E_L``
-        fitted to the first frequency) is matched by the paper's method as a check of the
-        virtual test and the matcher.
-
-    Returns
-    -------
-    dict
-        What ``detection_summary.json`` holds: top-level ``accuracy``, ``configurations_correct``
-        and ``error_rates_pct`` are means over the realisations (%); ``realisations`` holds their
-        seeds, the spread of every figure (``summary_pct``: mean, min, max, low, high, values) and
-        each realisation's figures; ``default_draw`` the default draw's.
-    """
-    out = Path(output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    result = compute_detection(rig_settings, params, damping, baseline_set, settings, progress, calibration_params,
-                               catalogue_dir=out)
-    return write_detection_report(out, result).summary
+#: Names that moved to the report module, still readable here (deprecated, for one release).
+__getattr__ = moved_names(__name__, ("run_detection_study", "write_detection_report", "detection_study_summary"),
+                          "frfdd.studies.fte_detect_report")

@@ -1,7 +1,7 @@
 """The detection study's report: Table 3 and its details, confusions, plots, catalogues and JSON.
 
 The computations live in :mod:`frfdd.studies.fte_detect` (:func:`~frfdd.studies.fte_detect.compute_detection`)
-and :mod:`frfdd.studies.fte_detectors`; these functions only turn a
+and ``frfdd.studies.fte_detectors``; these functions only turn a
 :class:`~frfdd.studies.fte_detect.DetectionStudyResult` into files.
 """
 
@@ -10,13 +10,16 @@ from __future__ import annotations
 import json
 import os
 import shutil
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from frfdd.catalogue import build_catalogue
+from frfdd.dynamics import ModalDamping
 from frfdd.detect.intervals import INTERVAL_METHOD
 from frfdd.structures import fte
+from frfdd.structures.fte_rig import RigSettings
 from frfdd.studies.fte_detect_settings import CATEGORIES, PAPER_TABLE3
 from frfdd.studies.fte_detect_catalogue import CALIBRATION_FILE, CATALOGUE_FILE, BuiltCatalogue
 from frfdd.studies.fte_realisations import (
@@ -31,9 +34,10 @@ from frfdd.studies.fte_realisations import (
 from frfdd.studies.study_report import StudyReport
 from frfdd.io.tables import markdown_table, write_table
 
+from frfdd.studies.fte_detect import DetectionSettings, DetectionStudyResult, compute_detection
+
 if TYPE_CHECKING:
     from frfdd.plot.queue import FigureQueue
-    from frfdd.studies.fte_detect import DetectionStudyResult
 
 #: Every test set's label by every detector (draw, configuration, set, true label, detectors' labels).
 LABELS_FILE = "test_set_labels.csv"
@@ -41,7 +45,7 @@ LABELS_FILE = "test_set_labels.csv"
 #: The files of the kept detectors (``frfdd detect --detector FILE``), by sensor set.
 DETECTOR_FILES = {"2 driving points": "detector_2dp.npz", "16 FRFs": "detector_16frfs.npz"}
 
-__all__ = ["write_detection_report", "detection_study_summary", "write_catalogue"]
+__all__ = ["run_detection_study", "write_detection_report", "detection_study_summary", "write_catalogue"]
 
 
 def write_catalogue(catalogue: BuiltCatalogue, path: str | Path) -> Path:
@@ -62,7 +66,7 @@ def write_catalogue(catalogue: BuiltCatalogue, path: str | Path) -> Path:
 
 
 def detection_study_summary(result: DetectionStudyResult, catalogue_file: str | Path) -> dict:
-    """What ``detection_summary.json`` holds (see :func:`~frfdd.studies.fte_detect.run_detection_study`).
+    """What ``detection_summary.json`` holds (see :func:`~frfdd.studies.fte_detect_report.run_detection_study`).
 
     ``catalogue_file``: the catalogue's HDF5 file (its name and size are reported).
     """
@@ -217,3 +221,56 @@ def _plots(out: Path, result: DetectionStudyResult, figures: FigureQueue) -> lis
                 list(by_label[identified].members) if identified in by_label else [], truss_path,
                 title=f"{best}: test set 1 of {shown} (default draw) identified as {identified}")
     return [accuracy_path, confusion_path, truss_path]
+
+
+def run_detection_study(output_dir: str | Path, rig_settings: RigSettings, params: fte.Parameters,
+                        damping: ModalDamping, baseline_set, settings: DetectionSettings | None = None,
+                        progress: Callable[[str], None] | None = None,
+                        calibration_params: fte.Parameters | None = None) -> dict:
+    """Build the catalogue of ``params``, test every detector on K realisations of the structure, write Table 3.
+
+    :func:`~frfdd.studies.fte_detect.compute_detection` then :func:`write_detection_report`.  Test sets come from the
+    default draw (``rig_settings`` as given) and from ``settings.realisations`` realisations
+    (``frfdd.studies.fte_realisations``), each with ``settings.sets_per_configuration`` sets per
+    configuration; every figure of Table 3 is reported as mean, min, max and a 95 % interval
+    over the realisations (``frfdd.detect.intervals``), the default draw's table beside it as a detail.
+    Outputs: ``table3`` (over the realisations), ``table3_spread`` (every figure, numbers),
+    ``table3_per_realisation``, ``table3_default_draw``, ``confusions`` (over the realisations,
+    with the count in each), ``confusions_default_draw`` (CSV and Markdown each),
+    ``accuracy_by_category.png``, ``confusion_curve_fit_2dp.png``, ``truss_<shown>.png``,
+    ``detection_report.md`` and ``detection_summary.json``.
+
+    Parameters
+    ----------
+    output_dir
+        Folder for ``fte_catalogue.h5``, ``table3.*``, plots and ``detection_summary.json``
+        (the catalogues are built there directly).
+    rig_settings
+        The virtual test (the same rig as the update's).
+    params, damping
+        The updated model and its identified damping (catalogue).
+    baseline_set
+        A measured undamaged set (:class:`~frfdd.measure.MeasuredFRF`) of the default draw, the shift
+        method's baseline there (each realisation measures its own).
+    settings
+        :class:`~frfdd.studies.fte_detect.DetectionSettings`.
+    progress
+        Called with a short message at each stage.
+    calibration_params
+        If given, a second catalogue of this model (the spec's calibration: clamped, ``E_L``
+        fitted to the first frequency) is matched by the paper's method as a check of the
+        virtual test and the matcher.
+
+    Returns
+    -------
+    dict
+        What ``detection_summary.json`` holds: top-level ``accuracy``, ``configurations_correct``
+        and ``error_rates_pct`` are means over the realisations (%); ``realisations`` holds their
+        seeds, the spread of every figure (``summary_pct``: mean, min, max, low, high, values) and
+        each realisation's figures; ``default_draw`` the default draw's.
+    """
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    result = compute_detection(rig_settings, params, damping, baseline_set, settings, progress, calibration_params,
+                               catalogue_dir=out)
+    return write_detection_report(out, result).summary

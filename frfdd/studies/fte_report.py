@@ -2,26 +2,27 @@
 
 The computations live in :mod:`frfdd.studies.fte` (:func:`~frfdd.studies.fte.compute_fte`); these
 functions only turn an :class:`~frfdd.studies.fte.FteStudyResult` into rows and files, with the
-reports of its update (:func:`~frfdd.studies.fte_update.write_update_report`) and detection
-(:func:`~frfdd.studies.fte_detect.write_detection_report`).
+reports of its update (:func:`~frfdd.studies.fte_update_report.write_update_report`) and detection
+(:func:`~frfdd.studies.fte_detect_report.write_detection_report`).  :func:`run_fte_study` does
+both; the report imports the compute step, never the other way round.
 """
 
 from __future__ import annotations
 
 import json
+import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from frfdd.structures import fte
+from frfdd.studies.fte import FteStudyResult, FteStudySettings, compute_fte
 from frfdd.studies.fte_detect_report import write_detection_report
 from frfdd.studies.fte_update_report import write_update_report
 from frfdd.studies.study_report import StudyReport
 from frfdd.io.tables import markdown_table, write_table
 
-if TYPE_CHECKING:
-    from frfdd.studies.fte import FteStudyResult
-
-__all__ = ["SPEC_FREQUENCIES_HZ", "write_fte_report", "fte_summary", "spec_rows", "mode_rows", "zero_rows"]
+__all__ = ["SPEC_FREQUENCIES_HZ", "run_fte_study", "write_fte_report", "fte_summary", "spec_rows", "mode_rows",
+           "zero_rows"]
 
 #: The first six natural frequencies of the initial model in ``shared/specs/fte-truss.md``, Hz.
 SPEC_FREQUENCIES_HZ = (8.031, 8.132, 11.356, 25.757, 25.790, 33.640)
@@ -151,3 +152,34 @@ def write_fte_report(out_dir: str | Path, result: FteStudyResult) -> StudyReport
     report_path = out / "report.md"
     report_path.write_text("\n".join(report) + "\n")
     return StudyReport(summary, [*paths, summary_path, report_path])
+
+
+def run_fte_study(output_dir: str | Path, settings: FteStudySettings | None = None,
+                  progress: Callable[[str], None] | None = None) -> dict:
+    """Run the stages of the truss study built so far and write tables, plots and a report.
+
+    :func:`~frfdd.studies.fte.compute_fte` (the detection's catalogues built in ``output_dir`` directly) then
+    :func:`write_fte_report`.
+
+    Parameters
+    ----------
+    output_dir
+        Folder for ``report.md``, ``*.csv``/``*.md`` tables, ``*.png`` plots and ``summary.json``.
+    settings
+        :class:`~frfdd.studies.fte.FteStudySettings` (defaults from the spec).
+    progress
+        Called with a short message at each stage.
+
+    Returns
+    -------
+    dict
+        The summary written to ``summary.json``.
+    """
+    say = progress or (lambda message: None)
+    started = time.perf_counter()
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    result = compute_fte(settings, progress, catalogue_dir=out)
+    summary = write_fte_report(out, result).summary
+    say(f"done in {time.perf_counter() - started:.1f} s; report in {out / 'report.md'}")
+    return summary

@@ -7,8 +7,10 @@ clamped model → the FRF log-magnitude cost (eq 10) on the data used and on hel
 (the input-2 column and damaged configurations).
 
 The study is a compute step and a report: :func:`compute_update` returns an
-:class:`UpdateStudyResult` and writes nothing; :func:`write_update_report` writes its tables,
-plots and ``update_summary.json``; :func:`run_update_study` does both.
+:class:`UpdateStudyResult` and writes nothing;
+:func:`~frfdd.studies.fte_update_report.write_update_report` writes its tables, plots and
+``update_summary.json``; :func:`~frfdd.studies.fte_update_report.run_update_study` does both.
+This module never imports its report.
 """
 
 from __future__ import annotations
@@ -16,10 +18,10 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 
+from frfdd.moved import moved_names
 from frfdd.detect.curve_fit import log_magnitude_misfit
 from frfdd.dynamics import FRF, ModalDamping, frf, modes
 from frfdd.measure import IdentifiedAntiresonance, IdentifiedMode, MeasuredFRF, identify_antiresonances, identify_modes
@@ -33,7 +35,6 @@ from frfdd.settings_checks import (
     number_in,
 )
 from frfdd.structures.fte_rig import RigSettings, VirtualRig, damage_labels
-from frfdd.studies.fte_update_report import PAPER_COSTS, update_summary, write_update_report
 from frfdd.updating import (
     AntiresonanceTarget,
     FrequencyTarget,
@@ -43,9 +44,8 @@ from frfdd.updating import (
     penalty_update,
 )
 
-__all__ = ["UpdateStudySettings", "UpdateStudyResult", "compute_update", "write_update_report", "update_summary",
-           "UpdateOutcome", "run_update_study", "frf_cost", "identified_targets", "model_frf", "PAPER_COSTS",
-           "PARAMETER_UNITS"]
+__all__ = ["UpdateStudySettings", "UpdateStudyResult", "compute_update", "UpdateOutcome", "frf_cost",
+           "identified_targets", "model_frf", "PARAMETER_UNITS"]
 
 #: Units of the update parameters.
 PARAMETER_UNITS = {"E_L": "Pa", "I_batt": "m^4", "d_K": "m", "d_B": "m", "d_RB": "m", "d_TP": "m", "d_MP": "m"}
@@ -86,7 +86,7 @@ class UpdateStudySettings:
 
     Raises
     ------
-    ModelError
+    OptionError
         At construction (also by :meth:`with_values` and ``dataclasses.replace``), for a value
         out of its range: the message names it as ``update.<name>``, with the value and the range.
     """
@@ -229,7 +229,8 @@ def compute_update(settings: UpdateStudySettings | None = None,
                    progress: Callable[[str], None] | None = None) -> UpdateStudyResult:
     """The updating study's numbers: one measured set, identification, both updates, eq 10 costs.
 
-    Nothing is written and nothing is plotted; the numbers are those of :func:`run_update_study`.
+    Nothing is written and nothing is plotted; the numbers are those of
+    :func:`~frfdd.studies.fte_update_report.run_update_study`.
 
     Parameters
     ----------
@@ -288,17 +289,6 @@ def compute_update(settings: UpdateStudySettings | None = None,
                              damping, H_models, costs, time.perf_counter() - started)
 
 
-def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | None = None,
-                     progress: Callable[[str], None] | None = None) -> UpdateOutcome:
-    """Run the updating study and write Tables 1–2, pairing tables, plots and ``update_summary.json``.
-
-    :func:`compute_update` then :func:`write_update_report`.
-
-    Returns
-    -------
-    UpdateOutcome
-        The summary (parameters, costs, iterations, times, counts), the measured set, and the
-        antiresonant-updated parameters with their identified damping.
-    """
-    result = compute_update(settings, progress)
-    return result.outcome(write_update_report(output_dir, result).summary)
+#: Names that moved to the report module, still readable here (deprecated, for one release).
+__getattr__ = moved_names(__name__, ("run_update_study", "write_update_report", "update_summary", "PAPER_COSTS"),
+                          "frfdd.studies.fte_update_report")

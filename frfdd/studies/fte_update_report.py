@@ -7,7 +7,7 @@ these functions only turn an :class:`~frfdd.studies.fte_update.UpdateStudyResult
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,11 +16,13 @@ from frfdd.studies.study_report import StudyReport
 from frfdd.io.tables import markdown_table, write_table
 from frfdd.updating import UpdateResult
 
+from frfdd.studies.fte_update import UpdateOutcome, UpdateStudyResult, UpdateStudySettings, compute_update
+
 if TYPE_CHECKING:
     from frfdd.plot.queue import FigureQueue
-    from frfdd.studies.fte_update import UpdateStudyResult
 
-__all__ = ["PAPER_COSTS", "write_update_report", "update_summary", "cost_rows", "parameter_rows"]
+__all__ = ["PAPER_COSTS", "run_update_study", "write_update_report", "update_summary", "cost_rows",
+           "parameter_rows"]
 
 #: The paper's Table 2 (eq 10 on the input-1 column of its measured FRFs).
 PAPER_COSTS = {"initial": 76.17, "non-AR": 13.59, "AR": 7.03}
@@ -164,3 +166,19 @@ def _result_summary(result: UpdateResult) -> dict:
             "at_bounds": result.at_bounds(), "bound_note": result.bound_note(),
             "converged": result.converged, "cost": result.cost, "wall_time_s": result.wall_time,
             "n_paired": len(result.pairs), "unpaired": result.unpaired}
+
+
+def run_update_study(output_dir: str | Path, settings: UpdateStudySettings | None = None,
+                     progress: Callable[[str], None] | None = None) -> UpdateOutcome:
+    """Run the updating study and write Tables 1–2, pairing tables, plots and ``update_summary.json``.
+
+    :func:`~frfdd.studies.fte_update.compute_update` then :func:`write_update_report`.
+
+    Returns
+    -------
+    ~frfdd.studies.fte_update.UpdateOutcome
+        The summary (parameters, costs, iterations, times, counts), the measured set, and the
+        antiresonant-updated parameters with their identified damping.
+    """
+    result = compute_update(settings, progress)
+    return result.outcome(write_update_report(output_dir, result).summary)
