@@ -8,36 +8,20 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 
-from frfdd.cli_monitor import add_monitor_parser, run_monitor_command
+from frfdd._version import __version__
+from frfdd.cli_monitor import add_monitor_commands, add_monitor_parser, monitor_command, run_monitor_command
+from frfdd.cli_usage import UsageExit, check_output_folder
+from frfdd.cli_usage import one_line as _one_line
+from frfdd.cli_z24 import add_z24_parser, run_z24_command
 from frfdd.errors import FrfddError, OptionError
 from frfdd.interrupts import interrupted_message, sigint_guard
 
 __all__ = ["main", "DEFAULT_THREADS", "UsageExit"]
 
-#: BLAS threads of the main process.  Measured on 2 cores (README): the full study takes 28 s
-#: with 1 and 35 s with 2 (its test-set workers compete with a second BLAS thread); the truss
-#: update alone gains little from 2.  Results do not depend on it.
+#: BLAS threads of the main process.  One, because the studies' worker processes already use the
+#: cores and a second BLAS thread competes with them (timings: ``docs/benchmarks.rst``); results
+#: do not depend on it.
 DEFAULT_THREADS = 1
-
-
-class UsageExit(SystemExit):
-    """A command line that is refused: exit status 2, with the reason as the exception's text.
-
-    :func:`main` prints it as one line ``frfdd: <reason>`` on stderr and re-raises it, as
-    argparse does for its own usage errors.
-
-    Parameters
-    ----------
-    message
-        What is wrong and what is valid.
-    """
-
-    def __init__(self, message: str) -> None:
-        super().__init__(2)
-        self.message = message
-
-    def __str__(self) -> str:
-        return self.message
 
 
 class _Parser(argparse.ArgumentParser):
@@ -117,18 +101,13 @@ _SEED = _integer_at_least(0)
 _NON_NEGATIVE = _number_at_least(0.0)
 
 
-def _version() -> str:
-    from frfdd import __version__
-
-    return __version__
-
-
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="frfdd", description="Structural damage detection from FRFs.")
-    parser.add_argument("--version", action="version", version=f"frfdd {_version()}")
+    parser.add_argument("--version", action="version", version=f"frfdd {__version__}")
     parser.add_argument("--threads", type=_POSITIVE_INT, default=DEFAULT_THREADS, metavar="N",
                         help="BLAS/OpenMP threads of this process (default %(default)s; worker processes "
-                             "always use 1). One thread was the fastest on the truss study: see the README.")
+                             "always use 1). Results do not depend on it (docs: concepts, 'Same answer on every "
+                             "machine').")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
     study = commands.add_parser("study", help="run an end-to-end study")
     studies = study.add_subparsers(dest="study", metavar="STUDY")
@@ -160,15 +139,7 @@ def _build_parser() -> argparse.ArgumentParser:
                         help="test sets per configuration at each nuisance level (default 3)")
     robust.add_argument("--n-jobs", type=_POSITIVE_INT, default=2, help="worker processes (default %(default)s)")
     add_monitor_parser(studies, _POSITIVE_INT)
-    bridge = studies.add_parser("z24", help="the bridge study: damage functions, trust-region Gauss-Newton "
-                                             "(simulated two-stage update and the paper's frequencies)")
-    bridge.add_argument("--output", "-o", default="frfdd-output/z24", help="output folder (default: %(default)s)")
-    bridge.add_argument("--seed", type=_SEED, default=None, help="seed of the simulated noise (default 1)")
-    bridge.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
-                        help="any setting of frfdd.studies.z24.Z24StudySettings, e.g. shape_weight=0.2 (repeatable)")
-    bridge.add_argument("--seeds", type=_POSITIVE_INT, default=0, metavar="N",
-                        help="also run the simulated study on N noise realisations (seeds SEED, SEED+2, ...) and "
-                             "report the spread of the identified damage (default: none)")
+    add_z24_parser(studies, _POSITIVE_INT, _SEED)
     catalogue = commands.add_parser("catalogue", help="build, inspect and verify damage catalogues (HDF5)")
     catalogue_commands = catalogue.add_subparsers(dest="catalogue_command", metavar="ACTION")
     build = catalogue_commands.add_parser("build", help="build or resume a catalogue from a TOML specification")
@@ -211,6 +182,9 @@ def _build_parser() -> argparse.ArgumentParser:
     target.add_argument("--detector", help="detector file (.npz) from frfdd catalogue train-detector: the verdict "
                                            "(unchanged / healthy / damaged / not in the catalogue), probabilities, "
                                            "severity")
+    target.add_argument("--monitor", help="monitor file (.npz) from frfdd monitor fit: the change since its baseline, "
+                                          "located to a member and sized (no change / damaged / changed, not one "
+                                          "member)")
     source = detect.add_mutually_exclusive_group(required=True)
     source.add_argument("--measured", nargs="+", action="append",
                         help="UFF files or folders holding one measured set of FRFs; repeat the option for more sets")
@@ -233,6 +207,7 @@ def _build_parser() -> argparse.ArgumentParser:
     detect.add_argument("--resample", action="store_true",
                         help="interpolate the measured FRFs onto the catalogue's lines when the grids differ")
     detect.add_argument("--csv", default=None, help="also write every set's result to this CSV file")
+    add_monitor_commands(commands, _POSITIVE_INT, _SEED)
     commands.add_parser("info", help="print the version and the available commands")
     return parser
 
@@ -412,6 +387,8 @@ def _main(argv: Sequence[str] | None) -> int:
     try:
         parser = _build_parser()
         args = parser.parse_args(argv)
+        # threadpoolctl limits the BLAS libraries loaded when the limit begins: numpy's and scipy's, loaded here
+        import scipy.linalg  # noqa: F401
         from threadpoolctl import threadpool_limits
 
         with threadpool_limits(limits=args.threads):
@@ -424,28 +401,28 @@ def _main(argv: Sequence[str] | None) -> int:
         return 2
 
 
-def _one_line(message: str) -> str:
-    """A message on one line (TOML and numpy errors may hold line breaks)."""
-    return " ".join(part.strip() for part in message.splitlines() if part.strip())
-
-
 def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.command in (None, "info"):
-        print(f"frfdd {_version()}")
+        print(f"frfdd {__version__}")
         from frfdd.cli_info import COMMANDS
 
         print(COMMANDS)
         return 0
     if args.command == "catalogue":
         return _catalogue(args, parser)
+    if args.command == "monitor":
+        return monitor_command(args)
     if args.command == "detect":
         from frfdd.cli_detect import detect_command
 
         return detect_command(args)
     if args.command == "study":
         say = lambda msg: print(msg, flush=True)  # noqa: E731
+        if getattr(args, "output", None) is not None:
+            check_output_folder(args.output)
         if args.study == "fte":
-            from frfdd.studies.fte import FteStudySettings, run_fte_study
+            from frfdd.studies.fte import FteStudySettings
+            from frfdd.studies.fte_report import run_fte_study
 
             settings = FteStudySettings.quick() if args.quick else FteStudySettings()
             detection = settings.detection
@@ -458,7 +435,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             run_fte_study(args.output, settings, progress=say)
             return 0
         if args.study == "fte-update":
-            from frfdd.studies.fte_update import run_update_study
+            from frfdd.studies.fte_update_report import run_update_study
 
             run_update_study(args.output, _update_settings(args), progress=say)
             print(f"report in {args.output}/update_report.md")
@@ -475,14 +452,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         if args.study == "fte-monitor":
             return run_monitor_command(args, say)
         if args.study == "z24":
-            from frfdd.studies.z24 import Z24StudySettings, run_z24_study
-            from frfdd.studies.z24_settings import check_seed_count
-
-            check_seed_count(args.seeds, name="--seeds")  # (before the single study runs)
-            settings = Z24StudySettings() if args.seed is None else Z24StudySettings(seed=args.seed)
-            settings = _apply_overrides(settings, args.overrides, sections=None)
-            run_z24_study(args.output, settings, seeds=args.seeds, progress=say)  # its last line names the report
-            return 0
+            return run_z24_command(args, say, _apply_overrides)
         parser.parse_args(["study", "--help"])
     return 2
 

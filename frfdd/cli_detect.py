@@ -1,6 +1,6 @@
 """The ``frfdd detect`` commands and ``frfdd catalogue train-detector``: thin shells over
-:func:`frfdd.detect.matching.rank_catalogue`, :class:`frfdd.detect.TrainedDetector` and
-:func:`frfdd.detect.recipe.train_physics_detector`."""
+:func:`frfdd.detect.matching.rank_catalogue`, :class:`frfdd.detect.TrainedDetector`,
+:class:`frfdd.monitor.Monitor` and :func:`frfdd.detect.recipe.train_physics_detector`."""
 
 from __future__ import annotations
 
@@ -11,10 +11,11 @@ import tempfile
 import warnings
 from pathlib import Path
 
-from frfdd.cli import UsageExit, _one_line
+from frfdd.cli_usage import UsageExit
+from frfdd.cli_usage import one_line as _one_line
 from frfdd.errors import FrfddError, FrfddWarning
 
-__all__ = ["detect_command", "train_detector_command"]
+__all__ = ["detect_command", "train_detector_command", "check_csv", "folder_sets", "measured_set", "write_csv"]
 
 _UFF_SUFFIXES = (".uff", ".unv")
 
@@ -22,17 +23,22 @@ _UFF_SUFFIXES = (".uff", ".unv")
 def _measured_sets(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
     """``(name, paths)`` of every measured set: each ``--measured`` occurrence, or each entry of ``--batch``."""
     if args.batch is not None:
-        folder = Path(args.batch)
-        if not folder.is_dir():
-            raise UsageExit(f"--batch {args.batch!r} is not a folder (give a folder of set folders or UFF files)")
-        entries = sorted(p for p in folder.iterdir() if p.is_dir() or p.suffix.lower() in _UFF_SUFFIXES)
-        if not entries:
-            raise UsageExit(f"--batch {args.batch!r} holds no set folders or UFF files")
-        return [(p.name, [str(p)]) for p in entries]
+        return folder_sets(args.batch, "--batch")
     return [(" ".join(paths), list(paths)) for paths in args.measured]
 
 
-def _check_csv(path: str | None) -> None:
+def folder_sets(folder: str, option: str) -> list[tuple[str, list[str]]]:
+    """``(name, [path])`` of each set in ``folder``: its subfolders and UFF files, in name order."""
+    path = Path(folder)
+    if not path.is_dir():
+        raise UsageExit(f"{option} {folder!r} is not a folder (give a folder of set folders or UFF files)")
+    entries = sorted(p for p in path.iterdir() if p.is_dir() or p.suffix.lower() in _UFF_SUFFIXES)
+    if not entries:
+        raise UsageExit(f"{option} {folder!r} holds no set folders or UFF files")
+    return [(p.name, [str(p)]) for p in entries]
+
+
+def check_csv(path: str | None) -> None:
     """Refuse an output CSV that cannot be written, before any work."""
     if path is None:
         return
@@ -55,18 +61,20 @@ def detect_command(args: argparse.Namespace) -> int:
 
     if args.measured_time is None and args.nperseg is not None:
         raise UsageExit("--nperseg is for --measured-time (time histories); --measured files hold FRFs already")
-    _check_csv(args.csv)
+    check_csv(args.csv)
     if args.detector is not None:
         return _apply_detector(args)
     if args.baseline is not None:
         raise UsageExit("--baseline is for --detector (the change test since the baseline); the curve fit of "
-                        "--catalogue ranks absolute FRFs")
+                        "--catalogue ranks absolute FRFs, and a --monitor file holds its baseline")
+    if args.monitor is not None:
+        return _apply_monitor(args)
     rows = []
     try:
         catalogue = Catalogue.open(args.catalogue)
         sets = [("time histories", None)] if args.measured_time is not None else _measured_sets(args)
         for name, paths in sets:
-            measured, note = _measured_set(args, catalogue, paths)
+            measured, note = measured_set(args, catalogue, paths)
             ranking = rank_catalogue(catalogue, measured, frfs=args.frfs, resample_lines=args.resample)
             if note:
                 print(note)
@@ -81,11 +89,11 @@ def detect_command(args: argparse.Namespace) -> int:
     except FrfddError as error:
         print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
         return 2
-    _write_csv(args.csv, ["set", "rank", "case", "category", "cost"], rows)
+    write_csv(args.csv, ["set", "rank", "case", "category", "cost"], rows)
     return 0
 
 
-def _write_csv(path: str | None, header: list[str], rows: list[list]) -> None:
+def write_csv(path: str | None, header: list[str], rows: list[list]) -> None:
     if path is None:
         return
     with open(path, "w", newline="") as handle:
@@ -124,10 +132,22 @@ def _print_verdict(name: str, verdict, detector, many: bool) -> None:
             print(f"  {label:<24} {detector.categories.get(first, ''):<10} {probability:11.4f}")
 
 
-def _apply_detector(args: argparse.Namespace) -> int:
-    """``frfdd detect --detector FILE``: the verdict of every measured set (against ``--baseline`` if given)."""
+def _measured_batch(args: argparse.Namespace, reader) -> tuple[list, object, list[str]]:
+    """Every measured set of the command line as ``reader`` (a detector or a monitor) reads it: ``(sets,
+    data (n_sets, n_freq, n_out, n_in), notes)``."""
     import numpy as np
 
+    sets = [("time histories", None)] if args.measured_time is not None else _measured_sets(args)
+    data, notes = [], []
+    for name, paths in sets:
+        measured, note = measured_set(args, reader, paths)
+        data.append(reader.measured_data(measured, resample_lines=args.resample)[0])
+        notes.append(note)
+    return sets, np.stack(data), notes
+
+
+def _apply_detector(args: argparse.Namespace) -> int:
+    """``frfdd detect --detector FILE``: the verdict of every measured set (against ``--baseline`` if given)."""
     from frfdd.detect import TrainedDetector
 
     rows = []
@@ -138,15 +158,10 @@ def _apply_detector(args: argparse.Namespace) -> int:
                             f"on a spec with [variability], or leave --baseline out")
         baseline = None
         if args.baseline is not None:
-            measured, _ = _measured_set(args, detector, args.baseline)
+            measured, _ = measured_set(args, detector, args.baseline)
             baseline = detector.measured_data(measured, resample_lines=args.resample)
-        sets = [("time histories", None)] if args.measured_time is not None else _measured_sets(args)
-        data, notes = [], []
-        for name, paths in sets:
-            measured, note = _measured_set(args, detector, paths)
-            data.append(detector.measured_data(measured, resample_lines=args.resample)[0])
-            notes.append(note)
-        verdicts = detector.verdicts(np.stack(data), baseline, top=args.top)
+        sets, data, notes = _measured_batch(args, detector)
+        verdicts = detector.verdicts(data, baseline, top=args.top)
     except FrfddError as error:
         print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
         return 2
@@ -158,7 +173,46 @@ def _apply_detector(args: argparse.Namespace) -> int:
     for (name, _), verdict in zip(sets, verdicts):
         _print_verdict(name, verdict, detector, len(sets) > 1)
         rows.append(_verdict_row(name, verdict, detector.categories))
-    _write_csv(args.csv, _VERDICT_HEADER, rows)
+    write_csv(args.csv, _VERDICT_HEADER, rows)
+    return 0
+
+
+_LOCATION_HEADER = ["set", "state", "member", "group", "severity", "severity low", "severity high",
+                    "change statistic", "change threshold", "unexplained", "modulus change"]
+
+
+def _apply_monitor(args: argparse.Namespace) -> int:
+    """``frfdd detect --monitor FILE``: each measured set's change since the monitor's baseline, located and sized."""
+    from frfdd.monitor import Monitor
+
+    try:
+        monitor = Monitor.load(args.monitor)
+        sets, data, notes = _measured_batch(args, monitor)
+        locations = monitor.locations(data)
+    except FrfddError as error:
+        print(f"frfdd: {_one_line(str(error))}", file=sys.stderr)
+        return 2
+    for note in dict.fromkeys(n for n in notes if n):
+        print(note)
+    threshold = monitor.locator.change_threshold
+    print(f"{len(monitor.pairs)} FRFs × {monitor.freqs.size} lines, {len(monitor.members)} members of {args.monitor}; "
+          f"the change since its baseline ({monitor.baseline.shape[0]} set(s)), threshold Λ > {threshold:.4g}")
+    rows = []
+    for (name, _), found in zip(sets, locations):
+        head = f"set {name}: " if len(sets) > 1 else ""
+        if found.state == "no change":
+            print(f"{head}no change (Λ = {found.change_statistic:.4g})")
+        else:
+            low, high = found.interval
+            group = "" if len(found.group) <= 1 else f" (or {', '.join(found.group[1:])})"
+            print(f"{head}{found.state} — {found.member}{group}: {100 * found.severity:.0f} % [{100 * low:.0f}, "
+                  f"{100 * high:.0f}] (±2σ); Λ = {found.change_statistic:.4g}, "
+                  f"{100 * found.unexplained:.0f} % of the change unexplained")
+        low, high = found.interval if found.state != "no change" else (float("nan"),) * 2
+        rows.append([name, found.state, found.member or "", " or ".join(found.group), repr(found.severity), repr(low),
+                     repr(high), repr(found.change_statistic), repr(threshold), repr(found.unexplained),
+                     repr(found.modulus_change)])
+    write_csv(args.csv, _LOCATION_HEADER, rows)
     return 0
 
 
@@ -218,7 +272,7 @@ def _train_on_spec(args: argparse.Namespace, frfs):
 
 def _check_rows(args: argparse.Namespace, frfs, outputs, inputs, freqs, n_cases: int, held: int) -> None:
     """Refuse ``--per-case``, ``--healthy`` and ``--pairs`` beyond the memory, before any variant is made."""
-    from frfdd.detect.recipe import check_training_memory
+    from frfdd.detect.trained import check_training_memory
     from frfdd.detect.trained import frf_pairs
 
     n_features = len(frf_pairs(outputs, inputs, frfs)) * len(freqs)
@@ -226,7 +280,7 @@ def _check_rows(args: argparse.Namespace, frfs, outputs, inputs, freqs, n_cases:
     check_training_memory(rows, held * n_cases, args.pairs if held else 0, n_features, n_cases)
 
 
-def _measured_set(args: argparse.Namespace, grid, paths) -> tuple:
+def measured_set(args: argparse.Namespace, grid, paths) -> tuple:
     """The measured FRFs of ``paths`` (UFF FRFs) or ``--measured-time`` (H1 on ``grid.freqs``), and a note.
 
     UFF records outside ``grid``'s outputs × inputs (a catalogue's, a detector's), and any other

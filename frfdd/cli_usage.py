@@ -42,7 +42,8 @@ def one_line(message: str) -> str:
 
 
 def check_output_folder(folder: str, option: str = "--output") -> None:
-    """Refuse an output folder that cannot be made or written, before any work (it is made if missing).
+    """Refuse an output folder that cannot be made or written, before any work (nothing is made: the folder,
+    or the nearest folder above it that exists, is probed with a temporary file).
 
     Raises
     ------
@@ -52,12 +53,12 @@ def check_output_folder(folder: str, option: str = "--output") -> None:
     import tempfile
     from pathlib import Path
 
-    path = Path(folder)
-    if path.exists() and not path.is_dir():
-        raise UsageExit(f"{option} {folder!r} is a file; it must name a folder")
+    path = Path(folder).absolute()
+    existing = next((p for p in (path, *path.parents) if p.exists()), None)
+    if existing is not None and not existing.is_dir():
+        raise UsageExit(f"{option} {folder!r}: {str(existing)!r} is a file; it must name a folder")
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=path):
+        with tempfile.TemporaryFile(dir=existing):
             pass
     except OSError as error:
         raise UsageExit(f"{option} {folder!r}: the folder cannot be written ({error.strerror or error}); choose "

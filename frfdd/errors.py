@@ -26,11 +26,13 @@ __all__ = [
     "UpdateError",
     "CatalogueError",
     "SpecError",
+    "SpecValueError",
     "UFFError",
     "TimeDataError",
     "ExcitationError",
     "FrfddWarning",
     "DetectorFileError",
+    "MonitorFileError",
 ]
 
 
@@ -102,6 +104,15 @@ class SpecError(CatalogueError):
     """A catalogue specification that is refused: its file, a section, a key or a value."""
 
 
+class SpecValueError(SpecError):
+    """A value that a specification key's check refuses; the text says what is valid.
+
+    Raised by the value checks of :mod:`frfdd.catalogue.spec_fields`, which know the value but not
+    where it stands: :func:`~frfdd.catalogue.spec.check_spec` adds the section and the key and
+    raises one :class:`SpecError` for every problem of a file.
+    """
+
+
 class UFFError(FrfddError, ValueError):
     """A UFF file that cannot be used: wrong dataset types, missing FRFs, inconsistent data."""
 
@@ -112,6 +123,11 @@ class TimeDataError(FrfddError, ValueError):
 
 class DetectorFileError(FrfddError, ValueError):
     """A file that is not a detector written by :meth:`frfdd.detect.TrainedDetector.save` (format, version, entries)."""
+
+
+class MonitorFileError(FrfddError, ValueError):
+    """A file that is not a monitor written by :meth:`frfdd.monitor.recipe.Monitor.save` (format, version, entries), or
+    whose spec no longer makes the model it was fitted with."""
 
 
 class ExcitationError(TimeDataError):

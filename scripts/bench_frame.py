@@ -3,6 +3,7 @@
 Usage::
 
     python scripts/bench_frame.py [--realisations 3] [--sets 2] [--healthy 40] [--n-jobs 2] [--out DIR]
+                                  [--locator detector|monitor] [--only R]
 
 The truth comes from code independent of frfdd (``tests/frame_truth.py``: its own FE model of a
 4-storey, 2 × 2-bay steel frame with 64 X-braces, its own modal FRFs and its own H1 simulation).
@@ -23,6 +24,12 @@ The analyst's side is what a user does:
 Scored from the CSV: a damaged set is *located* when its decided case's member, or a member of
 its group of indistinguishable cases, is the damaged brace; healthy sets called changed are
 false alarms; other-kind damage should be "changed, not in the catalogue".
+
+With ``--locator monitor`` the same sets go through the monitoring route instead: per
+realisation, ``frfdd monitor fit frame.toml --baseline … --period …`` (two baseline sets and five
+healthy re-tests of the as-built structure, other seeds than the scored sets), then ``frfdd detect
+--monitor --batch --csv``.  A damaged set is located when the state is "damaged" and the brace is
+the member or in its group; other-kind damage should be "changed, not one member".
 """
 
 from __future__ import annotations
@@ -148,6 +155,64 @@ def score(rows: list[dict], truths: dict[str, tuple[str, str]]) -> dict:
             "sets": {k: len(v) for k, v in by_kind.items()}}
 
 
+def write_monitor_sets(folder: Path, realisation: int) -> None:
+    """A second baseline set and a baseline period of five healthy re-tests (seeds unlike the scored sets')."""
+    built, seed = truth.as_built(realisation), 1000 * realisation
+    freqs, outputs, inputs, H = truth.measure(built, None, 1, seed + 3)
+    truth.write_set_uff(folder / "baseline-b", freqs, outputs, inputs, H[0])
+    _, _, _, H = truth.measure(built, None, 5, seed + 4)
+    for k in range(5):
+        truth.write_set_uff(folder / "period" / f"retest-{k}", freqs, outputs, inputs, H[k])
+
+
+def score_monitor(rows: list[dict], truths: dict[str, tuple[str, str]]) -> dict:
+    """Located %, best member %, severity ±10 points %, false alarms %, other damage "not one member" %."""
+    by_kind: dict[str, list] = {"healthy": [], "single": [], "other": []}
+    for row in rows:
+        kind, label = truths[row["set"]]
+        by_kind[kind].append((row, label))
+    single = by_kind["single"]
+    located = [row["state"] == "damaged" and member_of(label) in row["group"].split(" or ") for row, label in single]
+    best = [row["member"] == member_of(label) for row, label in single]
+    removal = [ok for ok, (row, label) in zip(located, single) if label.endswith("@0")]
+    half = [ok for ok, (row, label) in zip(located, single) if label.endswith("@0.5")]
+    severity = [row["state"] != "no change" and abs(float(row["severity"]) - (1.0 if label.endswith("@0") else 0.5))
+                <= 0.1 for row, label in single]
+    false_alarms = [row["state"] != "no change" for row, _ in by_kind["healthy"]]
+    other = {state: [row["state"] == state for row, _ in by_kind["other"]]
+             for state in ("changed, not one member", "damaged", "no change")}
+    pct = lambda x: 100.0 * float(np.mean(x)) if x else float("nan")  # noqa: E731
+    return {"located %": pct(located), "removal located %": pct(removal), "50 % located %": pct(half),
+            "best member %": pct(best), "severity within ±10 points %": pct(severity),
+            "false alarms %": pct(false_alarms), **{f"other damage {k} %": pct(v) for k, v in other.items()},
+            "sets": {k: len(v) for k, v in by_kind.items()}}
+
+
+def run_monitor(out: Path, realisations: list[int], n_sets: int, n_healthy: int, n_jobs: int) -> dict:
+    """The monitoring route through the CLI, per realisation (see the module notes)."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_spec(out)
+    results: dict = {"realisations": {}}
+    for r in realisations:
+        folder = out / f"realisation{r}"
+        truths = write_sets(folder, r, n_sets, n_healthy)
+        write_monitor_sets(folder, r)
+        t0 = time.perf_counter()
+        assert main(["monitor", "fit", str(out / "frame.toml"), "--baseline", str(folder / "baseline"),
+                     "--baseline", str(folder / "baseline-b"), "--period", str(folder / "period"),
+                     "-o", str(folder / "monitor.npz"), "--n-jobs", str(n_jobs), "--seed", str(r)]) == 0
+        fitted = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        assert main(["detect", "--monitor", str(folder / "monitor.npz"), "--batch", str(folder / "sets"),
+                     "--csv", str(folder / "located.csv")]) == 0
+        elapsed = time.perf_counter() - t0
+        rows = list(csv.DictReader(open(folder / "located.csv")))
+        results["realisations"][r] = {**score_monitor(rows, truths), "fit_s": fitted,
+                                      "per_set_s": elapsed / len(rows), "base k_t": truth.as_built(r).k_t}
+        print(json.dumps({r: results["realisations"][r]}, default=float), flush=True)
+    return results
+
+
 def run(out: Path, realisations: int, n_sets: int, n_healthy: int, n_jobs: int) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     write_spec(out)
@@ -178,10 +243,19 @@ def main_cli() -> None:
     parser.add_argument("--healthy", type=int, default=40, help="healthy sets per realisation")
     parser.add_argument("--n-jobs", type=int, default=2)
     parser.add_argument("--out", default="frfdd-output/bench_frame")
+    parser.add_argument("--locator", choices=("detector", "monitor"), default="detector",
+                        help="the trained detector (default) or the monitoring route")
+    parser.add_argument("--only", type=int, default=None, metavar="R", help="monitor: realisation R only")
     args = parser.parse_args()
-    results = run(Path(args.out), args.realisations, args.sets, args.healthy, args.n_jobs)
+    if args.locator == "monitor":
+        chosen = [args.only] if args.only is not None else list(range(args.realisations))
+        results = run_monitor(Path(args.out), chosen, args.sets, args.healthy, args.n_jobs)
+        name = "bench_frame_monitor.json" if args.only is None else f"bench_frame_monitor_{args.only}.json"
+    else:
+        results = run(Path(args.out), args.realisations, args.sets, args.healthy, args.n_jobs)
+        name = "bench_frame.json"
     print(json.dumps(results, indent=2, default=float))
-    (Path(args.out) / "bench_frame.json").write_text(json.dumps(results, indent=2, default=float))
+    (Path(args.out) / name).write_text(json.dumps(results, indent=2, default=float))
 
 
 if __name__ == "__main__":

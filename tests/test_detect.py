@@ -179,7 +179,7 @@ def test_classifier_distances_are_the_three_term_form_and_shared_predictions_agr
         model = HealthyFirstClassifier(n_components=12, shrinkage=shrinkage, healthy_class="c0", false_alarm=0.05)
         model.fit(X.astype(np.float32), y)
         tests = X[::7] + rng.normal(0, 0.5, X[::7].shape)
-        fast, reference = model._distances(tests), model._reference_distances(tests)
+        fast, reference = model.distances(tests), model._reference_distances(tests)
         np.testing.assert_allclose(fast, reference, rtol=0, atol=1e-11 * reference.max())
         plain = NearestRegionClassifier.predict(model, tests)
         np.testing.assert_array_equal(plain, model.classes_[np.argmin(reference, axis=1)])
@@ -187,7 +187,7 @@ def test_classifier_distances_are_the_three_term_form_and_shared_predictions_agr
         np.testing.assert_array_equal(both[0], model.predict(tests))
         np.testing.assert_array_equal(both[1], NearestOnly(model).predict(tests))
         # float32 rows (the fit's healthy threshold) take the reference form, in their own precision
-        np.testing.assert_array_equal(model._distances(tests.astype(np.float32)),
+        np.testing.assert_array_equal(model.distances(tests.astype(np.float32)),
                                       model._reference_distances(tests.astype(np.float32)))
     legacy = NearestRegionClassifier(n_components=12).fit(X, y)  # fitted before the whitened form existed
     expected = legacy.predict(tests)
@@ -218,13 +218,13 @@ def test_reused_distances_give_the_same_bits_once_per_array_and_only_inside_the_
     y = np.repeat(["ok", "a", "b"], 40)
     model = HealthyFirstClassifier(n_components=5, healthy_class="ok", false_alarm=0.05).fit(X, y)
     T = rng.normal(0.3, 1, (25, 30))
-    plain = (model._distances(T), model.predict(T), NearestOnly(model).predict(T))
+    plain = (model.distances(T), model.predict(T), NearestOnly(model).predict(T))
     calls = []
     computed = model._computed_distances
     model._computed_distances = lambda A: calls.append(1) or computed(A)
     with model.reused_distances():
-        shared = (model._distances(T), model.predict(T), NearestOnly(model).predict(T))
-        model._distances(T.copy())  # another array: computed again
+        shared = (model.distances(T), model.predict(T), NearestOnly(model).predict(T))
+        model.distances(T.copy())  # another array: computed again
     assert len(calls) == 2 and not hasattr(model, "_distance_memo")
     np.testing.assert_array_equal(plain[0], shared[0])
     assert plain[1].tolist() == shared[1].tolist() and plain[2].tolist() == shared[2].tolist()

@@ -110,3 +110,21 @@ def test_the_recipe_gives_the_same_verdicts_in_one_call(located):
     found = monitor.locate(measured(truth, "k3", 0.4, seed=31))
     assert (found.state, found.member) == ("damaged", "k3") and found.severity == pytest.approx(0.4, abs=0.02)
     assert monitor.locate(measured(truth, seed=32)).state == "no change"
+
+
+def test_a_reassembled_structure_fitted_on_its_own_names_its_softest_member(located):
+    """Every spring drawn again (± 5 %, seed 5: all within 1.4σ) and k4 at 40 % loss: −10σ below its prior."""
+    from frfdd.monitor.reassembled import identify_softest
+
+    engine, _, fit = located[:3]
+    noise = feature_noise(engine, PAIRS, n_pairs=40)
+    springs = [f"k{i}" for i in range(1, N + 1)]
+    reassembled = 1.0 + 0.05 * np.random.default_rng(5).standard_normal(N)
+    found = identify_softest(engine, measured(reassembled, "k4", 0.4, seed=51), springs, PAIRS, noise, start=fit)
+    assert (found.state, found.member) == ("damaged", "k4")
+    # the loss is read against the prior's mean: off by the member's own draw (k4 +2 %), within its std
+    assert abs(found.severity - (1.0 - 0.6 * reassembled[3])) < 0.01 and found.severity_std == pytest.approx(0.03, abs=0.005)
+    healthy = identify_softest(engine, measured(reassembled, seed=52), springs, PAIRS, noise, start=fit)
+    assert healthy.state == "no change" and healthy.z.min() > healthy.threshold
+    with pytest.raises(OptionError, match="members"):
+        identify_softest(engine, measured(reassembled, seed=52), ["spring"], PAIRS, noise)

@@ -279,7 +279,7 @@ CLI_CASES: list[tuple[str, list[str], str]] = [
     ("detect-top-zero", ["detect", "--catalogue", "c.h5", "--measured", "m", "--top", "0"],
      "argument --top: must be an integer >= 1, got 0"),
     ("detect-top-word", ["detect", "--catalogue", "c.h5", "--measured", "m", "--top", "all"], "argument --top:"),
-    ("detect-no-catalogue", ["detect", "--measured", "m"], "one of the arguments --catalogue --detector is required"),
+    ("detect-no-catalogue", ["detect", "--measured", "m"], "one of the arguments --catalogue --detector --monitor is required"),
     ("threads-zero", ["--threads", "0", "info"], "argument --threads: must be an integer >= 1, got 0"),
     ("unknown-command", ["bogus"], "invalid choice: 'bogus'"),
     ("unknown-option", ["study", "fte", "--bogus"], "unrecognized arguments: --bogus"),

@@ -173,6 +173,6 @@ class BaselineCheckedClassifier:
         out = np.full(X.shape[0], self.healthy_class, dtype=object)
         if changed.any():
             damaged = np.delete(np.arange(len(self.classifier.classes_)), self._healthy)
-            d = self.classifier._distances(X[changed])[:, damaged]
+            d = self.classifier.distances(X[changed])[:, damaged]
             out[changed] = self.classifier.classes_[damaged[first_minimum(d, axis=1)]]
         return out

@@ -117,8 +117,9 @@ class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
             else:
                 self._distance_memo = previous
 
-    def _distances(self, X) -> np.ndarray:
-        """Squared Mahalanobis distances ``(n_samples, n_classes)`` of the rows of ``X`` to the class centroids."""
+    def distances(self, X) -> np.ndarray:
+        """Squared Mahalanobis distances ``(n_samples, n_classes)`` of the rows of ``X`` to the class centroids
+        (in the whitened subspace of the fit): what every rule built on the classifier reads."""
         memo = self.__dict__.get("_distance_memo")
         if memo is not None and id(X) in memo and memo[id(X)][0] is X:
             return memo[id(X)][1].copy()
@@ -150,17 +151,17 @@ class NearestRegionClassifier(ClassifierMixin, BaseEstimator):
 
     def decision_function(self, X):
         """``−d²/2`` per class (binary problems: the second class's minus the first's)."""
-        scores = -0.5 * self._distances(X)
+        scores = -0.5 * self.distances(X)
         return scores[:, 1] - scores[:, 0] if scores.shape[1] == 2 else scores
 
     def predict_proba(self, X):
         """Softmax of ``−d²/2`` over the classes, rows summing to 1."""
-        scores = -0.5 * self._distances(X)
+        scores = -0.5 * self.distances(X)
         scores -= scores.max(axis=1, keepdims=True)
         p = np.exp(scores)
         return p / p.sum(axis=1, keepdims=True)
 
     def predict(self, X):
         """The class of least Mahalanobis distance for each row of ``X``."""
-        nearest = first_minimum(self._distances(X), axis=1)  # ties to round-off: the class listed first
+        nearest = first_minimum(self.distances(X), axis=1)  # ties to round-off: the class listed first
         return self.classes_[nearest]

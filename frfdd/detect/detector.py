@@ -23,17 +23,18 @@ severity with its interval where the detector has a severity reading.  One proto
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from frfdd.detect.baseline import BaselineChangeTest
 from frfdd.detect.calibration import subspace_residual
+from frfdd.detect.detector_file import check_detector, read_detector, save_detector
 from frfdd.detect.healthy_first import HealthyFirstClassifier
 from frfdd.detect.severity import SeverityInterpolator
-from frfdd.dofs import format_dof
-from frfdd.dynamics.response import FRF, resample, same_lines
-from frfdd.errors import FrequencyGridError, OptionError
-from frfdd.measure.features import frf_sets, log_magnitude_features, pair_indices
+from frfdd.dynamics.response import FRF
+from frfdd.errors import OptionError
+from frfdd.measure.features import frf_sets, log_magnitude_features, measured_array, pair_indices
 from frfdd.ties import first_minimum
 
 __all__ = ["TrainedDetector", "Verdict", "Reader", "STATES"]
@@ -194,7 +195,7 @@ class TrainedDetector:
         return None if h is None else self.classes[h]
 
     def features(self, data) -> np.ndarray:
-        """Log-magnitude features of FRF arrays ``(n_sets, n_freq, n_out, n_in)`` (or one set) on :attr:`freqs`."""
+        """Log-magnitude features of FRF arrays ``(n_sets, n_freq, n_out, n_in)`` (or one set) on its lines ``freqs``."""
         data = frf_sets(data, (self.freqs.size, len(self.outputs), len(self.inputs)), "data",
                         f"the detector's lines, outputs {list(self.outputs)} and inputs {list(self.inputs)}")
         if not np.all(np.isfinite(data)) or np.any(np.abs(data) == 0):
@@ -214,24 +215,8 @@ class TrainedDetector:
         OptionError
             A DOF of the detector that the measured set does not hold.
         """
-        if measured.quantity != self.quantity:
-            measured = measured.to(self.quantity)
-        if same_lines(measured.freqs, self.freqs):
-            pass
-        elif resample_lines:
-            measured = resample(measured, self.freqs)
-        else:
-            raise FrequencyGridError(
-                f"measured lines ({measured.freqs.size}, {measured.freqs[0]:g}–{measured.freqs[-1]:g} Hz) differ from "
-                f"the detector's ({self.freqs.size}, {self.freqs[0]:g}–{self.freqs[-1]:g} Hz); pass --resample "
-                "(resample_lines=True) to interpolate onto the detector's lines explicitly")
-        have_out = {format_dof(d) for d in measured.outputs}
-        have_in = {format_dof(d) for d in measured.inputs}
-        missing = [o for o in self.outputs if o not in have_out] + [i for i in self.inputs if i not in have_in]
-        if missing:
-            raise OptionError(f"the measured set lacks {missing} (the detector reads outputs {list(self.outputs)} and "
-                              f"inputs {list(self.inputs)})")
-        return measured.select(outputs=list(self.outputs), inputs=list(self.inputs)).data[None]
+        return measured_array(measured, self.freqs, self.outputs, self.inputs, self.quantity, reader="the detector",
+                              resample_lines=resample_lines)
 
     # --- what it says ----------------------------------------------------------------------------------------------
     def _group_of(self, reader: Reader) -> dict[str, tuple[str, ...]]:
@@ -313,9 +298,9 @@ class TrainedDetector:
                 changed = p_value <= alpha
         else:
             reader, Z = self.absolute_reader, X
-        d = reader.classifier._distances(Z)
+        d = reader.classifier.distances(Z)
         if baseline is None:
-            scores = self.classifier._scores(X, d)
+            scores = self.classifier.class_scores(X, d)
             decided = first_minimum(-scores, axis=1)
             changed = np.array([h is None or k != h for k in decided])
         damaged = np.ones(len(self.classes), bool)
@@ -359,21 +344,28 @@ class TrainedDetector:
 
     def predict_proba(self, data) -> np.ndarray:
         """Class probabilities ``(n_sets, n_classes)`` of the healthy-first rule, in the order of :attr:`classes`."""
-        scores = self.classifier._scores(self.features(data)) / self.temperature
+        scores = self.classifier.class_scores(self.features(data)) / self.temperature
         scores -= scores.max(axis=1, keepdims=True)
         p = np.exp(scores)
         return p / p.sum(axis=1, keepdims=True)
 
     # --- the file --------------------------------------------------------------------------------------------------
-    def save(self, path) -> object:
+    def save(self, path) -> Path:
         """Write the detector to a sealed ``.npz`` file (:func:`frfdd.detect.detector_file.save_detector`)."""
-        from frfdd.detect.detector_file import save_detector
-
         return save_detector(self, path)
 
     @classmethod
     def load(cls, path) -> "TrainedDetector":
-        """Read a detector file, checking its seal (:func:`frfdd.detect.detector_file.load_detector`)."""
-        from frfdd.detect.detector_file import load_detector
+        """Read a detector file, checking its seal, its entries and their shapes
+        (:func:`frfdd.detect.detector_file.read_detector`, :func:`~frfdd.detect.detector_file.check_detector`).
 
-        return load_detector(path)
+        Raises
+        ------
+        DetectorFileError
+            Naming the file and what is wrong.
+        """
+        parts = read_detector(path)
+        reader = None if parts["reader"] is None else Reader(**parts["reader"])
+        detector = cls(**parts["detector"], change_reader=reader)
+        check_detector(path, detector)
+        return detector

@@ -19,7 +19,7 @@ entry                      content
 ``seal``                   SHA-256 of the manifest and ``meta``
 =========================  ==============================================================
 
-Reading it back (:func:`load_detector`) checks, before any object is made: the format and
+Reading it back (:func:`read_detector`, then :func:`check_detector` on the detector built) checks, before any object is made: the format and
 version (version 1 files hold no seal and are refused with "retrain"), the seal (an entry that
 was changed, added or removed is named), that every fitted number is finite, and that the
 shapes agree with each other and with the lines and FRF pairs.  The seal catches accidental or
@@ -28,25 +28,24 @@ careless edits; it is not a signature (no key).
 
 from __future__ import annotations
 
-import hashlib
-import json
 from pathlib import Path
 
 import numpy as np
 
 from frfdd.detect.baseline import BaselineChangeTest
-from frfdd.detect.detector import Reader, TrainedDetector
 from frfdd.detect.healthy_first import HealthyFirstClassifier
 from frfdd.detect.severity import SeverityInterpolator
 from frfdd.errors import DetectorFileError
+from frfdd.sealed import ArchiveKind, read_sealed, write_sealed
 
-__all__ = ["save_detector", "load_detector", "FORMAT", "VERSION"]
+__all__ = ["save_detector", "read_detector", "check_detector", "FORMAT", "VERSION"]
 
 FORMAT = "frfdd-detector"
 VERSION = 2
+#: The detector file's kind of sealed archive (:mod:`frfdd.sealed`).
+KIND = ArchiveKind(FORMAT, VERSION, "detector file", "retrain it with frfdd catalogue train-detector", DetectorFileError)
 _PARAMS = ("n_components", "shrinkage", "healthy_class", "false_alarm")
 _CHANGE_PARAMS = ("false_alarm", "calibration_fraction")
-_SEAL_PREFIX = b"frfdd detector seal, format 2\n"
 _LADDER_FIELDS = ("severities", "rows", "points", "precision")
 
 
@@ -61,18 +60,6 @@ def _fitted(estimator, prefix: str, arrays: dict) -> dict:
         elif isinstance(value, (bool, int, float, str, type(None), np.generic)):
             scalars[name] = value.item() if isinstance(value, np.generic) else value  # inf: JSON's Infinity
     return scalars
-
-
-def _record(value: np.ndarray) -> dict:
-    array = np.ascontiguousarray(value)
-    return {"dtype": array.dtype.str, "shape": list(array.shape), "sha256": hashlib.sha256(array.tobytes()).hexdigest()}
-
-
-def _seal(manifest: dict, meta: str) -> str:
-    digest = hashlib.sha256(_SEAL_PREFIX)
-    digest.update(json.dumps(manifest, sort_keys=True, separators=(",", ":")).encode())
-    digest.update(meta.encode())
-    return digest.hexdigest()
 
 
 def _severity_arrays(reading: SeverityInterpolator, prefix: str, arrays: dict) -> dict:
@@ -101,8 +88,9 @@ def _classifier_from(meta: dict, prefix: str, entries: dict) -> HealthyFirstClas
     return classifier
 
 
-def save_detector(detector: TrainedDetector, path: str | Path) -> Path:
-    """Write ``detector`` to ``path`` (``.npz``; see the module's table), sealed."""
+def save_detector(detector, path: str | Path) -> Path:
+    """Write ``detector`` (a :class:`~frfdd.detect.TrainedDetector`) to ``path`` (``.npz``; see the module's table),
+    sealed."""
     path = Path(path)
     arrays: dict[str, np.ndarray] = {"freqs": np.asarray(detector.freqs, float)}
     meta = {"kinds": list(detector.kinds), "params": {k: getattr(detector.classifier, k) for k in _PARAMS},
@@ -127,55 +115,33 @@ def save_detector(detector: TrainedDetector, path: str | Path) -> Path:
         if reader.residual_scale is not None:
             arrays["changeres.scale"] = np.asarray(reader.residual_scale, float)
             meta["change_reader"]["residual_threshold"] = reader.residual_threshold
-    text = json.dumps(meta)
-    arrays["meta"] = np.array(text)
-    arrays["format"], arrays["version"] = np.array(FORMAT), np.array(VERSION)
-    manifest = {name: _record(value) for name, value in sorted(arrays.items())}
-    arrays["manifest"] = np.array(json.dumps(manifest, sort_keys=True))
-    arrays["seal"] = np.array(_seal(manifest, text))
-    with path.open("wb") as handle:
-        np.savez(handle, **arrays)
-    return path
+    return write_sealed(path, KIND, arrays, meta)
 
 
-def _entries(path: Path) -> dict[str, np.ndarray]:
-    if not path.exists():
-        raise DetectorFileError(f"{path}: no such detector file")
-    if path.is_dir():
-        raise DetectorFileError(f"{path} is a folder, not a detector file")
+def _meta(path: Path, meta) -> dict:
+    """The ``meta`` entry checked: a JSON object with a known quantity and FRF pairs on its DOFs."""
+    from frfdd.dynamics.response import QUANTITIES
+
+    if not isinstance(meta, dict):
+        raise DetectorFileError(f"{path}: the entry 'meta' is not a JSON object; retrain the detector")
+    problems = []
+    if meta.get("quantity") not in QUANTITIES:
+        problems.append(f"meta quantity {meta.get('quantity')!r} (valid: {', '.join(QUANTITIES)})")
     try:
-        with np.load(path, allow_pickle=False) as archive:
-            return {k: archive[k] for k in archive.files}
-    except Exception as error:  # a truncated or foreign file: zipfile, numpy and OS errors alike
-        raise DetectorFileError(f"{path}: not a detector file (.npz without pickles): {type(error).__name__}: "
-                                f"{error}") from None
-
-
-def _check_seal(path: Path, entries: dict[str, np.ndarray]) -> None:
-    try:
-        stored = json.loads(str(entries["manifest"]))
-        seal = str(entries["seal"])
-    except (KeyError, ValueError):
-        raise DetectorFileError(f"{path}: the detector file has no seal (manifest and seal entries); retrain it with "
-                                f"frfdd catalogue train-detector") from None
-    found = {name: _record(value) for name, value in entries.items() if name not in ("manifest", "seal")}
-    changed = sorted(n for n in stored.keys() & found.keys() if stored[n] != found[n])
-    missing, added = sorted(stored.keys() - found.keys()), sorted(found.keys() - stored.keys())
-    problems = ([f"changed: {', '.join(changed)}"] if changed else []) + \
-               ([f"missing: {', '.join(missing)}"] if missing else []) + ([f"added: {', '.join(added)}"] if added else [])
-    if problems:
-        raise DetectorFileError(f"{path}: the detector file's seal does not match its contents ({'; '.join(problems)}); "
-                                f"retrain it or restore the file")
-    if _seal(stored, str(entries["meta"])) != seal:
-        raise DetectorFileError(f"{path}: the detector file's seal does not match its manifest (the seal or the "
-                                f"manifest was edited); retrain it or restore the file")
-
-
-def _finite(path: Path, entries: dict[str, np.ndarray]) -> None:
-    bad = sorted(n for n, v in entries.items() if v.dtype.kind in "fc" and not np.all(np.isfinite(v))
-                 and n not in ("classifier.threshold_",))
+        outputs, inputs = set(meta["outputs"]), set(meta["inputs"])
+        bad = [f"{o}/{i}" for o, i in meta["pairs"] if o not in outputs or i not in inputs]
+    except (KeyError, TypeError, ValueError) as error:
+        raise DetectorFileError(f"{path}: the entry 'meta' lacks or mangles outputs, inputs or pairs "
+                                f"({error!r}); retrain the detector") from None
     if bad:
-        raise DetectorFileError(f"{path}: non-finite fitted values in {', '.join(bad)}; retrain the detector")
+        problems.append(f"meta pairs {', '.join(bad[:4])} not on its outputs × inputs")
+    for key in ("temperature", "novelty_threshold"):
+        value = meta.get(key, 1.0)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value:
+            problems.append(f"meta {key} {value!r} (a number)")
+    if problems:
+        raise DetectorFileError(f"{path}: inconsistent detector file: {'; '.join(problems)}; retrain the detector")
+    return meta
 
 
 def _classifier_shapes(c, prefix: str, n_features: int) -> list[str]:
@@ -184,11 +150,14 @@ def _classifier_shapes(c, prefix: str, n_features: int) -> list[str]:
     expected = {"components_": (k, n_features), "mean_": (n_features,), "centroids_": (n_classes, k),
                 "precision_": (k, k), "whitened_centroids_": (n_classes, k), "projection_": (n_features, k),
                 "offset_": (k,), "centroid_norms_": (n_classes,)}
-    return [f"{prefix}.{name} {np.shape(getattr(c, name))} (expected {shape})" for name, shape in expected.items()
-            if np.shape(getattr(c, name)) != shape]
+    wrong = [f"{prefix}.{name} {np.shape(getattr(c, name))} (expected {shape})" for name, shape in expected.items()
+             if np.shape(getattr(c, name)) != shape]
+    if wrong and "components_" not in " ".join(wrong):  # the expected shapes take k from components_: say so
+        wrong.append(f"taking k = {k} components from {prefix}.components_ {np.shape(c.components_)}")
+    return wrong
 
 
-def _shapes(path: Path, detector: TrainedDetector) -> None:
+def _shapes(path: Path, detector) -> None:
     n_features = len(detector.pairs) * detector.freqs.size
     wrong = _classifier_shapes(detector.classifier, "classifier", n_features)
     if detector.change_reader is not None:
@@ -197,7 +166,7 @@ def _shapes(path: Path, detector: TrainedDetector) -> None:
         wrong.append(f"change.scale_ {np.shape(detector.change_test.scale_)} (expected ({n_features},))")
     if wrong:
         raise DetectorFileError(f"{path}: inconsistent detector file: {'; '.join(wrong)} for {len(detector.pairs)} "
-                                f"FRFs × {detector.freqs.size} lines; retrain the detector")
+                                f"FRFs (meta pairs) × {detector.freqs.size} lines (freqs); retrain the detector")
     classes = set(detector.classes)
     groups = [*detector.groups, *(detector.change_reader.groups if detector.change_reader is not None else ())]
     unknown = sorted({x for g in groups for x in g} - classes) + sorted(set(detector.categories) - classes)
@@ -205,32 +174,29 @@ def _shapes(path: Path, detector: TrainedDetector) -> None:
         raise DetectorFileError(f"{path}: groups or categories name classes the classifier lacks: {unknown[:5]}")
 
 
-def load_detector(path: str | Path) -> TrainedDetector:
-    """Read a detector written by :func:`save_detector` (see the module notes for what is checked).
+def read_detector(path: str | Path) -> dict:
+    """The parts of a detector written by :func:`save_detector`, checked (see the module notes).
+
+    :meth:`frfdd.detect.TrainedDetector.load` builds the detector from them and then calls
+    :func:`check_detector`.
+
+    Returns
+    -------
+    dict
+        ``"detector"``: the :class:`~frfdd.detect.TrainedDetector`'s fields but its change reader;
+        ``"reader"``: the change reader's :class:`~frfdd.detect.detector.Reader` fields, or ``None``.
 
     Raises
     ------
     DetectorFileError
         Naming the file and what is wrong: not a detector file, another format or version, a broken
-        seal (with the entries that changed), non-finite fitted values, inconsistent shapes.
+        seal (with the entries that changed), non-finite fitted values, malformed entries.
     """
     path = Path(path)
-    entries = _entries(path)
-    if str(entries.get("format", "")) != FORMAT:
-        raise DetectorFileError(f"{path}: format {str(entries.get('format', 'missing'))!r}, expected {FORMAT!r}")
+    entries, meta = read_sealed(path, KIND, may_be_infinite=("classifier.threshold_",), refused_versions={
+        1: "a version 1 detector file (unsealed, healthy-first only); retrain it with frfdd catalogue train-detector"})
+    meta = _meta(path, meta)
     try:
-        version = int(entries.get("version", -1))
-    except (TypeError, ValueError):
-        version = -1
-    if version == 1:
-        raise DetectorFileError(f"{path}: a version 1 detector file (unsealed, healthy-first only); retrain it with "
-                                f"frfdd catalogue train-detector")
-    if version != VERSION:
-        raise DetectorFileError(f"{path}: version {entries.get('version')}, this frfdd reads version {VERSION}")
-    _check_seal(path, entries)
-    _finite(path, entries)
-    try:
-        meta = json.loads(str(entries["meta"]))
         classifier = _classifier_from(meta, "classifier", entries)
         change = None
         if "change" in meta:
@@ -245,25 +211,39 @@ def load_detector(path: str | Path) -> TrainedDetector:
         if "change_reader" in meta:
             r = meta["change_reader"]
             change_classifier = _classifier_from(r, "changeclf", entries)
-            reader = Reader(change_classifier, float(r["novelty_threshold"]),
-                            _severity_from(r["severity"], "changesev", entries, change_classifier)
-                            if "severity" in r else None, tuple(tuple(g) for g in r["groups"]), float(r["temperature"]),
-                            entries.get("changeres.scale"), float(r.get("residual_threshold", float("inf"))))
+            reader = {"classifier": change_classifier, "novelty_threshold": float(r["novelty_threshold"]),
+                      "severity": _severity_from(r["severity"], "changesev", entries, change_classifier)
+                      if "severity" in r else None, "groups": tuple(tuple(g) for g in r["groups"]),
+                      "temperature": float(r["temperature"]), "residual_scale": entries.get("changeres.scale"),
+                      "residual_threshold": float(r.get("residual_threshold", float("inf")))}
         pairs = tuple((str(o), str(i)) for o, i in meta["pairs"])
-        detector = TrainedDetector(classifier, np.asarray(entries["freqs"], float), tuple(meta["outputs"]),
-                                   tuple(meta["inputs"]), pairs, str(meta["quantity"]), dict(meta["categories"]),
-                                   float(meta["novelty_threshold"]), change, severity,
-                                   tuple(tuple(g) for g in meta.get("groups", ())), float(meta.get("temperature", 1.0)),
-                                   dict(meta.get("training", {})), reader)
+        detector = {"classifier": classifier, "freqs": np.asarray(entries["freqs"], float),
+                    "outputs": tuple(meta["outputs"]), "inputs": tuple(meta["inputs"]), "pairs": pairs,
+                    "quantity": str(meta["quantity"]), "categories": dict(meta["categories"]),
+                    "novelty_threshold": float(meta["novelty_threshold"]), "change_test": change, "severity": severity,
+                    "groups": tuple(tuple(g) for g in meta.get("groups", ())),
+                    "temperature": float(meta.get("temperature", 1.0)), "training": dict(meta.get("training", {}))}
     except (KeyError, TypeError, ValueError, IndexError, AttributeError) as error:
         raise DetectorFileError(f"{path}: a detector file with missing or malformed entries ({error!r})") from None
-    for fitted in [classifier] + ([reader.classifier] if reader is not None else []):
+    for fitted in [classifier] + ([reader["classifier"]] if reader is not None else []):
         for name in ("classes_", "mean_", "components_", "centroids_", "precision_", "projection_", "offset_",
                      "whitened_centroids_", "centroid_norms_"):
             if not hasattr(fitted, name):
                 raise DetectorFileError(f"{path}: the classifier's {name} is missing")
+    return {"detector": detector, "reader": reader}
+
+
+def check_detector(path: str | Path, detector) -> None:
+    """Refuse a detector built from :func:`read_detector`'s parts whose shapes, groups or classes disagree.
+
+    Raises
+    ------
+    DetectorFileError
+        Naming the file and the entries that disagree.
+    """
+    path = Path(path)
     _shapes(path, detector)
+    reader = detector.change_reader
     if reader is not None and [str(c) for c in reader.classifier.classes_] != detector.classes:
         raise DetectorFileError(f"{path}: inconsistent detector file: the change reader's classes differ from the "
                                 f"classifier's; retrain the detector")
-    return detector

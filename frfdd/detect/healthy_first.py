@@ -90,7 +90,7 @@ class HealthyFirstClassifier(NearestRegionClassifier):
         if n < 2:
             return self
         self.healthy_index_ = h
-        distances = self._distances(rows)
+        distances = self.distances(rows)
         self.healthy_distances_ = np.sort(distances[:, h] * (n / (n - 1.0)) ** 2)  # leave-one-out d²_h
         statistic = self._statistic(distances, loo=n)
         rank = math.ceil((n + 1) * (1.0 - float(self.false_alarm)))
@@ -104,11 +104,11 @@ class HealthyFirstClassifier(NearestRegionClassifier):
         healthy = d[:, h] * ((loo / (loo - 1.0)) ** 2 if loo else 1.0)
         return healthy - np.delete(d, h, axis=1).min(axis=1)
 
-    def _scores(self, X, d: np.ndarray | None = None) -> np.ndarray:
+    def class_scores(self, X, d: np.ndarray | None = None) -> np.ndarray:
         """Per class: ``(m − d²_c)/2`` for the damaged classes (``m`` the least of them, so the best is 0)
         and ``(τ − d²_h)/2`` for the healthy one — the largest score is the decision (``d``: the
         distances of ``X`` if already known)."""
-        d = self._distances(X) if d is None else d
+        d = self.distances(X) if d is None else d
         h = getattr(self, "healthy_index_", None)
         if h is None or d.shape[1] < 2:
             return -0.5 * d
@@ -123,7 +123,7 @@ class HealthyFirstClassifier(NearestRegionClassifier):
         h = getattr(self, "healthy_index_", None)
         if h is None:
             return np.full(np.asarray(X).shape[0], np.nan)
-        return self._distances(X)[:, h]
+        return self.distances(X)[:, h]
 
     def healthy_p_value(self, X) -> np.ndarray:
         """The conformal p-value of "like the healthy class" per row: ``(1 + #{healthy d²_h ≥ d²_h(x)}) / (n + 1)``
@@ -137,19 +137,19 @@ class HealthyFirstClassifier(NearestRegionClassifier):
 
     def decision_function(self, X):
         """The class scores (binary problems: the second class's minus the first's)."""
-        scores = self._scores(X)
+        scores = self.class_scores(X)
         return scores[:, 1] - scores[:, 0] if scores.shape[1] == 2 else scores
 
     def predict_proba(self, X):
         """Softmax of the scores, rows summing to 1 (its largest entry is the decision of :meth:`predict`)."""
-        scores = self._scores(X)
+        scores = self.class_scores(X)
         scores = scores - scores.max(axis=1, keepdims=True)
         p = np.exp(scores)
         return p / p.sum(axis=1, keepdims=True)
 
     def predict(self, X):
         """Healthy if ``d²_h ≤ τ``, else the nearest damaged class (ties: the class listed first)."""
-        scores = self._scores(X)
+        scores = self.class_scores(X)
         return self.classes_[first_minimum(-scores, axis=1)]
 
     def predict_with_nearest(self, X) -> tuple[np.ndarray, np.ndarray]:
@@ -158,9 +158,9 @@ class HealthyFirstClassifier(NearestRegionClassifier):
         The two detectors of a study that share these regions (the healthy-first rule and the
         plain nearest-region rule) cost one matrix product with the features instead of two.
         """
-        d = self._distances(X)
+        d = self.distances(X)
         nearest = self.classes_[first_minimum(d, axis=1)]
-        return self.classes_[first_minimum(-self._scores(X, d), axis=1)], nearest
+        return self.classes_[first_minimum(-self.class_scores(X, d), axis=1)], nearest
 
 
 class NearestOnly:

@@ -37,14 +37,14 @@ from frfdd.detect.calibration import fit_residual, fit_temperature, indistinguis
 from frfdd.detect.detector import Reader, TrainedDetector
 from frfdd.detect.healthy_first import HealthyFirstClassifier
 from frfdd.detect.severity import SeverityInterpolator, ladder_scatter
-from frfdd.detect.trained import frf_pairs, novelty_threshold
+from frfdd.detect.trained import check_training_memory, frf_pairs, novelty_threshold
 from frfdd.errors import OptionError
 from frfdd.measure.features import pair_indices
 from frfdd.parallel import one_blas_thread
 from frfdd.variants import Remeasure, VariantEngine, change_features, remeasured_differences, variant_features
 from frfdd.variants.ladders import ladder_variants
 
-__all__ = ["fit_detector", "train_physics_detector", "case_levels", "check_training_memory", "DEFAULT_LADDER_LOSSES"]
+__all__ = ["fit_detector", "train_physics_detector", "case_levels", "DEFAULT_LADDER_LOSSES"]
 
 #: Losses of the ladder steps made between a member's catalogue levels (fractions of its stiffness).
 DEFAULT_LADDER_LOSSES = (0.1, 0.2, 0.3, 0.4, 0.6, 0.7, 0.8, 0.9)
@@ -103,7 +103,7 @@ def _fit_reader(X: np.ndarray, y: np.ndarray, held_out, *, healthy: str, n_compo
         damaged = np.array([c != healthy for c in classes])
         rows = np.array([str(label) != healthy for label in yh])
         if rows.any():
-            d = classifier._distances(np.asarray(Xh, dtype=float)[rows])[:, damaged]
+            d = classifier.distances(np.asarray(Xh, dtype=float)[rows])[:, damaged]
             truth = np.searchsorted(np.array(classes)[damaged], np.asarray(yh).astype(str)[rows])
             temperature = fit_temperature(d, truth)
     return Reader(classifier, novelty, None, groups, temperature)
@@ -147,33 +147,6 @@ def fit_detector(X: np.ndarray, y: np.ndarray, differences: np.ndarray | None, *
     return TrainedDetector(reader.classifier, np.asarray(freqs, float), tuple(outputs), tuple(inputs),
                            tuple((str(o), str(i)) for o, i in pairs), quantity, dict(categories), reader.novelty_threshold,
                            change, severity, reader.groups, reader.temperature, dict(training or {}))
-
-
-def check_training_memory(n_rows: int, n_held: int, n_pairs: int, n_features: int, n_cases: int) -> None:
-    """Refuse training rows beyond the memory before any is made (``frfdd.resources``).
-
-    Parameters
-    ----------
-    n_rows, n_held, n_pairs
-        Training rows (all cases), held-out rows and remeasured pairs.
-    n_features
-        Features per row (FRFs × lines).
-    n_cases
-        The cases (for the message).
-
-    Raises
-    ------
-    OptionError
-        When the training and held-out features (float64) with their labels, or the pairs'
-        differences, do not fit; the message names the product and the counts to lower.
-    """
-    from frfdd.resources import format_count, require_memory
-
-    rows = max(n_rows + n_held, n_pairs)
-    require_memory(8.0 * (rows * n_features + n_rows),
-                   f"{format_count(rows)} rows ({n_cases} cases: n_per_case, n_healthy, n_held_out; or n_pairs) × "
-                   f"{n_features:,} features × 8 B", "use a smaller n_per_case (--per-case), n_healthy (--healthy), "
-                   "n_pairs (--pairs) or fewer FRFs (--frfs)", subject="training")
 
 
 def train_physics_detector(engine: VariantEngine, cases: Sequence[Case], *, frfs="all", n_per_case: int = 30,

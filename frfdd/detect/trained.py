@@ -22,7 +22,7 @@ from frfdd.detect.healthy_first import HealthyFirstClassifier
 from frfdd.errors import OptionError
 from frfdd.measure.features import pair_indices
 
-__all__ = ["train_detector", "novelty_threshold", "frf_pairs"]
+__all__ = ["train_detector", "novelty_threshold", "frf_pairs", "check_training_memory"]
 
 
 def frf_pairs(outputs: Sequence[str], inputs: Sequence[str], frfs: str | Sequence[tuple[str, str]]
@@ -42,6 +42,33 @@ def frf_pairs(outputs: Sequence[str], inputs: Sequence[str], frfs: str | Sequenc
         raise OptionError("frfs: no FRF pair selected (no driving point among the outputs?)")
     pair_indices(list(outputs), list(inputs), pairs)  # every pair among the sensors
     return pairs
+
+
+def check_training_memory(n_rows: int, n_held: int, n_pairs: int, n_features: int, n_cases: int) -> None:
+    """Refuse training rows beyond the memory before any is made (``frfdd.resources``).
+
+    Parameters
+    ----------
+    n_rows, n_held, n_pairs
+        Training rows (all cases), held-out rows and remeasured pairs.
+    n_features
+        Features per row (FRFs × lines).
+    n_cases
+        The cases (for the message).
+
+    Raises
+    ------
+    OptionError
+        When the training and held-out features (float64) with their labels, or the pairs'
+        differences, do not fit; the message names the product and the counts to lower.
+    """
+    from frfdd.resources import format_count, require_memory
+
+    rows = max(n_rows + n_held, n_pairs)
+    require_memory(8.0 * (rows * n_features + n_rows),
+                   f"{format_count(rows)} rows ({n_cases} cases: n_per_case, n_healthy, n_held_out; or n_pairs) × "
+                   f"{n_features:,} features × 8 B", "use a smaller n_per_case (--per-case), n_healthy (--healthy), "
+                   "n_pairs (--pairs) or fewer FRFs (--frfs)", subject="training")
 
 
 def train_detector(catalogue, *, frfs: str | Sequence[tuple[str, str]] = "all", n_per_case: int = 30,
@@ -77,9 +104,8 @@ def train_detector(catalogue, *, frfs: str | Sequence[tuple[str, str]] = "all", 
     ------
     OptionError
         For FRFs not among the catalogue's, counts that are not integers >= 2, or training rows
-        beyond the memory (:func:`~frfdd.detect.recipe.check_training_memory`, before any is made).
+        beyond the memory (``check_training_memory``, before any is made).
     """
-    from frfdd.detect.recipe import check_training_memory
 
     outputs, inputs = list(catalogue.outputs), list(catalogue.inputs)
     pairs = frf_pairs(outputs, inputs, frfs)
@@ -126,7 +152,7 @@ def novelty_threshold(classifier, X, y, false_alarm: float) -> float:
     A set whose nearest class is farther than this is unlike the training data of every class
     ("not in the catalogue"); for rows like the training ones the rate of that verdict is at most α.
     """
-    own = classifier._distances(X)[np.arange(len(y)), np.searchsorted(classifier.classes_, np.asarray(y))]
+    own = classifier.distances(X)[np.arange(len(y)), np.searchsorted(classifier.classes_, np.asarray(y))]
     rank = math.ceil((own.size + 1) * (1.0 - float(false_alarm)))
     return float(np.sort(own)[min(rank, own.size) - 1])
 

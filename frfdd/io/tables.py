@@ -12,7 +12,7 @@ from frfdd.dofs import format_dof
 from frfdd.dynamics.modes import Modes
 from frfdd.dynamics.response import FRF
 
-__all__ = ["write_frf_csv", "write_modes_csv", "write_table", "markdown_table"]
+__all__ = ["write_frf_csv", "write_modes_csv", "write_table", "write_rows_csv", "markdown_table"]
 
 
 def write_frf_csv(frf: FRF, path: str | Path) -> Path:
@@ -65,15 +65,20 @@ def markdown_table(rows: Sequence[dict], digits: int = 4) -> str:
     return "\n".join(lines) + "\n"
 
 
+def write_rows_csv(rows: Sequence[dict], path: str | Path) -> Path:
+    """Write ``rows`` (dicts with the same keys) to the CSV file ``path``, full precision."""
+    path = Path(path)
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]) if rows else [])
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
 def write_table(rows: Sequence[dict], stem: str | Path, title: str = "", digits: int = 4) -> tuple[Path, Path]:
     """Write ``stem.csv`` (full precision) and ``stem.md`` (rounded); returns both paths."""
     stem = Path(stem)
-    csv_path, md_path = stem.with_suffix(".csv"), stem.with_suffix(".md")
-    columns = list(rows[0]) if rows else []
-    with csv_path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)
+    csv_path, md_path = write_rows_csv(rows, stem.with_suffix(".csv")), stem.with_suffix(".md")
     header = f"# {title}\n\n" if title else ""
     md_path.write_text(header + markdown_table(rows, digits))
     return csv_path, md_path

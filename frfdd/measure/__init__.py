@@ -14,7 +14,7 @@ from frfdd.measure.estimation import (
     h1_from_draws,
     noise_levels,
 )
-from frfdd.measure.features import log_magnitude_features, pair_indices
+from frfdd.measure.features import log_magnitude_features, measured_array, pair_indices
 from frfdd.measure.extraction import (
     IdentifiedAntiresonance,
     IdentifiedMode,
@@ -27,6 +27,7 @@ from frfdd.measure.time_data import ExcitationError, TimeDataError, h1_from_time
 __all__ = [
     "MeasuredFRF",
     "log_magnitude_features",
+    "measured_array",
     "pair_indices",
     "h1_estimate",
     "h1_estimate_sampled",

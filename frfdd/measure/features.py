@@ -8,9 +8,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from frfdd.dofs import format_dof
-from frfdd.errors import MatrixError, OptionError
+from frfdd.errors import FrequencyGridError, MatrixError, OptionError
 
-__all__ = ["log_magnitude_features", "pair_indices", "scratch_array", "frf_sets"]
+__all__ = ["log_magnitude_features", "pair_indices", "scratch_array", "frf_sets", "measured_array"]
 
 #: FRF values per block of :func:`log_magnitude_features` (a block's temporaries stay within the cache).
 BLOCK_VALUES = 32768
@@ -119,3 +119,48 @@ def frf_sets(data, shape: tuple[int, int, int], name: str, where: str) -> np.nda
         raise OptionError(f"{name}: FRF sets (n_sets, n_freq, n_out, n_in) with (n_freq, n_out, n_in) = "
                           f"{tuple(shape)} ({where}), got shape {np.shape(data)}")
     return data
+
+
+def measured_array(measured, freqs: np.ndarray, outputs: Sequence[str], inputs: Sequence[str], quantity: str, *,
+                   reader: str, resample_lines: bool = False) -> np.ndarray:
+    """A measured set (an :class:`~frfdd.dynamics.FRF`) as the array ``(1, n_freq, n_out, n_in)`` a reader
+    of ``freqs``, ``outputs``, ``inputs`` and ``quantity`` takes.
+
+    The quantity is converted; the lines must be ``freqs`` (or, with ``resample_lines``, are
+    interpolated onto them); the outputs and inputs are taken in the reader's order.
+
+    Parameters
+    ----------
+    reader
+        What reads the set, for the messages (e.g. ``"the detector"``).
+
+    Raises
+    ------
+    FrequencyGridError
+        Other lines without ``resample_lines``.
+    OptionError
+        Naming the sensors (outputs) and shakers (inputs) of the reader that the set lacks.
+    """
+    from frfdd.dynamics.response import resample, same_lines
+
+    if measured.quantity != quantity:
+        measured = measured.to(quantity)
+    if same_lines(measured.freqs, freqs):
+        pass
+    elif resample_lines:
+        measured = resample(measured, freqs)
+    else:
+        raise FrequencyGridError(
+            f"measured lines ({measured.freqs.size}, {measured.freqs[0]:g}–{measured.freqs[-1]:g} Hz) differ from "
+            f"{reader}'s ({freqs.size}, {freqs[0]:g}–{freqs[-1]:g} Hz); pass --resample (resample_lines=True) to "
+            "interpolate onto its lines explicitly")
+    have_out = {format_dof(d) for d in measured.outputs}
+    have_in = {format_dof(d) for d in measured.inputs}
+    outs = [o for o in outputs if o not in have_out]
+    ins = [i for i in inputs if i not in have_in]
+    if outs or ins:
+        lacks = " and ".join(([f"the outputs (responses) {outs}"] if outs else [])
+                             + ([f"the inputs (forces, shakers) {ins}"] if ins else []))
+        raise OptionError(f"the measured set lacks {lacks}: {reader} reads outputs {list(outputs)} and inputs "
+                          f"{list(inputs)}")
+    return measured.select(outputs=list(outputs), inputs=list(inputs)).data[None]

@@ -8,7 +8,8 @@
   "changed, not one member".
 
 * :func:`monitor_baseline`: all of it in one call, a :class:`Monitor` whose ``locate`` takes a
-  later test's FRFs.
+  later test's FRFs; :meth:`Monitor.save` keeps it in a sealed file (:mod:`frfdd.monitor.monitor_file`),
+  the file of ``frfdd monitor fit`` and ``frfdd detect --monitor``.
 
 Generic: it works on the variant engine (:mod:`frfdd.variants`) of any model with element
 contributions and a ``case_at(member, loss)`` damage model.
@@ -24,7 +25,7 @@ from frfdd.monitor.baseline import (
     model_form_std,
     retest_changes,
 )
-from frfdd.monitor.changes import DEFAULT_LOSSES, MemberChanges, member_changes
+from frfdd.monitor.changes import DEFAULT_LOSSES, REMOVAL_LOSSES, MemberChanges, member_changes
 from frfdd.monitor.locator import STATES, ChangeLocator, Location
 from frfdd.monitor.nuisances import NuisanceFit
 from frfdd.monitor.recipe import Monitor, monitor_baseline
@@ -44,6 +45,7 @@ __all__ = [
     "MemberChanges",
     "member_changes",
     "DEFAULT_LOSSES",
+    "REMOVAL_LOSSES",
     "ChangeLocator",
     "Location",
     "STATES",

@@ -16,8 +16,11 @@ features of the parameters ``p`` (the logarithms of every factor), ``σ`` the fe
 (``FeatureNoise.spread``) over the baseline's sets, and the prior ``μ, s`` from the variability (a
 normal factor: ``μ = 0``, ``s = std``; a log-uniform one: the range's middle and its std
 ``(log high − log low)/√12``).  The Jacobian is one batched engine evaluation per step (forward
-differences).  The posterior covariance is the inverse of the Gauss–Newton normal matrix at the
-optimum: the member factors' uncertainty, which the change locator carries into its severities.
+differences); a step whose model leaves its range (an FRF not finite) is refused.  With a
+support of its own, the iteration starts from the best of nine points of the support's range (a
+wide range holds minima a local iteration from its middle does not leave).  The posterior
+covariance is the inverse of the Gauss–Newton normal matrix at the optimum: the member factors'
+uncertainty, which the change locator carries into its severities.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from frfdd.errors import OptionError
+from frfdd.errors import MatrixError, OptionError
 from frfdd.measure.features import frf_sets, log_magnitude_features
 from frfdd.variants import UNDAMAGED_CASE, Remeasure, VariantDraws, VariantEngine, remeasured_differences
 
@@ -220,9 +223,40 @@ def _features(engine: VariantEngine, parameters: AssemblyParameters, p: np.ndarr
     return log_magnitude_features(H, pairs)
 
 
+def _trial_features(engine: VariantEngine, parameters: AssemblyParameters, p: np.ndarray, pairs) -> np.ndarray | None:
+    """The features of one trial row ``p``, or ``None`` when the step leaves the model's range (a factor so
+    far out that a mode's frequency or an FRF is zero or not finite): such a step is refused."""
+    try:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return _features(engine, parameters, p, pairs)[0]
+    except MatrixError:
+        return None
+
+
+#: Points of the support's log-uniform range scanned before the iteration starts.
+_BOUNDARY_SCAN = 9
+
+
+def _boundary_scan(engine: VariantEngine, parameters: AssemblyParameters, p: np.ndarray, pairs, objective) -> np.ndarray:
+    """``p`` with the support's log factor at the best of :data:`_BOUNDARY_SCAN` points of its range.
+
+    The support's range is wide (a factor of 25 or more): a change of it moves every mode, and the
+    log-magnitude misfit has minima a local iteration from the range's middle does not leave.
+    """
+    k = parameters.n_factors + 1
+    half = np.sqrt(3.0) * parameters.std[k]  # the log-uniform range is mean ± √3 std
+    trial = np.repeat(p[None], _BOUNDARY_SCAN, axis=0)
+    trial[:, k] = parameters.mean[k] + np.linspace(-half, half, _BOUNDARY_SCAN)
+    costs = []
+    for row in trial:
+        g = _trial_features(engine, parameters, row, pairs)
+        costs.append(np.inf if g is None else objective(row, g)[0])
+    return trial[int(np.argmin(costs))].copy()
+
+
 def fit_baseline(engine: VariantEngine, baseline: np.ndarray, pairs, noise: FeatureNoise, *,
                  parameters: AssemblyParameters | None = None, max_iterations: int = 40,
-                 tolerance: float = 1e-8) -> BaselineFit:
+                 tolerance: float = 1e-8, start: np.ndarray | None = None) -> BaselineFit:
     """Fit the analyst's model to a structure's baseline measurement(s) (see the module notes).
 
     Parameters
@@ -240,6 +274,9 @@ def fit_baseline(engine: VariantEngine, baseline: np.ndarray, pairs, noise: Feat
         What is fitted and its prior (default :meth:`AssemblyParameters.of`).
     max_iterations, tolerance
         Levenberg–Marquardt steps, and the relative decrease of the objective that ends the fit.
+    start
+        The log-parameters the iteration starts from (default the prior's mean), e.g. an earlier
+        fit's ``values``; the prior stays the same.
 
     Returns
     -------
@@ -253,12 +290,17 @@ def fit_baseline(engine: VariantEngine, baseline: np.ndarray, pairs, noise: Feat
     sigma = noise.spread / np.sqrt(baseline.shape[0])
     free, n_p = parameters.free, parameters.mean.size
     precision = 1.0 / parameters.std[free] ** 2
-    p = parameters.mean.copy()
+    p = parameters.mean.copy() if start is None else np.array(start, dtype=float)
+    if p.shape != parameters.mean.shape or not np.all(np.isfinite(p)):
+        raise OptionError(f"start: {parameters.mean.size} finite log-parameters ({', '.join(parameters.names[:3])}, …), "
+                          f"got shape {p.shape}")
 
     def objective(values: np.ndarray, model: np.ndarray) -> tuple[float, float]:
         data = float(np.sum(((y - model) / sigma) ** 2))
         return data + float(np.sum((values[free] - parameters.mean[free]) ** 2 * precision)), data
 
+    if start is None and parameters.has_boundary:
+        p = _boundary_scan(engine, parameters, p, pairs, objective)
     g = _features(engine, parameters, p, pairs)[0]
     cost, chi2 = objective(p, g)
     damping, converged, message, iterations = 1e-3, False, "the iteration limit was reached", 0
@@ -273,8 +315,8 @@ def fit_baseline(engine: VariantEngine, baseline: np.ndarray, pairs, noise: Feat
             step = np.linalg.solve(normal + damping * np.diag(np.diag(normal)), gradient)
             candidate = p.copy()
             candidate[free] += step
-            g_new = _features(engine, parameters, candidate, pairs)[0]
-            new_cost, new_chi2 = objective(candidate, g_new)
+            g_new = _trial_features(engine, parameters, candidate, pairs)
+            new_cost, new_chi2 = (np.inf, np.inf) if g_new is None else objective(candidate, g_new)
             if new_cost <= cost:
                 break
             damping *= 4.0

@@ -27,12 +27,15 @@ from frfdd.monitor.baseline import _STEP, BaselineFit
 from frfdd.parallel import map_tasks
 from frfdd.variants import UNDAMAGED_CASE, VariantEngine
 
-__all__ = ["MemberChanges", "member_changes", "DEFAULT_LOSSES"]
+__all__ = ["MemberChanges", "member_changes", "check_members", "DEFAULT_LOSSES", "REMOVAL_LOSSES"]
 
 #: The loss grid of the change table: finer at small losses, where the change grows fastest
 #: relative to its size, and up to 95 %.
 DEFAULT_LOSSES = (0.0, 0.025, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6,
                   0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95)
+#: The grid up to removal (a loss of 1): for structures whose members may be lost whole
+#: (``frfdd monitor fit``'s default).
+REMOVAL_LOSSES = (*DEFAULT_LOSSES, 1.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,6 +95,31 @@ def _member_task(engine: VariantEngine, fit_draws, members: list[str], losses: n
     return out
 
 
+def check_members(engine: VariantEngine, members: Sequence[str], losses: Sequence[float]) -> tuple[list[str], np.ndarray]:
+    """``members`` and ``losses`` checked for a change table of ``engine``'s model, before any work.
+
+    Raises
+    ------
+    OptionError
+        A grid that is not at least 4 increasing fractions from 0 up to 1, no or repeated members,
+        or a model without ``case_at``.
+    FrfddError
+        The model's own error for a member it does not know (e.g. a
+        :class:`~frfdd.errors.CatalogueError` naming it).
+    """
+    losses = np.asarray(losses, dtype=float)
+    if losses.ndim != 1 or losses.size < 4 or losses[0] != 0.0 or np.any(np.diff(losses) <= 0) or losses[-1] > 1.0:
+        raise OptionError(f"losses = {list(losses)}: at least 4 increasing fractions from 0, up to 1 (removal)")
+    members = list(members)
+    if not members or len(set(members)) != len(members):
+        raise OptionError(f"members = {members}: give distinct member names or tags")
+    if not hasattr(engine.cases_model, "case_at"):
+        raise OptionError(f"engine: its model ({type(engine.cases_model).__name__}) has no case_at(member, loss)")
+    for member in members:
+        engine.cases_model.case_at(member, 0.5)
+    return members, losses
+
+
 def member_changes(engine: VariantEngine, fit: BaselineFit, members: Sequence[str], pairs, *,
                    losses: Sequence[float] = DEFAULT_LOSSES, temperature_range: float | None = None,
                    model_form: float = 0.0, reassembled: bool = False, n_jobs: int = 1) -> MemberChanges:
@@ -108,7 +136,7 @@ def member_changes(engine: VariantEngine, fit: BaselineFit, members: Sequence[st
     pairs
         ``(output index, input index)`` of the FRFs (as the fit's).
     losses
-        The grid: increasing, starting at 0, below 1.
+        The grid: increasing, starting at 0, up to 1 (removal: :data:`REMOVAL_LOSSES`).
     temperature_range
         The largest change of the common modulus between two tests that the temperature's span
         follows to fourth order (default: 4 × the variability's ``modulus_std``, at least 0.4 %).
@@ -125,16 +153,7 @@ def member_changes(engine: VariantEngine, fit: BaselineFit, members: Sequence[st
         temperature_range = max(4.0 * engine.variability.modulus_std, 0.004)
     if not (isinstance(temperature_range, (int, float)) and 0.0 < temperature_range < 0.5):
         raise OptionError(f"temperature_range = {temperature_range!r}: a relative change in (0, 0.5)")
-    losses = np.asarray(losses, dtype=float)
-    if losses.ndim != 1 or losses.size < 4 or losses[0] != 0.0 or np.any(np.diff(losses) <= 0) or losses[-1] >= 1.0:
-        raise OptionError(f"losses = {list(losses)}: at least 4 increasing fractions from 0, below 1")
-    members = list(members)
-    if not members or len(set(members)) != len(members):
-        raise OptionError(f"members = {members}: give distinct member names or tags")
-    if not hasattr(engine.cases_model, "case_at"):
-        raise OptionError(f"engine: its model ({type(engine.cases_model).__name__}) has no case_at(member, loss)")
-    for member in members:  # every name checked before any work
-        engine.cases_model.case_at(member, 0.5)
+    members, losses = check_members(engine, members, losses)
     draws = fit.draws(engine)
     reference = fit.features
     step = max(1, -(-len(members) // max(1, 2 * n_jobs))) if n_jobs != 1 else len(members)

@@ -71,6 +71,9 @@ class Location:
         The fitted relative change of the common modulus (temperature) since the baseline.
     chi2
         ``(n_members,)`` each member's least ``χ²``.
+    severity_noise_std
+        The part of ``severity_std`` the fit's noise gives (Gauss–Newton along the spline); the
+        rest is the member's own stiffness factor's uncertainty.
     """
 
     state: str
@@ -83,6 +86,7 @@ class Location:
     unexplained: float
     modulus_change: float
     chi2: np.ndarray = field(repr=False)
+    severity_noise_std: float = float("nan")
 
     @property
     def interval(self) -> tuple[float, float]:
@@ -317,4 +321,4 @@ class ChangeLocator:
         unexplained = float(np.clip((chi2_best - floor) / max(chi2_best + statistic - floor, 1e-300), 0.0, 1.0))
         state = "damaged" if unexplained <= self.one_member_share else "changed, not one member"
         return Location(state, members[best], group, loss, std, statistic, chi2_best / n_features, unexplained,
-                        self._modulus(residual, table, q), per_member)
+                        self._modulus(residual, table, q), per_member, float(noise_std))

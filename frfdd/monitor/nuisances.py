@@ -49,6 +49,7 @@ class NuisanceFit:
         if factor_std is not None:  # a re-assembly: every factor too, with its prior
             self.columns = np.r_[self.columns, np.arange(p.n_factors)]
             self.precision = np.r_[self.precision, 1.0 / np.broadcast_to(np.asarray(factor_std, float), (p.n_factors,)) ** 2]
+        self.damping_std, self.factor_std = float(damping_std), factor_std
         self.max_iterations = int(max_iterations)
 
     def _change(self, q: np.ndarray) -> np.ndarray:

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from frfdd.measure.features import frf_sets, log_magnitude_features
+from frfdd.dynamics.response import FRF
+from frfdd.measure.features import frf_sets, log_magnitude_features, measured_array
 from frfdd.monitor.baseline import (
     BaselineFit,
     engine_shape,
@@ -22,8 +24,9 @@ from frfdd.monitor.baseline import (
     model_form_std,
     retest_changes,
 )
-from frfdd.monitor.changes import DEFAULT_LOSSES, MemberChanges, member_changes
+from frfdd.monitor.changes import DEFAULT_LOSSES, MemberChanges, check_members, member_changes
 from frfdd.monitor.locator import ChangeLocator, Location
+from frfdd.monitor.monitor_file import read_monitor, save_monitor
 from frfdd.monitor.nuisances import NuisanceFit
 from frfdd.variants import VariantEngine
 
@@ -43,6 +46,9 @@ class Monitor:
         :class:`~frfdd.monitor.ChangeLocator`.
     baseline
         The baseline's features ``(n_sets, n_features)``.
+    spec
+        The specification the engine was built from (``frfdd monitor fit``), or ``None``: a
+        saved monitor builds its engine again from it.
     """
 
     engine: VariantEngine
@@ -51,15 +57,63 @@ class Monitor:
     changes: MemberChanges
     locator: ChangeLocator
     baseline: np.ndarray
+    spec: str | None = None
+
+    @property
+    def freqs(self) -> np.ndarray:
+        """The lines it reads, Hz."""
+        return self.engine.freqs
+
+    @property
+    def outputs(self) -> list[str]:
+        """The response DOFs it reads (the FRF arrays' axis 2)."""
+        return list(self.engine.outputs)
+
+    @property
+    def inputs(self) -> list[str]:
+        """The force DOFs it reads (the FRF arrays' axis 3)."""
+        return list(self.engine.inputs)
+
+    @property
+    def members(self) -> tuple[str, ...]:
+        """The candidate members."""
+        return self.changes.members
 
     def features(self, frfs: np.ndarray) -> np.ndarray:
         """The features of measured FRF sets ``(n_sets, n_freq, n_out, n_in)`` (or one set)."""
         return log_magnitude_features(frf_sets(frfs, engine_shape(self.engine), "frfs", "the engine's lines and sensors"),
                                       self.pairs)
 
+    def measured_data(self, measured: FRF, *, resample_lines: bool = False) -> np.ndarray:
+        """A measured set (an :class:`~frfdd.dynamics.FRF`) as the array ``(1, n_freq, n_out, n_in)`` it reads
+        (:func:`~frfdd.measure.measured_array`)."""
+        return measured_array(measured, self.freqs, self.outputs, self.inputs, self.engine.quantity,
+                              reader="the monitor", resample_lines=resample_lines)
+
     def locate(self, frfs: np.ndarray) -> Location:
         """The :class:`~frfdd.monitor.Location` of a later test (its sets averaged)."""
         return self.locator.locate(self.baseline, self.features(frfs))
+
+    def locations(self, frfs: np.ndarray) -> list[Location]:
+        """The :class:`~frfdd.monitor.Location` of each set of ``frfs`` ``(n_sets, n_freq, n_out, n_in)``, each
+        a later test of its own."""
+        return [self.locator.locate(self.baseline, row[None]) for row in self.features(frfs)]
+
+    def save(self, path) -> Path:
+        """Write the monitor to a sealed ``.npz`` (:func:`~frfdd.monitor.monitor_file.save_monitor`)."""
+        return save_monitor(self, path)
+
+    @classmethod
+    def load(cls, path, engine: VariantEngine | None = None) -> "Monitor":
+        """Read a monitor file (:func:`~frfdd.monitor.monitor_file.read_monitor`); its engine is built again from
+        its spec unless given.
+
+        Raises
+        ------
+        MonitorFileError
+            Naming the file and what is wrong (a changed model included).
+        """
+        return cls(**read_monitor(path, engine))
 
 
 def monitor_baseline(engine: VariantEngine, baseline: np.ndarray, members: Sequence[str], *, pairs=None,
@@ -101,6 +155,7 @@ def monitor_baseline(engine: VariantEngine, baseline: np.ndarray, members: Seque
     pairs = [(o, i) for o in range(len(engine.outputs)) for i in range(len(engine.inputs))] if pairs is None \
         else list(pairs)
     period = None if period is None else frf_sets(period, engine_shape(engine), "period", where)
+    members = check_members(engine, members, losses)[0]  # before the fit
     noise = feature_noise(engine, pairs)
     fit = fit_baseline(engine, baseline, pairs, noise)
     changes = member_changes(engine, fit, list(members), pairs, losses=losses, n_jobs=n_jobs,

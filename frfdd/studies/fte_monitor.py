@@ -28,14 +28,18 @@ from frfdd.structures.fte_rig import RigSettings, VirtualRig
 from frfdd.structures.fte_variants import truss_engine
 
 __all__ = ["MonitorSettings", "MonitorRealisation", "MonitorResult", "compute_monitor", "monitor_realisation",
-           "curve_rows", "QUICK"]
+           "curve_rows", "monitor_bytes", "QUICK"]
 
 PAIRS = [(o, i) for o in range(len(fte.OUTPUTS)) for i in range(len(fte.INPUTS))]
 
 
-def _losses(v) -> bool:
-    return is_sequence(v) and len(v) > 0 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                                  and 0 < x < 0.95 for x in v)
+def loss_fractions(high: float) -> SettingCheck:
+    """The check of a setting that is a non-empty sequence of area-loss fractions in ``(0, high)``."""
+    def valid(v) -> bool:
+        return is_sequence(v) and len(v) > 0 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                      and 0 < x < high for x in v)
+
+    return SettingCheck(f"a non-empty sequence of area-loss fractions in (0, {high:g})", valid, tuple)
 
 
 def _members(v) -> bool:
@@ -43,19 +47,23 @@ def _members(v) -> bool:
     return v is None or (is_sequence(v) and len(v) > 0 and all(m in names for m in v) and len(set(v)) == len(v))
 
 
+#: The check of a setting naming damaged diagonals.
+DIAGONAL_MEMBERS = SettingCheck("None (all 32 diagonals) or distinct diagonal names (D1F0 … D8F3)", _members,
+                                lambda v: None if v is None else tuple(v))
+
+
 _CHECKS = {
     "realisations": integer_at_least(1),
     "scatter_seed": integer_at_least(0),
     "scatter_std": number_in(0.0, 0.3),
-    "losses": SettingCheck("a non-empty sequence of area-loss fractions in (0, 0.95)", _losses, tuple),
+    "losses": loss_fractions(0.95),
     "sets": integer_at_least(1),
     "baseline_sets": integer_at_least(1),
     "healthy": integer_at_least(1),
     "later_temperature": number_in(0.0, 0.05),
     "retests": integer_at_least(20),
     "baseline_period": integer_at_least(3),
-    "members": SettingCheck("None (all 32 diagonals) or distinct diagonal names (D1F0 … D8F3)", _members,
-                            lambda v: None if v is None else tuple(v)),
+    "members": DIAGONAL_MEMBERS,
     "seed": integer_at_least(0),
 }
 
@@ -105,10 +113,45 @@ class MonitorSettings:
 
     def __post_init__(self) -> None:
         check_settings(self, "monitor", _CHECKS)
+        from frfdd.resources import require_memory
+
+        for nbytes, product, way_down, subject in monitor_bytes(self):
+            require_memory(nbytes, product, way_down, subject=subject)
 
     def with_values(self, **values) -> "MonitorSettings":
         """A copy with some settings replaced (validated like a new instance)."""
         return replace(self, **values)
+
+
+#: Bytes per located set's record, and per realisation's task (its settings and parameters).
+_RECORD_BYTES, _TASK_BYTES = 200, 2048
+
+
+def monitor_bytes(settings, n_lines: int = 400, name: str = "monitor") -> list[tuple]:
+    """Lower bounds of what a monitoring run holds at once, bytes, each with its product, a way down and what it
+    is (``settings``: :class:`MonitorSettings` or another run's with ``realisations``, ``members``,
+    ``losses`` and ``sets``; ``name``: its settings' name in the messages).
+
+    * the largest batch of sets measured at once (complex H1 estimates, 16 B per value);
+    * the record of every located set of every realisation;
+    * the task of every realisation.
+    """
+    from frfdd.resources import format_count
+
+    n_members = len(settings.members or fte.diagonal_names())
+    batch, key = max((int(getattr(settings, k, 0)), k) for k in ("sets", "healthy", "baseline_sets", "baseline_period"))
+    realisations = int(settings.realisations)
+    located = realisations * n_members * len(settings.losses) * int(settings.sets)
+    features = len(PAIRS) * n_lines
+    return [
+        (16.0 * batch * features, f"{format_count(batch)} sets × {n_lines} lines × {len(PAIRS)} FRFs",
+         f"use fewer ({name}.{key})", f"{name}.{key} = {batch}: one batch of measured sets"),
+        (float(_RECORD_BYTES) * located,
+         f"{format_count(realisations)} realisations × {n_members} members × {len(settings.losses)} losses × "
+         f"{format_count(int(settings.sets))} sets", "use fewer sets or realisations (--sets, --realisations)",
+         f"{name}.realisations = {realisations}, {name}.sets = {settings.sets}: the located sets' records"),
+        (float(_TASK_BYTES) * realisations, f"{format_count(realisations)} realisation tasks",
+         "use fewer realisations (--realisations)", f"{name}.realisations = {realisations}: the tasks")]
 
 
 #: The reduced run for CI: one realisation, four members, two losses, few re-tests.
@@ -134,6 +177,8 @@ class MonitorRealisation:
         :func:`~frfdd.monitor.model_form_std`'s estimate of it.
     setup_s, per_test_s
         The locator's set-up, and the time per located test, s.
+    sets
+        Per damaged set: ``(member, loss, located member, severity, severity std, its noise part)``.
     """
 
     index: int
@@ -144,6 +189,7 @@ class MonitorRealisation:
     model_form: float
     setup_s: float
     per_test_s: float
+    sets: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -181,7 +227,7 @@ def monitor_realisation(k: int, settings: MonitorSettings, params: fte.Parameter
                                                           seed=settings.seed + 3000 + k), PAIRS)
     false_alarms, later_false_alarms = changed(healthy), changed(later)
     n_tests += 2 * settings.healthy
-    curve = {}
+    curve, sets = {}, []
     for loss in settings.losses:
         rows = []
         for m in members:
@@ -192,12 +238,14 @@ def monitor_realisation(k: int, settings: MonitorSettings, params: fte.Parameter
                 rows.append((found.state != "no change" and m in found.group,
                              own and abs(found.severity - loss) <= 0.05, own and abs(found.severity - loss) <= 0.10,
                              own and found.interval[0] <= loss <= found.interval[1]))
+                sets.append((m, float(loss), found.member or "", found.severity, found.severity_std,
+                             found.severity_noise_std))
             rig.forget(damage)
         n_tests += len(rows)
         curve[float(loss)] = tuple(float(v) for v in np.mean(rows, axis=0))
     return MonitorRealisation(k, curve, false_alarms, later_false_alarms, float(np.std(error)),
                               monitor.changes.model_form, setup,
-                              (time.perf_counter() - started) / n_tests)
+                              (time.perf_counter() - started) / n_tests, tuple(sets))
 
 
 def compute_monitor(settings: MonitorSettings, params: fte.Parameters, damping: ModalDamping, *, n_jobs: int = 1,
