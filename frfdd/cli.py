@@ -25,9 +25,22 @@ DEFAULT_THREADS = 1
 
 
 class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (a :class:`UsageExit`), not usage + message."""
+    """An argument parser whose errors are one line (a :class:`UsageExit`), not usage + message.
+
+    argparse reports a missing required option before an unknown one (``frfdd detect --bogus``
+    says that ``--catalogue`` is required); an option this command does not know is named first.
+    """
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        self._given = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(args, namespace)
 
     def error(self, message: str) -> None:  # type: ignore[override]
+        if "required" in message:
+            options = [a for a in getattr(self, "_given", ()) if a[:2] == "--" or (a[:1] == "-" and a[1:2].isalpha())]
+            unknown = [a for a in options if a.split("=")[0] not in self._option_string_actions]
+            if unknown:
+                message = f"unrecognized arguments: {' '.join(unknown)}"
         raise UsageExit(f"{message} (see '{self.prog} --help')")
 
 

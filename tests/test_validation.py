@@ -283,6 +283,7 @@ CLI_CASES: list[tuple[str, list[str], str]] = [
     ("threads-zero", ["--threads", "0", "info"], "argument --threads: must be an integer >= 1, got 0"),
     ("unknown-command", ["bogus"], "invalid choice: 'bogus'"),
     ("unknown-option", ["study", "fte", "--bogus"], "unrecognized arguments: --bogus"),
+    ("unknown-option-first", ["detect", "--bogus"], "unrecognized arguments: --bogus"),
 ]
 
 
