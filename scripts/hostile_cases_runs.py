@@ -156,9 +156,12 @@ def mismatch_cases(Case) -> list:
 
 # ------------------------------------------------------------------ interrupts and races
 def _start(folder: Path, output: str, *extra: str) -> subprocess.Popen:
+    """A build as a terminal starts it: SIGINT at its default disposition.  A campaign started in the background
+    of a non-interactive shell inherits SIGINT ignored, and so would the build (frfdd keeps an inherited
+    ignore, as POSIX programs do), which would read as a swallowed Ctrl-C."""
     return subprocess.Popen([sys.executable, "-m", "frfdd", "catalogue", "build", "long.toml", "-o", output, *extra],
                             cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
-                            bufsize=0)
+                            bufsize=0, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _finish(child: subprocess.Popen, timeout: float = 60.0) -> tuple[int | None, str]:

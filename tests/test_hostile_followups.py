@@ -106,3 +106,13 @@ def test_a_huge_batch_size_is_not_refused_by_the_spec_a_batch_holds_at_most_ever
     (tmp_path / "big.toml").write_text(text)
     _, _, options = load_spec(tmp_path / "big.toml")
     assert options["batch_size"] == 10**9
+
+
+def test_a_misspelt_scenario_target_gets_a_did_you_mean_and_the_fe_converter_is_exported():
+    import frfdd.io
+    from frfdd.errors import SpecError
+    from frfdd.io.matrix_catalogue import _example_model, check_targets
+
+    with pytest.raises(SpecError, match=r"'brace' is neither .*; did you mean 'braces'\?"):
+        check_targets(_example_model(), each=["brace"])
+    assert frfdd.io.matrix_model_from_fe.__module__ == "frfdd.io.matrices"

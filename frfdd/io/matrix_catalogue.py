@@ -117,6 +117,15 @@ def describe_targets(model: Model | MatrixModel, limit: int = 20) -> str:
     return f"element names: {shown or 'none'}" + (f"; tags: {listed}" if tags else "")
 
 
+def _did_you_mean(model: Model | MatrixModel, target: str) -> str:
+    """``"; did you mean 'braces'?"`` for the closest element names and tags of ``target``, or ``""``."""
+    import difflib
+
+    candidates = [n for n in map(_element_name, model.elements.values()) if n] + list(_model_tags(model))
+    close = difflib.get_close_matches(target, candidates, n=3, cutoff=0.6)
+    return f"; did you mean {' or '.join(map(repr, close))}?" if close else ""
+
+
 def _lookup(model: Model | MatrixModel, target: str) -> tuple[str, list[int]] | None:
     """``("name", [id])`` for an element name, ``("tag", ids)`` for a tag, ``None`` for neither."""
     try:
@@ -166,7 +175,7 @@ def _unknown_targets(model: Model | MatrixModel, unknown: Sequence[tuple[str, st
     if len(unknown) == 1:
         (target, where), = unknown
         return SpecError(f"[scenarios] scenario target {target!r} is neither an element name nor a tag of the model "
-                         f"({describe_targets(model)}); it is given in {where}")
+                         f"({describe_targets(model)}); it is given in {where}{_did_you_mean(model, target)}")
     listed = ", ".join(f"{t!r} (in {w})" for t, w in unknown[:10]) + (" …" if len(unknown) > 10 else "")
     return SpecError(f"[scenarios] scenario targets {listed} are neither element names nor tags of the model "
                      f"({describe_targets(model)})")
