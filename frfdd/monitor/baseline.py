@@ -17,10 +17,11 @@ features of the parameters ``p`` (the logarithms of every factor), ``σ`` the fe
 normal factor: ``μ = 0``, ``s = std``; a log-uniform one: the range's middle and its std
 ``(log high − log low)/√12``).  The Jacobian is one batched engine evaluation per step (forward
 differences); a step whose model leaves its range (an FRF not finite) is refused.  With a
-support of its own, the iteration starts from the best of nine points of the support's range (a
-wide range holds minima a local iteration from its middle does not leave).  The posterior
-covariance is the inverse of the Gauss–Newton normal matrix at the optimum: the member factors'
-uncertainty, which the change locator carries into its severities.
+support of its own, the iteration runs from the range's middle and from the best of nine points
+of the range, and the lower final objective is kept (a wide range holds minima a local
+iteration from one start does not leave).  The posterior covariance is the inverse of the
+Gauss–Newton normal matrix at the optimum: the member factors' uncertainty, which the change
+locator carries into its severities.
 """
 
 from __future__ import annotations
@@ -299,8 +300,12 @@ def fit_baseline(engine: VariantEngine, baseline: np.ndarray, pairs, noise: Feat
         data = float(np.sum(((y - model) / sigma) ** 2))
         return data + float(np.sum((values[free] - parameters.mean[free]) ** 2 * precision)), data
 
-    if start is None and parameters.has_boundary:
-        p = _boundary_scan(engine, parameters, p, pairs, objective)
+    if start is None and parameters.has_boundary:  # from the range's middle and from the scan's best: the better
+        scanned = _boundary_scan(engine, parameters, p, pairs, objective)
+        fits = [fit_baseline(engine, baseline, pairs, noise, parameters=parameters, max_iterations=max_iterations,
+                             tolerance=tolerance, start=s) for s in ({0: p, 1: scanned} if not np.array_equal(p, scanned)
+                                                                    else {0: p}).values()]
+        return min(fits, key=lambda f: objective(f.values, f.features)[0])
     g = _features(engine, parameters, p, pairs)[0]
     cost, chi2 = objective(p, g)
     damping, converged, message, iterations = 1e-3, False, "the iteration limit was reached", 0

@@ -65,7 +65,8 @@ class MemberChanges:
     reference
         ``(n_features,)`` the fitted assembly's undamaged features.
     model_form
-        The factors' model-form error combined into ``factor_std``.
+        The factors' model-form error (for the record: the locator's severity std takes the model's
+        form from each test's own unexplained share instead).
     """
 
     members: tuple[str, ...]
@@ -141,8 +142,7 @@ def member_changes(engine: VariantEngine, fit: BaselineFit, members: Sequence[st
         The largest change of the common modulus between two tests that the temperature's span
         follows to fourth order (default: 4 × the variability's ``modulus_std``, at least 0.4 %).
     model_form
-        The factors' model-form error (:func:`~frfdd.monitor.model_form_std`), combined with
-        each member's posterior std in ``factor_std``.
+        The factors' model-form error (:func:`~frfdd.monitor.model_form_std`), kept with the table.
     reassembled
         Also a nuisance column per factor (its derivative at the fit): the later tests are of a
         re-assembly, whose members' factors have changed since the baseline.
@@ -180,6 +180,6 @@ def member_changes(engine: VariantEngine, fit: BaselineFit, members: Sequence[st
         names = (*names, *(f"factor {name}" for name in engine.parts.factor_names))
     index = {name: k for k, name in enumerate(engine.parts.factor_names)}
     factor_std = fit.factor_std()
-    own = np.hypot([factor_std[index[m]] if m in index else 0.0 for m in members], float(model_form))
+    own = np.array([factor_std[index[m]] if m in index else 0.0 for m in members])
     return MemberChanges(tuple(members), losses, change, nuisance, names, own, shifted[4] / _STEP, reference,
                          float(model_form))

@@ -22,7 +22,9 @@ test's feature noise ``σ``.  Then, by stated criteria:
 * **how much:** ``l`` minimises the spline ``χ²_m(l)`` (grid, then a fine search); its std is the
   Gauss–Newton one, ``s/√(dᵀΠd)`` (``d = ∂D/∂l`` whitened, ``Π`` the projection off the
   nuisances, ``s² = max(1, χ²/(n_features − n_η − 1))``), combined with what the member's own
-  as-built stiffness leaves unknown: ``l · std(log f_m)`` from the baseline fit.
+  as-built stiffness leaves unknown, ``l · std(log f_m)`` from the baseline fit's posterior, and
+  with what the model's form leaves: the share ``u`` of the change the member does not explain,
+  taken as the relative error of the change's amplitude too, ``√u · √(DᵀΠD / dᵀΠd)``.
 """
 
 from __future__ import annotations
@@ -312,13 +314,16 @@ class ChangeLocator:
         order = np.argsort(per_member)
         group = tuple(members[m] for m in order if m in refined
                       and per_member[m] - per_member[best] < 2.0 * np.log(self.group_ratio) * scale)
-        # the severity's std: Gauss–Newton along the spline, and the member's own factor
+        floor = n_features * self.healthy_residual
+        unexplained = float(np.clip((chi2_best - floor) / max(chi2_best + statistic - floor, 1e-300), 0.0, 1.0))
+        # the severity's std: Gauss–Newton along the spline, the member's own factor, and the model's form
         d = self._spline(best)(loss, 1) / table["sigma"]
         information = float(self._profiled(d[None], table)[0])
         noise_std = np.sqrt(scale / max(information, 1e-300))
-        std = float(np.hypot(noise_std, loss * self.changes.factor_std[best]))
-        floor = n_features * self.healthy_residual
-        unexplained = float(np.clip((chi2_best - floor) / max(chi2_best + statistic - floor, 1e-300), 0.0, 1.0))
+        change = self._spline(best)(loss) / table["sigma"]
+        amplitude = np.sqrt(max(float(self._profiled(change[None], table)[0]), 0.0) / max(information, 1e-300))
+        model_std = np.sqrt(unexplained) * amplitude
+        std = float(np.sqrt(noise_std**2 + (loss * self.changes.factor_std[best]) ** 2 + model_std**2))
         state = "damaged" if unexplained <= self.one_member_share else "changed, not one member"
         return Location(state, members[best], group, loss, std, statistic, chi2_best / n_features, unexplained,
                         self._modulus(residual, table, q), per_member, float(noise_std))
