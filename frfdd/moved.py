@@ -1,4 +1,4 @@
-"""Names that moved to another module, still readable from the old one for one release (PEP 562)."""
+"""Deprecated aliases: a module's attribute served from the module that defines it, with a warning (PEP 562)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ __all__ = ["moved_names"]
 
 def moved_names(module: str, names: Iterable[str], target: str) -> Callable[[str], object]:
     """A module-level ``__getattr__`` for ``module`` that gives each of ``names`` from ``target``, with a
-    ``DeprecationWarning`` naming the new place."""
+    ``DeprecationWarning`` naming where it is defined."""
     moved = frozenset(names)
 
     def __getattr__(name: str):

@@ -62,7 +62,7 @@ class Case:
     Attributes
     ----------
     label
-        Unique name, e.g. ``"D3F1"`` or ``"D3F1+D3F2"``.
+        Unique name, e.g. ``"B3@0.5"`` or ``"B3@0+B7@0"``.
     category
         Group for accuracy tables (``undamaged``, ``50%``, ``100%``, ``double``, …).
     changes

@@ -1,17 +1,22 @@
 """Catalogue specifications in TOML (``frfdd catalogue build SPEC.toml``).
 
-Example (``catalogues/fte.toml``)::
+Example (a structure of your own, as a matrices file with element contributions)::
 
     [catalogue]
-    structure = "fte"          # the truss's 113 configurations
-    output = "fte.h5"          # relative to this file
+    structure = "matrices"
+    model = "frame.npz"        # relative to this file
+    output = "frame.h5"        # relative to this file
+    inputs = ["8:uy"]
+    outputs = ["4:uy", "8:uy"]
     quantity = "accelerance"
     method = "woodbury"        # or "resolve"
     batch_size = 8
     n_jobs = 2
 
-    [parameters]               # truss parameters (SI); missing ones stay initial
-    E_L = 70e9
+    [scenarios]
+    each = ["braces"]          # one case per element of the tag
+    stiffness = [0.0, 0.5]     # stiffness factors (0 removes it)
+    mass = [0.0, 1.0]
 
     [damping]                  # modal ratios of the baseline, kept as a fixed C
     zeta = [0.012, 0.010]
@@ -22,7 +27,7 @@ Example (``catalogues/fte.toml``)::
     fmin = 2.0
     fmax = 56.0
 
-``structure`` names the model: ``"fte"`` (the truss above, with ``[parameters]``), ``"nbay"``
+``structure`` names the model: ``"fte"`` (the 6-m truss, with ``[parameters]``), ``"nbay"``
 (the same truss with ``[nbay] n_bays``; :mod:`frfdd.structures.nbay_catalogue`), ``"matrices"``
 (your own structure: a matrix file with element contributions, ``inputs``, ``outputs`` and a
 ``[scenarios]`` section; see :mod:`frfdd.io.matrix_catalogue`) or ``"python"`` (a function

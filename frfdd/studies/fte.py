@@ -207,6 +207,6 @@ def compute_fte(settings: FteStudySettings | None = None, progress: Callable[[st
                           update, calibration, detection, time.perf_counter() - started)
 
 
-#: Names that moved to the report module, still readable here (deprecated, for one release).
+#: Deprecated aliases of names the report module defines.
 __getattr__ = moved_names(__name__, ("run_fte_study", "write_fte_report", "fte_summary", "SPEC_FREQUENCIES_HZ"),
                           "frfdd.studies.fte_report")

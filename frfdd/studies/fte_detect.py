@@ -168,6 +168,6 @@ def compute_detection(rig_settings: RigSettings, params: fte.Parameters, damping
     return DetectionStudyResult(settings, rig_settings, params, calibration_params, trained, tests, outcome, times)
 
 
-#: Names that moved to the report module, still readable here (deprecated, for one release).
+#: Deprecated aliases of names the report module defines.
 __getattr__ = moved_names(__name__, ("run_detection_study", "write_detection_report", "detection_study_summary"),
                           "frfdd.studies.fte_detect_report")

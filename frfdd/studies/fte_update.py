@@ -289,6 +289,6 @@ def compute_update(settings: UpdateStudySettings | None = None,
                              damping, H_models, costs, time.perf_counter() - started)
 
 
-#: Names that moved to the report module, still readable here (deprecated, for one release).
+#: Deprecated aliases of names the report module defines.
 __getattr__ = moved_names(__name__, ("run_update_study", "write_update_report", "update_summary", "PAPER_COSTS"),
                           "frfdd.studies.fte_update_report")
